@@ -1,0 +1,15 @@
+"""spacecapture: compliant capture of a tumbling target by a planar free-floating space manipulator."""
+
+from __future__ import annotations
+
+from importlib.metadata import PackageNotFoundError, version
+
+from .errors import ScenarioError, SimulationDiverged
+from .scenario import Scenario, load_scenario
+
+try:
+    __version__ = version("spacecapture")
+except PackageNotFoundError:  # running from a source tree without installation
+    __version__ = "0+unknown"
+
+__all__ = ["Scenario", "ScenarioError", "SimulationDiverged", "load_scenario", "__version__"]

@@ -1,0 +1,275 @@
+"""Turn the symbolic chain into fast numeric code, cached on disk by the chain's structure.
+
+The generated code takes the physical parameters as an input vector, so new numbers never re-derive.
+Two back ends share one common-subexpression elimination: C, compiled with the system compiler and loaded
+with ctypes (the fast path), and pure Python (used when no compiler is available, or on request with
+``SPACECAPTURE_BACKEND=python``).
+"""
+
+from __future__ import annotations
+
+import ctypes
+import hashlib
+import importlib.util
+import os
+import shutil
+import subprocess
+import sysconfig
+import tempfile
+from collections.abc import Callable
+from dataclasses import dataclass
+from functools import partial
+from importlib.metadata import version
+from pathlib import Path
+from types import ModuleType
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:  # sympy is imported only to generate code, never on a warm start
+    import sympy as sp
+
+    from . import symbolic
+
+__all__ = ["CompiledChain", "load_chain", "cache_dir"]
+
+#: Functions generated for each chain: name -> (inputs, outputs).
+#: Inputs are among "q", "qd", "p"; outputs are names of SymbolicChain matrices (flattened row-major).
+FUNCTIONS: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
+    "mass_matrix": (("q", "p"), ("H",)),
+    "bias": (("q", "qd", "p"), ("C",)),
+    "ee_pose": (("q", "p"), ("ee",)),
+    "ee_jacobian": (("q", "p"), ("J",)),
+    "momentum_matrix": (("q", "p"), ("A",)),
+    "terms": (("q", "qd", "p"), ("H", "C", "J")),
+}
+
+
+def cache_dir() -> Path:
+    """Where generated code lives: ``$SPACECAPTURE_CACHE``, else the user's cache folder."""
+    env = os.environ.get("SPACECAPTURE_CACHE")
+    if env:
+        return Path(env)
+    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    return Path(base) / "spacecapture"
+
+
+def _structure_key(n_links: int) -> str:
+    """Changes whenever the chain structure or the code that derives or prints it changes."""
+    digest = hashlib.sha256()
+    here = Path(__file__)
+    for source in (here.with_name("symbolic.py"), here):
+        digest.update(source.read_bytes())
+    digest.update(f"N={n_links};sympy={version('sympy')}".encode())
+    return f"chain{n_links}-{digest.hexdigest()[:12]}"
+
+
+def _inputs(chain: symbolic.SymbolicChain, names: tuple[str, ...]) -> dict[str, list[sp.Symbol]]:
+    sym = chain.symbols
+    return {name: {"q": sym.q, "qd": sym.qd, "p": sym.p}[name] for name in names}
+
+
+def _outputs(chain: symbolic.SymbolicChain, names: tuple[str, ...]) -> list[tuple[str, list[sp.Expr]]]:
+    return [(name, list(getattr(chain, name))) for name in names]
+
+
+def _python_function(name: str, chain: symbolic.SymbolicChain) -> str:
+    import sympy as sp
+
+    inputs, outputs = FUNCTIONS[name]
+    outs = _outputs(chain, outputs)
+    flat = [e for _, exprs in outs for e in exprs]
+    replacements, reduced = sp.cse(flat, symbols=sp.numbered_symbols("cse"))
+    lines = [f"def {name}({', '.join(inputs)}):"]
+    for arg, syms in _inputs(chain, inputs).items():
+        lines.append(f"    {', '.join(str(s) for s in syms)}, = {arg}")
+    for sym, expr in replacements:
+        lines.append(f"    {sym} = {sp.pycode(expr, fully_qualified_modules=False)}")
+    pos = 0
+    results = []
+    for _out_name, exprs in outs:
+        items = ", ".join(
+            sp.pycode(e, fully_qualified_modules=False) for e in reduced[pos : pos + len(exprs)]
+        )
+        results.append(f"[{items}]")
+        pos += len(exprs)
+    lines.append(f"    return ({', '.join(results)},)")
+    return "\n".join(lines)
+
+
+def _c_function(name: str, chain: symbolic.SymbolicChain) -> str:
+    import sympy as sp
+
+    inputs, outputs = FUNCTIONS[name]
+    outs = _outputs(chain, outputs)
+    flat = [e for _, exprs in outs for e in exprs]
+    replacements, reduced = sp.cse(flat, symbols=sp.numbered_symbols("cse"))
+    args = [f"const double *restrict {a}" for a in inputs] + [f"double *restrict out_{o}" for o in outputs]
+    lines = [f"void {name}({', '.join(args)}) {{"]
+    for arg, syms in _inputs(chain, inputs).items():
+        for i, s in enumerate(syms):
+            lines.append(f"    const double {s} = {arg}[{i}];")
+    for sym, expr in replacements:
+        lines.append(f"    const double {sym} = {sp.ccode(expr)};")
+    pos = 0
+    for out_name, exprs in outs:
+        for i, e in enumerate(reduced[pos : pos + len(exprs)]):
+            lines.append(f"    out_{out_name}[{i}] = {sp.ccode(e)};")
+        pos += len(exprs)
+    lines.append("}")
+    return "\n".join(lines)
+
+
+# Jg = Jm - Jb Hb^-1 Hbm after `terms`, with a 3x3 Cholesky factorization of the base block Hb (SPD).
+_C_GENERALIZED_JACOBIAN = """
+void terms_jg(const double *restrict q, const double *restrict qd, const double *restrict p,
+              double *restrict H, double *restrict C, double *restrict J, double *restrict Jg) {
+    const int n = @n@, N = @N@;
+    terms(q, qd, p, H, C, J);
+    const double l00 = sqrt(H[0]);
+    const double l10 = H[n] / l00, l20 = H[2 * n] / l00;
+    const double l11 = sqrt(H[n + 1] - l10 * l10);
+    const double l21 = (H[2 * n + 1] - l20 * l10) / l11;
+    const double l22 = sqrt(H[2 * n + 2] - l20 * l20 - l21 * l21);
+    for (int k = 0; k < N; ++k) {
+        const double y0 = H[3 + k] / l00;
+        const double y1 = (H[n + 3 + k] - l10 * y0) / l11;
+        const double y2 = (H[2 * n + 3 + k] - l20 * y0 - l21 * y1) / l22;
+        const double x2 = y2 / l22;
+        const double x1 = (y1 - l21 * x2) / l11;
+        const double x0 = (y0 - l10 * x1 - l20 * x2) / l00;
+        for (int r = 0; r < 3; ++r) {
+            const double *Jr = J + r * n;
+            Jg[r * N + k] = Jr[3 + k] - (Jr[0] * x0 + Jr[1] * x1 + Jr[2] * x2);
+        }
+    }
+}
+"""
+
+
+def _write_atomic(path: Path, data: str | bytes) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
+    with os.fdopen(fd, "wb") as fh:
+        fh.write(data.encode() if isinstance(data, str) else data)
+    os.replace(tmp, path)
+
+
+def _compiler() -> str | None:
+    cc = os.environ.get("CC") or sysconfig.get_config_var("CC") or "cc"
+    exe = cc.split()[0]
+    return cc if shutil.which(exe) else None
+
+
+def _generate(n_links: int, folder: Path, want_c: bool) -> None:
+    from . import symbolic
+
+    chain = symbolic.derive_chain(n_links)
+    header = f'"""Generated by spacecapture for a {n_links}-link chain. Do not edit."""\n'
+    py = (
+        header
+        + "from math import sin, cos, sqrt\n\n\n"
+        + "\n\n\n".join(_python_function(name, chain) for name in FUNCTIONS)
+        + "\n"
+    )
+    _write_atomic(folder / "chain.py", py)
+    if want_c:
+        c = "#include <math.h>\n\n" + "\n\n".join(_c_function(name, chain) for name in FUNCTIONS)
+        c += "\n\n" + _C_GENERALIZED_JACOBIAN.replace("@n@", str(chain.n)).replace("@N@", str(n_links))
+        _write_atomic(folder / "chain.c", c)
+
+
+def _compile(folder: Path, cc: str) -> Path | None:
+    lib = folder / "chain.so"
+    fd, tmp = tempfile.mkstemp(dir=folder, prefix=".chain.", suffix=".so")
+    os.close(fd)
+    cmd = [*cc.split(), "-O2", "-shared", "-fPIC", "-o", tmp, str(folder / "chain.c"), "-lm"]
+    proc = subprocess.run(cmd, capture_output=True, text=True)
+    if proc.returncode != 0:
+        os.unlink(tmp)
+        return None
+    os.replace(tmp, lib)
+    return lib
+
+
+@dataclass
+class CompiledChain:
+    """The numeric functions of one chain structure. ``backend`` is ``"c"`` or ``"python"``."""
+
+    n_links: int
+    backend: str
+    folder: Path
+    _py: ModuleType
+    _lib: Any = None
+
+    def bind(self, name: str, inputs: tuple[Any, ...], outputs: tuple[Any, ...]) -> Callable[[], None]:
+        """A call without arguments that evaluates ``name`` on the given float64 buffers, in place.
+
+        The buffers are the caller's persistent arrays: fill the inputs, call, read the outputs. Binding
+        once keeps the per-call cost to the arithmetic (no argument conversion, no allocation in C).
+        """
+        if self._lib is not None:
+            return partial(getattr(self._lib, name), *(a.ctypes.data for a in (*inputs, *outputs)))
+        fn = getattr(self._py, name)
+        flat_outputs = [o.reshape(-1) for o in outputs]
+
+        def run() -> None:
+            for out, values in zip(flat_outputs, fn(*inputs), strict=True):
+                out[:] = values
+
+        return run
+
+    def py_function(self, name: str) -> Any:
+        return getattr(self._py, name)
+
+
+def _load_python(path: Path, n_links: int) -> ModuleType:
+    spec = importlib.util.spec_from_file_location(f"spacecapture_generated_chain{n_links}", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def _load_c(path: Path) -> Any:
+    lib = ctypes.CDLL(str(path))
+    arities = {name: len(inputs) + len(outputs) for name, (inputs, outputs) in FUNCTIONS.items()}
+    arities["terms_jg"] = 7
+    for name, arity in arities.items():
+        fn = getattr(lib, name)
+        fn.argtypes = [ctypes.c_void_p] * arity
+        fn.restype = None
+    return lib
+
+
+def load_chain(n_links: int, *, backend: str | None = None, folder: Path | None = None) -> CompiledChain:
+    """Load the generated code for an N-link chain, deriving and compiling it first if not cached.
+
+    Parameters
+    ----------
+    n_links : int
+        Number of revolute links (>= 1).
+    backend : {"c", "python"}, optional
+        Default: ``$SPACECAPTURE_BACKEND``, else C where a compiler is found, else Python.
+    folder : Path, optional
+        Cache folder; default :func:`cache_dir`.
+    """
+    if n_links < 1:
+        raise ValueError(f"n_links = {n_links}: a chain needs at least one link")
+    backend = backend or os.environ.get("SPACECAPTURE_BACKEND") or "auto"
+    if backend not in ("auto", "c", "python"):
+        raise ValueError(f"backend = {backend!r}: allowed are 'c', 'python' (or unset for automatic)")
+    cc = _compiler() if backend in ("auto", "c") else None
+    if backend == "c" and cc is None:
+        raise RuntimeError("backend 'c' asked for, but no C compiler was found (set CC)")
+    target = (folder or cache_dir()) / _structure_key(n_links)
+    want_c = cc is not None
+    if not (target / "chain.py").exists() or (want_c and not (target / "chain.c").exists()):
+        _generate(n_links, target, want_c)
+    module = _load_python(target / "chain.py", n_links)
+    if want_c:
+        lib_path = target / "chain.so"
+        if not lib_path.exists():
+            lib_path = _compile(target, cc)
+        if lib_path is not None:
+            return CompiledChain(n_links, "c", target, module, _load_c(lib_path))
+        if backend == "c":
+            raise RuntimeError(f"compiling the generated C code in {target} failed")
+    return CompiledChain(n_links, "python", target, module)

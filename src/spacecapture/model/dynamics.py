@@ -1,0 +1,192 @@
+"""Numeric dynamics of the chaser: the model a controller uses (Eq. 3-8, Appendix A)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from ..scenario import Chaser
+from .codegen import CompiledChain, load_chain
+from .names import coordinate_names, parameter_names
+
+__all__ = ["ChaserDynamics", "parameter_vector"]
+
+
+def parameter_vector(chaser: Chaser) -> np.ndarray:
+    """The physical parameters in the order of :func:`parameter_names` (SI units)."""
+    base = chaser.base
+    values = [base.mass, base.inertia, base.mount]
+    for link in chaser.links:
+        values += [link.mass, link.length, link.inertia]
+    ee = chaser.end_effector
+    for part in (ee.housing, ee.slider, ee.plate):
+        values += [part.mass, part.length, part.inertia]
+    return np.array(values, dtype=float)
+
+
+class ChaserDynamics:
+    """H(q) qdd + C(q, qd) = Q for the planar free-floating chaser with the spring-damper end-effector.
+
+    Coordinates ``q = [x0, y0, th0, th1..thN, dxs, ths]`` (m, m, rad, rad..., m, rad): base centre of mass
+    and attitude, relative joint angles, axial and torsional spring offsets. The generalized forces are
+    the base wrench (world-frame force at the base centre of mass, torque about z), the joint torques and
+    the spring forces of Eq. 1-2.
+
+    Parameters
+    ----------
+    chaser : Chaser
+        ``scenario.chaser``.
+    backend : {"c", "python"}, optional
+        Numeric back end of the generated code (default: C where a compiler exists).
+    cache : Path, optional
+        Folder of the generated code (default: the user's cache).
+    """
+
+    def __init__(self, chaser: Chaser, *, backend: str | None = None, cache: Path | None = None) -> None:
+        self.chaser = chaser
+        self.n_links = chaser.n_links
+        self.n = self.n_links + 5
+        self.coordinate_names: tuple[str, ...] = tuple(coordinate_names(self.n_links))
+        self.parameter_names: tuple[str, ...] = tuple(parameter_names(self.n_links))
+        self._p = parameter_vector(chaser)
+        self._code: CompiledChain = load_chain(self.n_links, backend=backend, folder=cache)
+        ee = chaser.end_effector
+        self._k = np.array([ee.axial_spring.stiffness, ee.torsional_spring.stiffness])
+        self._c = np.array([ee.axial_spring.damping, ee.torsional_spring.damping])
+        n, N = self.n, self.n_links
+        # Persistent buffers: inputs are copied in, the generated code writes the outputs in place.
+        self._q, self._qd = np.zeros(n), np.zeros(n)
+        self._H, self._C = np.zeros((n, n)), np.zeros(n)
+        self._J, self._A, self._X = np.zeros((3, n)), np.zeros((3, n)), np.zeros(3)
+        self._Jg = np.zeros((3, N))
+        q, qd, p = self._q, self._qd, self._p
+        bind = self._code.bind
+        self._run_H = bind("mass_matrix", (q, p), (self._H,))
+        self._run_C = bind("bias", (q, qd, p), (self._C,))
+        self._run_X = bind("ee_pose", (q, p), (self._X,))
+        self._run_J = bind("ee_jacobian", (q, p), (self._J,))
+        self._run_A = bind("momentum_matrix", (q, p), (self._A,))
+        if self._code.backend == "c":
+            self._run_terms = bind("terms_jg", (q, qd, p), (self._H, self._C, self._J, self._Jg))
+        else:
+            run_terms = bind("terms", (q, qd, p), (self._H, self._C, self._J))
+
+            def run_terms_jg() -> None:
+                run_terms()
+                self._Jg[:] = self._generalized_jacobian(self._H, self._J)
+
+            self._run_terms = run_terms_jg
+
+    @property
+    def backend(self) -> str:
+        return self._code.backend
+
+    @property
+    def parameters(self) -> np.ndarray:
+        return self._p.copy()
+
+    def _vec(self, x: object, name: str) -> np.ndarray:
+        arr = np.asarray(x, dtype=float)
+        if arr.shape != (self.n,):
+            raise ValueError(f"{name} has shape {arr.shape}; expected ({self.n},) for {self.n_links} links")
+        return arr
+
+    def _set(self, q: object, qd: object = None) -> None:
+        self._q[:] = self._vec(q, "q")
+        if qd is not None:
+            self._qd[:] = self._vec(qd, "qd")
+
+    def mass_matrix(self, q: object) -> np.ndarray:
+        """H(q), (n, n), symmetric positive definite."""
+        self._set(q)
+        self._run_H()
+        return self._H.copy()
+
+    def bias(self, q: object, qd: object) -> np.ndarray:
+        """C(q, qd), (n,): Coriolis and centrifugal terms only (no springs, no external forces)."""
+        self._set(q, qd)
+        self._run_C()
+        return self._C.copy()
+
+    def spring_forces(self, q: object, qd: object) -> np.ndarray:
+        """Generalized forces of the axial and torsional spring-dampers (Eq. 1-2), (n,); zero but the last
+        two entries, which are -(s_as dxs + s_ad dxs_dot) and -(s_ts ths + s_td ths_dot)."""
+        q = self._vec(q, "q")
+        qd = self._vec(qd, "qd")
+        out = np.zeros(self.n)
+        out[-2:] = -(self._k * q[-2:] + self._c * qd[-2:])
+        return out
+
+    def generalized_force(
+        self, q: object, qd: object, base_wrench: object, joint_torques: object
+    ) -> np.ndarray:
+        """Q = [base wrench, joint torques, spring forces], (n,)."""
+        out = self.spring_forces(q, qd)
+        wrench = np.asarray(base_wrench, dtype=float)
+        torques = np.asarray(joint_torques, dtype=float)
+        if wrench.shape != (3,):
+            raise ValueError(f"base_wrench has shape {wrench.shape}; expected (3,) [N, N, N*m]")
+        if torques.shape != (self.n_links,):
+            raise ValueError(f"joint_torques has shape {torques.shape}; expected ({self.n_links},) [N*m]")
+        out[:3] += wrench
+        out[3 : 3 + self.n_links] += torques
+        return out
+
+    def forward_dynamics(
+        self, q: object, qd: object, base_wrench: object = (0.0, 0.0, 0.0), joint_torques: object = None
+    ) -> np.ndarray:
+        """qdd = H^-1 (Q - C), (n,), with the springs included.
+
+        Parameters
+        ----------
+        base_wrench : (3,) array, [N, N, N*m]
+            Force on the base centre of mass in the world frame and torque about z.
+        joint_torques : (N,) array, [N*m]
+            Default zeros.
+        """
+        if joint_torques is None:
+            joint_torques = np.zeros(self.n_links)
+        force = self.generalized_force(q, qd, base_wrench, joint_torques)
+        H = self.mass_matrix(q)
+        C = self.bias(q, qd)
+        return np.linalg.solve(H, force - C)
+
+    def momentum(self, q: object, qd: object) -> np.ndarray:
+        """[px, py, L]: linear momentum (N*s) and angular momentum about the world origin (N*m*s)."""
+        self._set(q, qd)
+        self._run_A()
+        return self._A @ self._qd
+
+    def ee_pose(self, q: object) -> np.ndarray:
+        """Centre of the contact face of the plate and its angle: [x, y, phi], (3,) [m, m, rad]."""
+        self._set(q)
+        self._run_X()
+        return self._X.copy()
+
+    def ee_jacobian(self, q: object) -> np.ndarray:
+        """d(ee_pose)/dq, (3, n)."""
+        self._set(q)
+        self._run_J()
+        return self._J.copy()
+
+    def _generalized_jacobian(self, H: np.ndarray, J: np.ndarray) -> np.ndarray:
+        N = self.n_links
+        Hb = H[:3, :3]
+        Hbm = H[:3, 3 : 3 + N]
+        return J[:, 3 : 3 + N] - J[:, :3] @ np.linalg.solve(Hb, Hbm)
+
+    def generalized_jacobian(self, q: object) -> np.ndarray:
+        """Umetani-Yoshida generalized Jacobian, (3, N): end-effector twist per joint rate for a
+        free-floating base with zero momentum and the spring offsets held (dxs_dot = ths_dot = 0).
+
+        Zero momentum gives Hb xb_dot + Hbm th_dot = 0 (the base rows of H are the linear momentum and the
+        angular momentum about the base centre of mass), so Jg = Jm - Jb Hb^-1 Hbm.
+        """
+        return self._generalized_jacobian(self.mass_matrix(q), self.ee_jacobian(q))
+
+    def terms(self, q: object, qd: object) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """H, C, ee_jacobian and generalized_jacobian in one call (shared subexpressions)."""
+        self._set(q, qd)
+        self._run_terms()
+        return self._H.copy(), self._C.copy(), self._J.copy(), self._Jg.copy()

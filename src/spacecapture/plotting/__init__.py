@@ -1,0 +1,1 @@
+"""Figures. Matplotlib is imported here only, never by the simulation core."""

@@ -1,0 +1,80 @@
+"""Reading physical quantities: plain numbers are SI, strings carry their unit and are converted on load."""
+
+from __future__ import annotations
+
+import math
+from functools import cache
+from typing import Any
+
+#: The SI unit each dimension of the scenario format is stored in.
+SI_UNITS: dict[str, str] = {
+    "mass": "kg",
+    "length": "m",
+    "inertia": "kg*m**2",
+    "angle": "rad",
+    "time": "s",
+    "speed": "m/s",
+    "angular_speed": "rad/s",
+    "angular_acceleration": "rad/s**2",
+    "force": "N",
+    "torque": "N*m",
+    "stiffness": "N/m",
+    "damping": "N*s/m",
+    "angular_stiffness": "N*m/rad",
+    "angular_damping": "N*m*s/rad",
+    "dimensionless": "",
+}
+
+
+@cache
+def _registry():
+    import pint  # imported on first use: building the registry costs a few tenths of a second
+
+    return pint.UnitRegistry()
+
+
+def to_si(value: Any, dimension: str) -> float:
+    """Convert a scenario value to a float in the SI unit of ``dimension``.
+
+    Parameters
+    ----------
+    value : int, float or str
+        A plain number (taken as SI) or a string with a unit, e.g. ``"1.4 deg/s"``.
+    dimension : str
+        A key of :data:`SI_UNITS`.
+
+    Raises
+    ------
+    ValueError
+        With a message that says what is allowed; pydantic turns it into an error located at the field.
+    """
+    unit = SI_UNITS[dimension]
+    shown = unit or "dimensionless"
+    if isinstance(value, bool):
+        raise ValueError(f"expected a number in {shown} or a string with a unit, got a boolean")
+    if isinstance(value, int | float):
+        number = float(value)
+    elif isinstance(value, str):
+        import pint
+
+        ureg = _registry()
+        try:
+            quantity = ureg.Quantity(value.strip())
+        except (pint.errors.PintError, ValueError, TypeError, AttributeError, SyntaxError) as exc:
+            raise ValueError(
+                f"expected a number in {shown} or a string with a unit such as '1 {shown}'; "
+                f"cannot read {value!r} ({exc})"
+            ) from None
+        try:
+            number = float(quantity.to(unit).magnitude if unit else quantity.to("").magnitude)
+        except pint.errors.DimensionalityError:
+            dims = dict(quantity.dimensionality) or "dimensionless"
+            raise ValueError(
+                f"unit of {value!r} is {quantity.units:~} ({dims}), "
+                f"which cannot be converted to {shown} ({dimension})"
+            ) from None
+    else:
+        raise ValueError(f"expected a number in {shown} or a string with a unit, got {type(value).__name__}")
+    if not math.isfinite(number):
+        raise ValueError(f"expected a finite number in {shown}")
+    return number

@@ -1,0 +1,24 @@
+"""Scenario helpers shared by the tests."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from spacecapture.scenario import scenario_from_dict
+
+LINK = {"mass": 17.1, "length": 1.0, "inertia": 1.52}
+
+
+def scenario_with_links(n_links: int):
+    """The paper's scenario with ``n_links`` links, the extra ones shaped like the paper's first."""
+    links = [dict(LINK, length=1.0 - 0.1 * i, mass=17.1 + i) for i in range(n_links)]
+    return scenario_from_dict({"chaser": {"links": links}})
+
+
+def random_state(rng: np.random.Generator, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """Random q, qd with angles anywhere and the spring offset within a few centimetres."""
+    q = rng.uniform(-np.pi, np.pi, n)
+    q[:2] = rng.uniform(-2.0, 2.0, 2)
+    q[-2] = rng.uniform(-0.1, 0.1)
+    qd = rng.uniform(-1.0, 1.0, n)
+    return q, qd

@@ -251,5 +251,6 @@ def test_appendix_a_entries_that_the_extraction_kept_intact(rng):
         assert np.isclose(H[0, 0], sum(m)) and H[0, 1] == 0 and np.isclose(H[1, 1], sum(m))
         assert np.isclose(H[5, 5], tail + m[6] * hk * l6 * c4 + i36)  # H66
         assert np.isclose(H[4, 5], tail + hp * l2 * c3 + m[6] * l6 * (hk * c4 + 0.5 * l2 * c34) + i36)  # H56
-        h55 = (0.25 * m[2] + sum(m[3:])) * l2**2 + tail + 2 * hp * l2 * c3 + m[6] * l6 * (hk * c4 + l2 * c34) + i26
+        h55 = (0.25 * m[2] + sum(m[3:])) * l2**2 + tail + 2 * hp * l2 * c3
+        h55 += m[6] * l6 * (hk * c4 + l2 * c34) + i26
         assert np.isclose(H[4, 4], h55)  # H55

@@ -18,8 +18,8 @@ import mujoco
 import numpy as np
 
 from spacecapture import load_scenario
-from spacecapture.mjcf import chaser_mjcf
 from spacecapture.model import ChaserDynamics
+from spacecapture.plant.mjcf import chaser_mjcf
 
 
 def per_call_us(fn, number: int = 20000, repeat: int = 5) -> float:

@@ -129,6 +129,75 @@ def validate(
     console.print(f"figures and validation.json in {out}/")
 
 
+def _run_summary(result) -> dict:
+    """Headline numbers of a run, for the terminal and --json."""
+    import numpy as np
+
+    force = result["contact_force"]
+    twist = result["target_twist"]
+    q = result["q"]
+    touched = force > 0
+    return {
+        "duration": float(result.t[-1]),
+        "wall_time_s": result.metadata["wall_time_s"],
+        "max_contact_force": float(force.max()),
+        "first_contact_time": float(result.t[touched][0]) if touched.any() else None,
+        "min_axial_offset": float(q[:, -2].min()),
+        "final_target_speed": float(np.hypot(twist[-1, 0], twist[-1, 1])),
+        "final_target_spin": float(twist[-1, 2]),
+        "final_base_displacement": float(np.hypot(q[-1, 0] - q[0, 0], q[-1, 1] - q[0, 1])),
+        "final_base_rotation": float(q[-1, 2] - q[0, 2]),
+    }
+
+
+@app.command()
+@_user_errors
+def run(
+    scenario: ScenarioOption = None,
+    strategy: Annotated[str, typer.Option(help="Control strategy (registered name).")] = "none",
+    duration: Annotated[
+        float | None, typer.Option(help="Simulated time, s (default: the scenario's).")
+    ] = None,
+    out: Annotated[Path, typer.Option(help="Folder for the result.")] = Path("out/run"),
+    as_json: Annotated[bool, typer.Option("--json", help="Print a JSON summary only.")] = False,
+    quiet: Annotated[bool, typer.Option("--quiet", "-q", help="No progress bar, no table.")] = False,
+) -> None:
+    """Simulate the capture and save the result (Parquet + JSON metadata)."""
+    from .scenario import load_scenario
+    from .simulate import simulate
+
+    scn = load_scenario(scenario)
+    result = simulate(scn, strategy, duration=duration, progress=not (quiet or as_json))
+    folder = result.save(out)
+    summary = {"strategy": strategy, "status": result.status.value, "message": result.message,
+               "out": str(folder), **_run_summary(result)}  # fmt: skip
+    if as_json:
+        typer.echo(json.dumps(summary, indent=2))
+    elif not quiet:
+        from rich.console import Console
+        from rich.table import Table
+
+        table = Table(title=f"spacecapture run — strategy {strategy!r}: {result.status.value}")
+        table.add_column("quantity")
+        table.add_column("value", justify="right")
+        for key, value in summary.items():
+            if key not in ("strategy", "status"):
+                table.add_row(key, f"{value:.4g}" if isinstance(value, float) else str(value))
+        Console().print(table)
+    if not result.success:
+        raise typer.Exit(1)
+
+
+@app.command()
+@_user_errors
+def mjcf(scenario: ScenarioOption = None) -> None:
+    """Print the MuJoCo scene (MJCF) of a scenario, to open in MuJoCo's own viewer."""
+    from .plant import MujocoPlant
+    from .scenario import load_scenario
+
+    typer.echo(MujocoPlant(load_scenario(scenario)).xml)
+
+
 @scenario_app.command("show")
 @_user_errors
 def scenario_show(

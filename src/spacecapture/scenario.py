@@ -168,6 +168,7 @@ class InitialTarget(_Section):
     speed: NonNegSpeed = Field(0.17, description="approach speed toward the plate")
     spin: AngularSpeed = Field(1.4 * DEG, description="target angular velocity (paper: 1.4 deg/s)")
     approach_angle: Angle = Field(0.0, description="angle of the approach velocity from the tool axis")
+    attitude: Angle = Field(0.0, description="attitude of the target's near face relative to the plate")
 
 
 class Initial(_Section):
@@ -181,15 +182,47 @@ class Initial(_Section):
     target: InitialTarget = Field(InitialTarget(), description="the target relative to the contact face")
 
 
+class Contact(_Section):
+    """Contact between the plate and the target, in physical units (converted to MuJoCo's solref)."""
+
+    stiffness: _quantity("stiffness", gt=0) = Field(
+        1e5, description="normal contact stiffness: 1 mm of penetration at 100 N, 200 times the axial spring"
+    )
+    damping: NonNegDamping = Field(
+        300.0, description="normal contact damping (damping ratio about 0.23 with the plate's effective mass)"
+    )
+    friction: _quantity("dimensionless", ge=0) = Field(0.3, description="Coulomb friction coefficient")
+
+
 class Simulation(_Section):
     physics_step: Time = Field(1e-3, description="MuJoCo time step")
     control_period: Time = Field(
         1e-3, description="controller sample period (an integer multiple of the step)"
     )
+    log_period: Time = Field(
+        1e-3, description="logging period of the result (an integer multiple of the step)"
+    )
     duration: Time = Field(40.0, description="simulated time")
     integrator: Literal["Euler", "RK4", "implicit", "implicitfast"] = Field(
         "RK4", description="MuJoCo integrator"
     )
+    max_penetration: Length = Field(0.02, description="a contact deeper than this ends the run as diverged")
+    max_energy_growth: _quantity("dimensionless", gt=1) = Field(
+        10.0,
+        description="the run diverges when the mechanical energy exceeds this factor times "
+        "its initial value (plus 1 J)",
+    )
+
+    def steps_per(self, period: float, name: str) -> int:
+        """``period`` as a whole number of physics steps; :class:`ScenarioError` if it is not one."""
+        ratio = period / self.physics_step
+        k = round(ratio)
+        if k < 1 or abs(ratio - k) > 1e-9 * max(1.0, ratio):
+            raise ScenarioError(
+                f"simulation.{name} = {period!r}: must be an integer multiple (>= 1) of "
+                f"simulation.physics_step = {self.physics_step!r}"
+            )
+        return k
 
 
 class Validation(_Section):
@@ -214,6 +247,7 @@ class Scenario(_Section):
     chaser: Chaser = Field(Chaser(), description="the chaser spacecraft")
     target: Target = Field(Target(), description="the target spacecraft")
     initial: Initial = Field(Initial(), description="initial conditions")
+    contact: Contact = Field(Contact(), description="plate-target contact")
     simulation: Simulation = Field(Simulation(), description="time steps and duration")
     validation: Validation = Field(Validation(), description="the model validation of Section 4.2")
 
@@ -227,6 +261,11 @@ class Scenario(_Section):
             raise ValueError(
                 f"initial.arm_angles: {len(angles)} angles given for {n} links; give exactly one per link"
             )
+        for name in ("control_period", "log_period"):
+            try:
+                self.simulation.steps_per(getattr(self.simulation, name), name)
+            except ScenarioError as exc:
+                raise ValueError(str(exc)) from None
         torques = self.validation.joint_torques
         if torques is None:
             paper = PAPER_VALIDATION_TORQUES

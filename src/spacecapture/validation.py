@@ -129,7 +129,7 @@ def validate_model(
     """
     import mujoco
 
-    from .mjcf import chaser_mjcf
+    from .plant.mjcf import chaser_mjcf
 
     n_links = scenario.chaser.n_links
     torques = tuple(

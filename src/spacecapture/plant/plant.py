@@ -1,0 +1,239 @@
+"""The MuJoCo plant: reset, apply a command, step, measure. It plays MSC Adams' role."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import ScenarioError
+from ..scenario import Scenario
+from .mjcf import SENSORS, scene_mjcf
+
+__all__ = ["Command", "Measurement", "MujocoPlant", "compressive_force"]
+
+
+def compressive_force(force_on_target: np.ndarray, tool_axis: np.ndarray) -> np.ndarray | float:
+    """The compressive magnitude along the tool axis, >= 0: the component of the plate's force on the
+    target along the plate's outward normal. Works on (2,) vectors or (T, 2) series."""
+    along = np.sum(np.asarray(force_on_target) * np.asarray(tool_axis), axis=-1)
+    out = np.maximum(along, 0.0)
+    return float(out) if out.ndim == 0 else out
+
+
+@dataclass(slots=True)
+class Command:
+    """What a controller commands, held until the next sample.
+
+    base_wrench : (3,) array, [N, N, N*m]
+        Force on the base centre of mass in the world frame and torque about z.
+    joint_torques : (N,) array, [N*m]
+    """
+
+    base_wrench: np.ndarray
+    joint_torques: np.ndarray
+
+    @classmethod
+    def zero(cls, n_links: int) -> Command:
+        return cls(np.zeros(3), np.zeros(n_links))
+
+
+class Measurement:
+    """What a controller may use at one sample: the chaser's coordinates and rates (the spring offsets and
+    rates are the paper's force sensing, Eq. 1-2, Appendix B) and the target's pose and twist relative to
+    the base. The engine's contact force is not here: it is logged for evaluation only.
+
+    It holds one snapshot of the physics state ``[time, qpos, qvel]`` (MuJoCo's ``mjSTATE_TIME | QPOS |
+    QVEL`` layout); the named arrays are views of it, computed on access. Treat them as read-only.
+    """
+
+    __slots__ = ("_state", "_n", "_nq")
+
+    def __init__(self, state: np.ndarray, n_links: int) -> None:
+        self._state = state
+        self._n = n_links + 5
+        self._nq = self._n + 3
+
+    @property
+    def t(self) -> float:
+        return float(self._state[0])
+
+    @property
+    def _qpos(self) -> np.ndarray:
+        return self._state[1 : 1 + self._nq]
+
+    @property
+    def _qvel(self) -> np.ndarray:
+        return self._state[1 + self._nq :]
+
+    @property
+    def q(self) -> np.ndarray:
+        """Chaser coordinates [x0, y0, th0, th1..thN, dxs, ths], (n,)."""
+        return self._state[1 : 1 + self._n]
+
+    @property
+    def qd(self) -> np.ndarray:
+        """Chaser rates, (n,)."""
+        return self._qvel[: self._n]
+
+    @property
+    def base_pose(self) -> np.ndarray:
+        """[x0, y0, th0] [m, m, rad]."""
+        return self._state[1:4]
+
+    @property
+    def base_twist(self) -> np.ndarray:
+        """[vx0, vy0, w0] [m/s, m/s, rad/s]."""
+        return self._qvel[:3]
+
+    @property
+    def joint_angles(self) -> np.ndarray:
+        return self._qpos[3 : self._n - 2]
+
+    @property
+    def joint_rates(self) -> np.ndarray:
+        return self._qvel[3 : self._n - 2]
+
+    @property
+    def spring_offsets(self) -> np.ndarray:
+        """[dxs, ths] [m, rad]."""
+        return self._qpos[self._n - 2 : self._n]
+
+    @property
+    def spring_rates(self) -> np.ndarray:
+        return self._qvel[self._n - 2 : self._n]
+
+    @property
+    def target_pose(self) -> np.ndarray:
+        """Target centre of mass and attitude relative to the base: [x, y, th] in world axes [m, m, rad]."""
+        qpos = self._qpos
+        return qpos[self._n :] - qpos[:3]
+
+    @property
+    def target_twist(self) -> np.ndarray:
+        """Target velocity and angular velocity relative to the base, world axes [m/s, m/s, rad/s]."""
+        qvel = self._qvel
+        return qvel[self._n :] - qvel[:3]
+
+
+class MujocoPlant:
+    """The capture scene in MuJoCo, built from the scenario.
+
+    Parameters
+    ----------
+    scenario : Scenario
+
+    Raises
+    ------
+    ScenarioError
+        If the target starts inside the plate.
+    """
+
+    def __init__(self, scenario: Scenario) -> None:
+        import mujoco
+
+        self._mj = mujoco
+        self.scenario = scenario
+        self.n_links = scenario.chaser.n_links
+        self.n = self.n_links + 5
+        self.xml = scene_mjcf(scenario)
+        self.model = mujoco.MjModel.from_xml_string(self.xml)
+        self.data = mujoco.MjData(self.model)
+        self._face = self.model.site("contact_face").id
+        self.state_spec = int(
+            mujoco.mjtState.mjSTATE_TIME | mujoco.mjtState.mjSTATE_QPOS | mujoco.mjtState.mjSTATE_QVEL
+        )
+        self.state_size = mujoco.mj_stateSize(self.model, self.state_spec)
+        # views into MjData, whose arrays keep their memory for its lifetime
+        self._wrench = self.data.qfrc_applied[:3]
+        self._torques = self.data.qfrc_applied[3 : 3 + self.n_links]
+        self.reset()
+
+    @property
+    def time(self) -> float:
+        return float(self.data.time)
+
+    @property
+    def face_site(self) -> int:
+        """MuJoCo id of the site at the centre of the contact face."""
+        return self._face
+
+    @property
+    def dt(self) -> float:
+        return float(self.model.opt.timestep)
+
+    def reset(self) -> None:
+        """Back to the scenario's initial state (keyframe ``initial``), no command applied."""
+        mj = self._mj
+        mj.mj_resetDataKeyframe(self.model, self.data, 0)
+        depth = self.penetration()
+        if depth > 0:
+            init = self.scenario.initial.target
+            raise ScenarioError(
+                f"initial.target: the target starts {depth * 1e3:.3g} mm inside the plate "
+                f"(gap = {init.gap!r} m, lateral_offset = {init.lateral_offset!r} m, "
+                f"attitude = {np.degrees(init.attitude):.3g} deg); it must start clear of it: "
+                "increase gap or reduce attitude"
+            )
+
+    def apply(self, command: Command) -> None:
+        """Hold ``command`` on the base and the joints until the next call."""
+        self._wrench[:] = command.base_wrench
+        self._torques[:] = command.joint_torques
+
+    def step(self, nstep: int = 1) -> None:
+        self._mj.mj_step(self.model, self.data, nstep)
+
+    def snapshot(self, out: np.ndarray | None = None) -> np.ndarray:
+        """The physics state ``[time, qpos, qvel]`` copied into ``out`` (or a new array)."""
+        out = np.empty(self.state_size) if out is None else out
+        self._mj.mj_getState(self.model, self.data, out, self.state_spec)
+        return out
+
+    def measure(self, snapshot: np.ndarray | None = None) -> Measurement:
+        """The measurement of the current state (or of a snapshot taken with :meth:`snapshot`)."""
+        return Measurement(self.snapshot() if snapshot is None else snapshot, self.n_links)
+
+    def forward(self) -> None:
+        """Recompute every derived quantity (sensors, contacts, energy) for the current state."""
+        self._mj.mj_forward(self.model, self.data)
+
+    def sensor(self, name: str) -> np.ndarray:
+        """A sensor of the scene (``SENSORS``) for the current state, after a fresh :meth:`forward`."""
+        self.forward()
+        return self.data.sensordata[SENSORS[name]].copy()
+
+    def tool_axis(self) -> np.ndarray:
+        """Outward normal of the contact face, (2,)."""
+        return self.sensor("face_axis")[:2]
+
+    def contact_force_on_target(self) -> np.ndarray:
+        """Total contact force of the plate on the target, world frame, (2,) [N]."""
+        return self.sensor("contact_force")[:2]
+
+    def contact_force(self) -> float:
+        """Compressive contact force along the tool axis, >= 0 [N] (DESIGN.md)."""
+        return compressive_force(self.contact_force_on_target(), self.tool_axis())
+
+    def penetration(self) -> float:
+        """Deepest penetration of the plate into the target, >= 0 [m]."""
+        return max(0.0, -float(self.sensor("distance")[0]))
+
+    def energy(self) -> tuple[float, float]:
+        """(kinetic, potential) of the whole scene [J]; the potential is the springs' (no gravity)."""
+        self.forward()
+        return float(self.data.energy[1]), float(self.data.energy[0])
+
+    def momentum(self) -> np.ndarray:
+        """Total [px, py, L] of chaser and target: linear (N*s), angular about the origin (N*m*s)."""
+        mj, model, data = self._mj, self.model, self.data
+        mj.mj_subtreeVel(model, data)
+        linear = model.body_subtreemass[0] * data.subtree_linvel[0]
+        com = data.subtree_com[0]
+        angular = data.subtree_angmom[0][2] + com[0] * linear[1] - com[1] * linear[0]
+        return np.array([linear[0], linear[1], angular])
+
+    def ee_pose(self) -> np.ndarray:
+        """Centre of the contact face and the plate's angle, [x, y, phi]."""
+        xmat = self.data.site_xmat[self._face]
+        return np.array([*self.data.site_xpos[self._face][:2], np.arctan2(xmat[3], xmat[0])])

@@ -1,0 +1,144 @@
+"""The result of a run: named time series with units, a status and a message, saved as Parquet + JSON."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from enum import Enum, StrEnum
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+__all__ = ["Result", "Status"]
+
+CHANNELS_FILE = "channels.parquet"
+METADATA_FILE = "metadata.json"
+
+
+class Status(StrEnum):
+    """How a run ended."""
+
+    COMPLETED = "completed"
+    DIVERGED = "diverged"
+    LIMIT_VIOLATED = "limit_violated"
+
+
+@dataclass
+class Result:
+    """Named channels, each (T,) or (T, k), with per-column labels and units.
+
+    Attributes
+    ----------
+    channels : dict of str to array
+        ``t`` (T,) [s] and the others, e.g. ``q`` (T, n), ``contact_force`` (T,) [N].
+    labels : dict of str to list of str
+        Column names of the 2-D channels (``q`` -> ``["x0", "y0", ...]``).
+    units : dict of str to list of str
+        One unit per column (a 1-D channel has one).
+    status : Status
+    message : str
+        Why the run ended as it did.
+    metadata : dict
+        Scenario, strategy, package version, wall time, ...
+    """
+
+    channels: dict[str, np.ndarray]
+    labels: dict[str, list[str]]
+    units: dict[str, list[str]]
+    status: Status = Status.COMPLETED
+    message: str = ""
+    metadata: dict[str, Any] = field(default_factory=dict)
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        try:
+            return self.channels[name]
+        except KeyError:
+            raise KeyError(f"no channel {name!r}; channels: {', '.join(self.channels)}") from None
+
+    @property
+    def t(self) -> np.ndarray:
+        return self.channels["t"]
+
+    @property
+    def success(self) -> bool:
+        return self.status is Status.COMPLETED
+
+    def column(self, channel: str, label: str) -> np.ndarray:
+        """One column of a 2-D channel by its label, e.g. ``result.column("q", "th1")``."""
+        labels = self.labels.get(channel)
+        if labels is None:
+            raise KeyError(f"channel {channel!r} has no labelled columns")
+        if label not in labels:
+            raise KeyError(f"channel {channel!r} has no column {label!r}; columns: {', '.join(labels)}")
+        return self[channel][:, labels.index(label)]
+
+    def _columns(self) -> dict[str, np.ndarray]:
+        out: dict[str, np.ndarray] = {}
+        for name, values in self.channels.items():
+            if values.ndim == 1:
+                out[name] = values
+            else:
+                for j, label in enumerate(self.labels[name]):
+                    out[f"{name}[{label}]"] = values[:, j]
+        return out
+
+    def to_dataframe(self):
+        """A pandas DataFrame with one column per channel entry (``q[x0]``, ``contact_force``, ...)."""
+        import pandas as pd
+
+        return pd.DataFrame(self._columns())
+
+    def save(self, folder: str | Path) -> Path:
+        """Write ``channels.parquet`` and ``metadata.json`` (status, message, labels, units, metadata)."""
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+
+        folder = Path(folder)
+        folder.mkdir(parents=True, exist_ok=True)
+        table = pa.table(self._columns())
+        pq.write_table(table, folder / CHANNELS_FILE)
+        meta = {
+            "status": self.status.value,
+            "message": self.message,
+            "channels": {
+                name: {
+                    "shape": list(values.shape[1:]),
+                    "labels": self.labels.get(name),
+                    "units": self.units[name],
+                }
+                for name, values in self.channels.items()
+            },
+            "metadata": self.metadata,
+        }
+        (folder / METADATA_FILE).write_text(json.dumps(meta, indent=2, default=_json_default))
+        return folder
+
+    @classmethod
+    def load(cls, folder: str | Path) -> Result:
+        """Read a result written by :meth:`save`."""
+        import pyarrow.parquet as pq
+
+        folder = Path(folder)
+        meta = json.loads((folder / METADATA_FILE).read_text())
+        table = pq.read_table(folder / CHANNELS_FILE)
+        channels, labels, units = {}, {}, {}
+        for name, info in meta["channels"].items():
+            if info["labels"] is None:
+                channels[name] = table.column(name).to_numpy()
+            else:
+                labels[name] = info["labels"]
+                cols = [table.column(f"{name}[{label}]").to_numpy() for label in info["labels"]]
+                channels[name] = np.column_stack(cols) if cols else np.zeros((table.num_rows, 0))
+            units[name] = info["units"]
+        return cls(channels, labels, units, Status(meta["status"]), meta["message"], meta["metadata"])
+
+
+def _json_default(value: Any) -> Any:
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, Enum):
+        return value.value
+    raise TypeError(f"cannot write {type(value).__name__} to JSON")

@@ -108,3 +108,37 @@ def test_cli_bad_input_exits_2_with_one_line_and_no_traceback(tmp_path, args, co
     assert fragment in proc.stderr
     assert "Traceback" not in proc.stderr and "Traceback" not in proc.stdout
     assert proc.stdout == ""
+
+
+def test_run_json_and_saved_result(tmp_path):
+    from spacecapture import Result
+
+    result = runner.invoke(
+        app, ["run", "--strategy", "none", "--duration", "1", "--json", "--out", str(tmp_path)]
+    )
+    assert result.exit_code == 0, result.output
+    summary = json.loads(result.output)
+    assert summary["status"] == "completed" and summary["strategy"] == "none"
+    assert summary["max_contact_force"] > 10 and summary["first_contact_time"] == pytest.approx(
+        0.29, abs=0.01
+    )
+    saved = Result.load(tmp_path)
+    assert saved.t[-1] == pytest.approx(1.0) and saved.metadata["strategy"] == "none"
+
+
+def test_mjcf_prints_the_scene():
+    import mujoco
+
+    result = runner.invoke(app, ["mjcf"])
+    assert result.exit_code == 0
+    model = mujoco.MjModel.from_xml_string(result.output)
+    assert model.nv == 11 and model.nkey == 1
+
+
+def test_run_bad_strategy_exits_2(tmp_path):
+    proc = _cli("run", "--strategy", "nope", "--out", str(tmp_path))
+    assert (
+        proc.returncode == 2
+        and "registered strategies: none" in proc.stderr
+        and "Traceback" not in proc.stderr
+    )

@@ -59,6 +59,10 @@ NonNegStiffness = _quantity("stiffness", ge=0)
 NonNegDamping = _quantity("damping", ge=0)
 NonNegAngStiffness = _quantity("angular_stiffness", ge=0)
 NonNegAngDamping = _quantity("angular_damping", ge=0)
+Stiffness0 = NonNegStiffness
+Damping0 = NonNegDamping
+AngStiffness0 = _quantity("angular_stiffness", ge=0)
+AngDamping0 = _quantity("angular_damping", ge=0)
 Gap = _quantity("length", ge=0)
 
 DEG = math.pi / 180.0
@@ -232,6 +236,70 @@ class Validation(_Section):
     duration: Time = Field(5.0, description="simulated time of the model validation")
 
 
+Gain = _quantity("per_second", ge=0)
+Gain2 = _quantity("per_second_squared", ge=0)
+Vec3 = tuple[float, float, float]
+
+
+def _vec3(dimension: str, **bounds: float) -> Any:
+    item = _quantity(dimension, **bounds)
+    return tuple[item, item, item]
+
+
+class Control(_Section):
+    """Gains and coefficients of Section 4.3 (paper values as defaults) and the choices the paper leaves
+    open (docs/paper-mapping.md)."""
+
+    base_kp: _vec3("per_second_squared", ge=0) = Field(
+        (5000.0, 5000.0, 1000.0), description="Kp of the base PD, Eq. 9 (x, y, th0); F_b = D0 (Kp e + Kd de)"
+    )
+    base_kd: _vec3("per_second", ge=0) = Field(
+        (1000.0, 1000.0, 500.0), description="Kd of the base PD, Eq. 9"
+    )
+    impedance_stiffness: tuple[Stiffness0, Stiffness0, AngStiffness0] = Field(
+        (120.0, 120.0, 60.0), description="Kc = 120 diag(1, 1, 0.5), Eq. 15 (x, y: N/m; phi: N*m/rad)"
+    )
+    impedance_damping: tuple[Damping0, Damping0, AngDamping0] = Field(
+        (100.0, 100.0, 50.0), description="Bc = 100 diag(1, 1, 0.5), Eq. 15"
+    )
+    impedance_mass: tuple[Mass, Mass, Inertia] = Field(
+        (1.5, 1.5, 0.75), description="Mc = 1.5 diag(1, 1, 0.5), Eq. 15 (kg, kg, kg*m^2)"
+    )
+    xi: _quantity("dimensionless", ge=0, le=1) = Field(0.8, description="weight of Eq. 23")
+    lam: _quantity("length", ge=0) = Field(0.1, description="lambda of Eq. 25")
+    eps: _quantity("speed", gt=0) = Field(0.01, description="relative speed threshold of Eq. 25")
+    joint_kp: Gain2 = Field(400.0, description="stiffness of the joint tracking loop (acceleration gain)")
+    joint_kd: Gain = Field(40.0, description="damping of the joint tracking loop (acceleration gain)")
+    ik_gain: Gain = Field(20.0, description="pose-error gain of the closed-loop inverse kinematics")
+    command_time_constant: Time = Field(
+        0.02, description="time constant with which the joint rate command follows the inverse kinematics"
+    )
+    joint_angle_limits: tuple[tuple[Angle, Angle], ...] | None = Field(
+        None,
+        description="[min, max] per joint (default Eq. 26: -90..270 deg for joint 1, -180..180 deg others)",
+    )
+    joint_rate_limit: _quantity("angular_speed", gt=0) = Field(
+        60 * DEG, description="|thd| limit of Eq. 26 (60 deg/s)"
+    )
+    joint_acceleration_limit: _quantity("angular_acceleration", gt=0) = Field(
+        80 * DEG, description="|thdd| limit of Eq. 26 (80 deg/s^2)"
+    )
+
+
+class Requirements(_Section):
+    """The five compliance requirements of Section 4.1."""
+
+    distance: Length = Field(0.02, description="(a) plate-target distance, 'of the order of centimeters'")
+    velocity: _quantity("speed", gt=0) = Field(0.005, description="(b) target velocity relative to the base")
+    angular_velocity: _quantity("angular_speed", gt=0) = Field(
+        0.05 * DEG, description="(b) target angular velocity relative to the base (0.05 deg/s)"
+    )
+    base_position: Length = Field(0.05, description="(c) base translational displacement")
+    base_attitude: _quantity("angle", gt=0) = Field(1.0 * DEG, description="(c) base angular displacement")
+    contact_force: _quantity("force", gt=0) = Field(0.1, description="(d) contact force")
+    stable_time: Time = Field(10.0, description="(e) the stable state must last at least this long")
+
+
 def default_arm_angles(n: int) -> tuple[float, ...]:
     """Initial joint angles for an N-link arm: the paper's 30, -60, 30 deg for N = 3, otherwise a zig-zag
     30, -60, 60, ..., closed so that the angles sum to zero (plate facing +x)."""
@@ -249,6 +317,8 @@ class Scenario(_Section):
     initial: Initial = Field(Initial(), description="initial conditions")
     contact: Contact = Field(Contact(), description="plate-target contact")
     simulation: Simulation = Field(Simulation(), description="time steps and duration")
+    control: Control = Field(Control(), description="the controllers of Section 3 and 4.3")
+    requirements: Requirements = Field(Requirements(), description="the requirements of Section 4.1")
     validation: Validation = Field(Validation(), description="the model validation of Section 4.2")
 
     @model_validator(mode="after")
@@ -266,6 +336,14 @@ class Scenario(_Section):
                 self.simulation.steps_per(getattr(self.simulation, name), name)
             except ScenarioError as exc:
                 raise ValueError(str(exc)) from None
+        limits = self.control.joint_angle_limits
+        if limits is None:
+            default = ((-90 * DEG, 270 * DEG),) + ((-180 * DEG, 180 * DEG),) * (n - 1)
+            object.__setattr__(self.control, "joint_angle_limits", default)
+        elif len(limits) != n or any(lo >= hi for lo, hi in limits):
+            raise ValueError(
+                f"control.joint_angle_limits: give one [min, max] pair with min < max per link ({n} links)"
+            )
         torques = self.validation.joint_torques
         if torques is None:
             paper = PAPER_VALIDATION_TORQUES
@@ -283,7 +361,11 @@ class Scenario(_Section):
 
 
 # Keys whose default depends on other keys: left unset when a file is merged over the defaults.
-_DERIVED_DEFAULTS = (("initial", "arm_angles"), ("validation", "joint_torques"))
+_DERIVED_DEFAULTS = (
+    ("initial", "arm_angles"),
+    ("validation", "joint_torques"),
+    ("control", "joint_angle_limits"),
+)
 
 
 def _format_loc(loc: tuple[Any, ...]) -> str:

@@ -23,6 +23,8 @@ SI_UNITS: dict[str, str] = {
     "angular_stiffness": "N*m/rad",
     "angular_damping": "N*m*s/rad",
     "dimensionless": "",
+    "per_second": "1/s",
+    "per_second_squared": "1/s**2",
 }
 
 

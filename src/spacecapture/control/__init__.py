@@ -1,6 +1,6 @@
 """Controllers and the registry of strategies."""
 
-from . import passive  # noqa: F401  (registers "none")
-from .base import Controller, make_controller, register_strategy, strategy_names
+from . import passive, strategies  # noqa: F401  (register "none", "combined", "independent")
+from .registry import Controller, make_controller, register_strategy, strategy_names
 
 __all__ = ["Controller", "make_controller", "register_strategy", "strategy_names"]

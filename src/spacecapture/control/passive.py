@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from ..plant.plant import Command, Measurement
 from ..scenario import Scenario
-from .base import register_strategy
+from .registry import register_strategy
 
 
 @register_strategy("none")

@@ -1,0 +1,51 @@
+"""From the commanded end-effector motion to joint commands (Eq. 24) within the joint limits (Eq. 26)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["JointCommand", "damped_inverse"]
+
+
+def damped_inverse(jacobian: np.ndarray, twist: np.ndarray, damping: float = 1e-3) -> np.ndarray:
+    """Joint rates for a task twist, damped least squares (exact for a square, well-conditioned Jacobian;
+    the minimum-norm solution for a redundant chain; bounded near singularities)."""
+    jjt = jacobian @ jacobian.T + damping**2 * np.eye(jacobian.shape[0])
+    return jacobian.T @ np.linalg.solve(jjt, twist)
+
+
+class JointCommand:
+    """Joint angles, rates and accelerations commanded to the joint loop.
+
+    Each sample, closed-loop inverse kinematics through the given Jacobian (generalized or fixed-base) gives
+    the wanted rates ``J^+ (Xc_dot + k_ik (Xc - X(th_c)))``; the commanded rates approach them with the time
+    constant ``tau`` (a deadbeat approach would saturate the acceleration limit from sample to sample and
+    chatter), within the limits of Eq. 26 on acceleration, rate and angle, so the command never leaves them.
+    """
+
+    def __init__(
+        self, angle_limits: np.ndarray, rate_limit: float, accel_limit: float, ik_gain: float, tau: float
+    ) -> None:
+        self.lo, self.hi = np.asarray(angle_limits, dtype=float).T
+        self.rate_limit, self.accel_limit, self.ik_gain, self.tau = rate_limit, accel_limit, ik_gain, tau
+        self.angles = np.zeros(len(self.lo))
+        self.rates = np.zeros(len(self.lo))
+        self.accels = np.zeros(len(self.lo))
+
+    def reset(self, angles: np.ndarray) -> None:
+        self.angles = np.clip(np.array(angles, dtype=float), self.lo, self.hi)
+        self.rates = np.zeros_like(self.angles)
+        self.accels = np.zeros_like(self.angles)
+
+    def step(self, dt: float, jacobian: np.ndarray, pose_error: np.ndarray, twist: np.ndarray) -> None:
+        wanted = damped_inverse(jacobian, twist + self.ik_gain * pose_error)
+        a_max, w_max = self.accel_limit, self.rate_limit
+        accel = np.minimum(np.maximum((wanted - self.rates) / max(self.tau, dt), -a_max), a_max)
+        rates = np.minimum(np.maximum(self.rates + accel * dt, -w_max), w_max)
+        angles = self.angles + rates * dt
+        blocked = (angles < self.lo) | (angles > self.hi)
+        if blocked.any():
+            angles = np.minimum(np.maximum(angles, self.lo), self.hi)
+            rates[blocked] = 0.0
+        self.accels = (rates - self.rates) / dt
+        self.rates, self.angles = rates, angles

@@ -137,8 +137,6 @@ def test_mjcf_prints_the_scene():
 
 def test_run_bad_strategy_exits_2(tmp_path):
     proc = _cli("run", "--strategy", "nope", "--out", str(tmp_path))
-    assert (
-        proc.returncode == 2
-        and "registered strategies: none" in proc.stderr
-        and "Traceback" not in proc.stderr
-    )
+    assert proc.returncode == 2
+    assert "registered strategies: combined, independent, none" in proc.stderr
+    assert "Traceback" not in proc.stderr

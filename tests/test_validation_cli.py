@@ -113,17 +113,36 @@ def test_cli_bad_input_exits_2_with_one_line_and_no_traceback(tmp_path, args, co
 def test_run_json_and_saved_result(tmp_path):
     from spacecapture import Result
 
-    result = runner.invoke(
-        app, ["run", "--strategy", "none", "--duration", "1", "--json", "--out", str(tmp_path)]
-    )
+    args = ["run", "--duration", "2", "--json", "--no-figures", "--out", str(tmp_path)]
+    result = runner.invoke(app, args)
     assert result.exit_code == 0, result.output
     summary = json.loads(result.output)
-    assert summary["status"] == "completed" and summary["strategy"] == "none"
-    assert summary["max_contact_force"] > 10 and summary["first_contact_time"] == pytest.approx(
-        0.29, abs=0.01
-    )
+    assert summary["strategy"] == "combined" and summary["status"] == "completed"
+    keys = ["a_distance", "b_velocity", "b_angular_velocity", "c_base_position", "c_base_attitude",
+            "d_contact_force", "e_stable_time"]  # fmt: skip
+    assert list(summary["requirements"]) == keys
+    for entry in summary["requirements"].values():
+        assert {"value", "threshold", "passed"} <= set(entry)
+    # two seconds cannot hold a ten-second stable state
+    assert summary["requirements"]["e_stable_time"]["passed"] is False and summary["all_passed"] is False
     saved = Result.load(tmp_path)
-    assert saved.t[-1] == pytest.approx(1.0) and saved.metadata["strategy"] == "none"
+    assert saved.t[-1] == pytest.approx(2.0) and saved.metadata["strategy"] == "combined"
+    assert json.loads((tmp_path / "evaluation.json").read_text())["strategy"] == "combined"
+
+
+def test_run_none_and_compare_write_figures(tmp_path):
+    result = runner.invoke(
+        app, ["run", "--strategy", "none", "--duration", "1", "--out", str(tmp_path / "run")]
+    )
+    assert result.exit_code == 0, result.output
+    assert "a_distance" in result.output and "paper (combined)" in result.output
+    assert (tmp_path / "run" / "fig17_contact_force.png").stat().st_size > 10_000
+    result = runner.invoke(app, ["compare", "--duration", "1", "--json", "--out", str(tmp_path / "cmp")])
+    assert result.exit_code == 0, result.output
+    assert set(json.loads(result.output)) == {"combined", "independent"}
+    for n in range(12, 21):
+        assert len(list((tmp_path / "cmp").glob(f"fig{n}_*.png"))) == 1
+    assert (tmp_path / "cmp" / "independent" / "channels.parquet").exists()
 
 
 def test_mjcf_prints_the_scene():

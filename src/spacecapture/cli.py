@@ -129,63 +129,129 @@ def validate(
     console.print(f"figures and validation.json in {out}/")
 
 
-def _run_summary(result) -> dict:
-    """Headline numbers of a run, for the terminal and --json."""
-    import numpy as np
+#: How each requirement is shown: unit label and factor from SI.
+_DISPLAY = {
+    "a_distance": ("cm", 100.0),
+    "b_velocity": ("cm/s", 100.0),
+    "b_angular_velocity": ("deg/s", 57.29577951308232),
+    "c_base_position": ("cm", 100.0),
+    "c_base_attitude": ("deg", 57.29577951308232),
+    "d_contact_force": ("N", 1.0),
+    "e_stable_time": ("s", 1.0),
+}
 
-    force = result["contact_force"]
-    twist = result["target_twist"]
-    q = result["q"]
-    touched = force > 0
-    return {
-        "duration": float(result.t[-1]),
-        "wall_time_s": result.metadata["wall_time_s"],
-        "max_contact_force": float(force.max()),
-        "first_contact_time": float(result.t[touched][0]) if touched.any() else None,
-        "min_axial_offset": float(q[:, -2].min()),
-        "final_target_speed": float(np.hypot(twist[-1, 0], twist[-1, 1])),
-        "final_target_spin": float(twist[-1, 2]),
-        "final_base_displacement": float(np.hypot(q[-1, 0] - q[0, 0], q[-1, 1] - q[0, 1])),
-        "final_base_rotation": float(q[-1, 2] - q[0, 2]),
-    }
+
+def _requirements_table(evaluations: dict, title: str):
+    from rich.table import Table
+
+    from .evaluate import PAPER_RESULTS
+
+    table = Table(title=title)
+    table.add_column("requirement (Section 4.1)")
+    table.add_column("threshold", justify="right")
+    for name in evaluations:
+        table.add_column(f"{name}", justify="right")
+    table.add_column("paper (combined)", justify="right")
+    first = next(iter(evaluations.values()))
+    for key, check in first.requirements.items():
+        unit, factor = _DISPLAY[key]
+        op = ">=" if key == "e_stable_time" else "<="
+        cells = []
+        for evaluation in evaluations.values():
+            c = evaluation.requirements[key]
+            mark = "[green]pass[/green]" if c.passed else "[red]FAIL[/red]"
+            cells.append(f"{c.value * factor:.4g} {mark}")
+        table.add_row(key, f"{op} {check.threshold * factor:.4g} {unit}", *cells, PAPER_RESULTS[key][1])
+    table.add_row("all passed", "", *[
+        "[green]yes[/green]" if e.all_passed else f"[red]no[/red] ({e.status})" for e in evaluations.values()
+    ], "yes")  # fmt: skip
+    return table
+
+
+def _evaluation_json(evaluation) -> dict:
+    data = evaluation.to_dict()
+    keep = ("value", "threshold", "passed", "margin", "paper")
+    data["requirements"] = {k: {f: v[f] for f in keep} for k, v in data["requirements"].items()}
+    return data
 
 
 @app.command()
 @_user_errors
 def run(
     scenario: ScenarioOption = None,
-    strategy: Annotated[str, typer.Option(help="Control strategy (registered name).")] = "none",
+    strategy: Annotated[str, typer.Option(help="Control strategy (registered name).")] = "combined",
     duration: Annotated[
         float | None, typer.Option(help="Simulated time, s (default: the scenario's).")
     ] = None,
-    out: Annotated[Path, typer.Option(help="Folder for the result.")] = Path("out/run"),
-    as_json: Annotated[bool, typer.Option("--json", help="Print a JSON summary only.")] = False,
+    out: Annotated[Path, typer.Option(help="Folder for the result and the figures.")] = Path("out/run"),
+    as_json: Annotated[bool, typer.Option("--json", help="Print the evaluation as JSON only.")] = False,
     quiet: Annotated[bool, typer.Option("--quiet", "-q", help="No progress bar, no table.")] = False,
+    figures: Annotated[bool, typer.Option(help="Write Fig. 12-20.")] = True,
 ) -> None:
-    """Simulate the capture and save the result (Parquet + JSON metadata)."""
+    """Simulate the capture, evaluate the five requirements, save the result (Parquet + JSON) and figures."""
+    from .evaluate import evaluate
     from .scenario import load_scenario
     from .simulate import simulate
 
     scn = load_scenario(scenario)
     result = simulate(scn, strategy, duration=duration, progress=not (quiet or as_json))
-    folder = result.save(out)
-    summary = {"strategy": strategy, "status": result.status.value, "message": result.message,
-               "out": str(folder), **_run_summary(result)}  # fmt: skip
+    folder = result.save(out)  # saved first: nothing computed is lost if a later step fails
+    evaluation = evaluate(result, scn)
+    summary = _evaluation_json(evaluation)
+    summary["message"] = result.message
+    (folder / "evaluation.json").write_text(json.dumps(evaluation.to_dict(), indent=2))
+    if figures:
+        from .plotting.capture import capture_figures
+
+        capture_figures([(strategy, result, evaluation)], scn, folder)
     if as_json:
         typer.echo(json.dumps(summary, indent=2))
     elif not quiet:
         from rich.console import Console
-        from rich.table import Table
 
-        table = Table(title=f"spacecapture run — strategy {strategy!r}: {result.status.value}")
-        table.add_column("quantity")
-        table.add_column("value", justify="right")
-        for key, value in summary.items():
-            if key not in ("strategy", "status"):
-                table.add_row(key, f"{value:.4g}" if isinstance(value, float) else str(value))
-        Console().print(table)
+        console = Console()
+        title = f"strategy {strategy!r}: {result.status.value} ({result.message})"
+        console.print(_requirements_table({strategy: evaluation}, title))
+        since = evaluation.stable_since
+        console.print(f"stable since {since:.2f} s" if since is not None else "never stable at the end")
+        console.print(f"result, evaluation and figures in {folder}/")
     if not result.success:
         raise typer.Exit(1)
+
+
+@app.command()
+@_user_errors
+def compare(
+    scenario: ScenarioOption = None,
+    duration: Annotated[
+        float | None, typer.Option(help="Simulated time, s (default: the scenario's).")
+    ] = None,
+    out: Annotated[Path, typer.Option(help="Folder for the results and the figures.")] = Path("out/compare"),
+    as_json: Annotated[bool, typer.Option("--json", help="Print both evaluations as JSON only.")] = False,
+) -> None:
+    """Run the combined and the independent strategy on one scenario (Section 4.3) and compare them."""
+    from .evaluate import evaluate
+    from .plotting.capture import capture_figures
+    from .scenario import load_scenario
+    from .simulate import simulate
+
+    scn = load_scenario(scenario)
+    runs, evaluations = [], {}
+    for name in ("combined", "independent"):
+        result = simulate(scn, name, duration=duration, progress=not as_json)
+        result.save(out / name)
+        evaluations[name] = evaluate(result, scn)
+        runs.append((name, result, evaluations[name]))
+    capture_figures(runs, scn, out)
+    data = {name: _evaluation_json(e) for name, e in evaluations.items()}
+    (out / "comparison.json").write_text(json.dumps(data, indent=2))
+    if as_json:
+        typer.echo(json.dumps(data, indent=2))
+        return
+    from rich.console import Console
+
+    Console().print(_requirements_table(evaluations, "combined vs independent (Section 4.3)"))
+    Console().print(f"results and figures in {out}/")
 
 
 @app.command()

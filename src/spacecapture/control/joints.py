@@ -41,11 +41,13 @@ class JointCommand:
         wanted = damped_inverse(jacobian, twist + self.ik_gain * pose_error)
         a_max, w_max = self.accel_limit, self.rate_limit
         accel = np.minimum(np.maximum((wanted - self.rates) / max(self.tau, dt), -a_max), a_max)
-        rates = np.minimum(np.maximum(self.rates + accel * dt, -w_max), w_max)
-        angles = self.angles + rates * dt
-        blocked = (angles < self.lo) | (angles > self.hi)
-        if blocked.any():
-            angles = np.minimum(np.maximum(angles, self.lo), self.hi)
-            rates[blocked] = 0.0
+        rates = self.rates + accel * dt
+        # the fastest rate from which the joint still stops at its angle limit braking at a_max, in steps of
+        # dt (v (v + a dt) / 2a <= distance), so the limit is approached braking, never hit
+        step = a_max * dt
+        up = (np.sqrt(step**2 + 8 * a_max * np.maximum(self.hi - self.angles, 0.0)) - step) / 2
+        down = (np.sqrt(step**2 + 8 * a_max * np.maximum(self.angles - self.lo, 0.0)) - step) / 2
+        rates = np.minimum(np.maximum(rates, -np.minimum(down, w_max)), np.minimum(up, w_max))
+        angles = np.minimum(np.maximum(self.angles + rates * dt, self.lo), self.hi)
         self.accels = (rates - self.rates) / dt
         self.rates, self.angles = rates, angles

@@ -1,0 +1,148 @@
+"""Figures 12-20 of the paper for one run, or several strategies overlaid (Fig. 10-17 style comparison)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from ..evaluate import Evaluation, capture_metrics
+from ..result import Result
+from ..scenario import Scenario
+from ._common import plt, save
+
+__all__ = ["capture_figures"]
+
+_COLORS = {"combined": "C0", "independent": "C3", "none": "0.5"}
+
+
+def _series(runs: list[tuple[str, Result, Evaluation]], scenario: Scenario):
+    for name, result, evaluation in runs:
+        yield name, result, evaluation, capture_metrics(result, scenario)
+
+
+def _finish(ax, ylabel: str, threshold: float | None = None, symmetric: bool = False) -> None:
+    if threshold is not None:
+        ax.axhline(threshold, color="k", ls=":", lw=1, label="requirement")
+        if symmetric:
+            ax.axhline(-threshold, color="k", ls=":", lw=1)
+    ax.set_ylabel(ylabel)
+    ax.grid(alpha=0.3)
+
+
+def _shade_stable(ax, evaluation: Evaluation, t_end: float, color: str) -> None:
+    if evaluation.stable_since is not None:
+        ax.axvspan(evaluation.stable_since, t_end, color=color, alpha=0.08, lw=0)
+
+
+def _single(runs, scenario, key: str, scale: float, ylabel: str, title: str, threshold=None, symmetric=False,
+            log: bool = False, smooth: bool = False):  # fmt: skip
+    fig, ax = plt.subplots(figsize=(7, 3))
+    for name, result, evaluation, metrics in _series(runs, scenario):
+        color = _COLORS.get(name, None)
+        values = metrics[key] if key in metrics else result[key]
+        values = np.abs(values) if log else values
+        if smooth:
+            # the contact rattles (brief touches of a few ms): the raw samples, and their mean over 50 ms
+            ax.plot(result.t, values * scale, lw=0.5, color=color, alpha=0.35)
+            width = max(1, int(round(0.05 / np.median(np.diff(result.t)))))
+            mean = np.convolve(values, np.ones(width) / width, mode="same")
+            ax.plot(result.t, mean * scale, lw=1.4, color=color, label=f"{name} (50 ms mean; light: raw)")
+        else:
+            ax.plot(result.t, values * scale, lw=1.2, color=color, label=name)
+        _shade_stable(ax, evaluation, result.t[-1], color or "C0")
+    _finish(ax, ylabel, None if threshold is None else threshold * scale, symmetric)
+    if log:
+        ax.set_yscale("symlog", linthresh=threshold * scale / 10 if threshold else 1e-3)
+        ax.set_ylim(bottom=0)
+    ax.set_xlabel("time [s]")
+    ax.set_title(title)
+    ax.legend(fontsize=8, loc="best")
+    return fig
+
+
+def _base(runs, scenario):
+    req = scenario.requirements
+    fig, axes = plt.subplots(3, 1, figsize=(7, 6), sharex=True)
+    rows = [("x0 [mm]", 0, 1e3, "cm", 100.0), ("y0 [mm]", 1, 1e3, "cm", 100.0),
+            ("th0 [deg]", 2, np.degrees(1.0), "deg", np.degrees(1.0))]  # fmt: skip
+    peaks = np.zeros(3)
+    for name, result, _evaluation, _metrics in _series(runs, scenario):
+        q = result["q"]
+        for ax, (_label, i, scale, _unit, _f) in zip(axes, rows, strict=True):
+            values = (q[:, i] - q[0, i]) * scale
+            peaks[i] = max(peaks[i], np.abs(values).max())
+            ax.plot(result.t, values, lw=1.2, color=_COLORS.get(name), label=name)
+    for ax, (label, i, scale, unit, factor) in zip(axes, rows, strict=True):
+        limit = req.base_attitude if i == 2 else req.base_position
+        # the requirement is drawn only where it does not flatten the curves into a line
+        _finish(ax, label, limit * scale if limit * scale < 5 * peaks[i] else None, symmetric=True)
+        ax.text(0.99, 0.92, f"requirement: |Δ| <= {limit * factor:g} {unit}", transform=ax.transAxes,
+                ha="right", va="top", fontsize=8)  # fmt: skip
+    axes[0].set_title("Fig. 16: base position and attitude (from the initial pose)")
+    axes[0].legend(fontsize=8, loc="lower right")
+    axes[-1].set_xlabel("time [s]")
+    return fig
+
+
+def _joints(runs, scenario, order: int):
+    ctrl = scenario.control
+    n = scenario.chaser.n_links
+    fig, axes = plt.subplots(n, 1, figsize=(7, 2.0 * n + 0.6), sharex=True)
+    axes = np.atleast_1d(axes)
+    for name, result, _evaluation, _metrics in _series(runs, scenario):
+        values = result["q"][:, 3 : 3 + n] if order == 0 else result["qd"][:, 3 : 3 + n]
+        if order == 2:
+            values = np.gradient(values, result.t, axis=0)
+        for i, ax in enumerate(axes):
+            ax.plot(result.t, np.degrees(values[:, i]), lw=1.0, color=_COLORS.get(name), label=name)
+    for i, ax in enumerate(axes):
+        if order == 0:
+            lo, hi = np.degrees(ctrl.joint_angle_limits[i])
+            ax.axhline(lo, color="k", ls=":", lw=1)
+            ax.axhline(hi, color="k", ls=":", lw=1, label="limit (Eq. 26)")
+            unit = "deg"
+        else:
+            limit = np.degrees(ctrl.joint_rate_limit if order == 1 else ctrl.joint_acceleration_limit)
+            ax.axhline(limit, color="k", ls=":", lw=1, label="limit (Eq. 26)")
+            ax.axhline(-limit, color="k", ls=":", lw=1)
+            unit = "deg/s" if order == 1 else "deg/s²"
+        ax.set_ylabel(f"θ{i + 1}{'' if order == 0 else ' rate' if order == 1 else ' accel.'} [{unit}]")
+        ax.grid(alpha=0.3)
+    titles = {0: "Fig. 18: joint angles", 1: "Fig. 19: joint rates",
+              2: "Fig. 20: joint accelerations (measured; Eq. 26 bounds the command)"}  # fmt: skip
+    title = titles[order]
+    axes[0].set_title(title)
+    axes[0].legend(fontsize=8, loc="best")
+    axes[-1].set_xlabel("time [s]")
+    return fig
+
+
+def capture_figures(
+    runs: list[tuple[str, Result, Evaluation]], scenario: Scenario, out: Path, prefix: str = ""
+) -> dict[str, Path]:
+    """Write Fig. 12-20 as PNG into ``out``; several runs are overlaid, one colour per strategy, their stable
+    intervals shaded. Returns name -> path."""
+    req = scenario.requirements
+    figures = {
+        "fig12_distance": _single(runs, scenario, "distance", 100.0, "distance [cm]",
+                                  "Fig. 12: distance from the contact face to the target", req.distance),
+        "fig13_relative_attitude": _single(runs, scenario, "relative_attitude", np.degrees(1.0),
+                                           "relative attitude [deg]",
+                                           "Fig. 13: attitude of the plate relative to the target face"),
+        "fig14_target_velocity": _single(runs, scenario, "target_speed", 100.0, "speed [cm/s]",
+                                         "Fig. 14: target velocity relative to the base", req.velocity,
+                                         log=True),
+        "fig15_target_angular_velocity": _single(runs, scenario, "target_spin", np.degrees(1.0),
+                                                 "angular velocity [deg/s]",
+                                                 "Fig. 15: target angular velocity relative to the base",
+                                                 req.angular_velocity, symmetric=True),
+        "fig16_base_pose": _base(runs, scenario),
+        "fig17_contact_force": _single(runs, scenario, "contact_force", 1.0, "contact force [N]",
+                                       "Fig. 17: contact force (compressive, along the tool axis)",
+                                       req.contact_force, log=True, smooth=True),
+        "fig18_joint_angles": _joints(runs, scenario, 0),
+        "fig19_joint_rates": _joints(runs, scenario, 1),
+        "fig20_joint_accelerations": _joints(runs, scenario, 2),
+    }  # fmt: skip
+    return {name: save(fig, out / f"{prefix}{name}.png") for name, fig in figures.items()}

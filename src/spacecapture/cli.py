@@ -97,6 +97,9 @@ def validate(
     (out / "validation.json").write_text(json.dumps(summary, indent=2))
     figures = validation_figures(result, out)
     summary["figures"] = {k: str(v) for k, v in figures.items()}
+    from .report import validation_report
+
+    summary["report"] = str(validation_report(out / "report.html", scn, summary, figures))
     if as_json:
         typer.echo(json.dumps(summary, indent=2))
         return
@@ -129,22 +132,11 @@ def validate(
     console.print(f"figures and validation.json in {out}/")
 
 
-#: How each requirement is shown: unit label and factor from SI.
-_DISPLAY = {
-    "a_distance": ("cm", 100.0),
-    "b_velocity": ("cm/s", 100.0),
-    "b_angular_velocity": ("deg/s", 57.29577951308232),
-    "c_base_position": ("cm", 100.0),
-    "c_base_attitude": ("deg", 57.29577951308232),
-    "d_contact_force": ("N", 1.0),
-    "e_stable_time": ("s", 1.0),
-}
-
-
 def _requirements_table(evaluations: dict, title: str):
     from rich.table import Table
 
     from .evaluate import PAPER_RESULTS
+    from .report import DISPLAY
 
     table = Table(title=title)
     table.add_column("requirement (Section 4.1)")
@@ -154,7 +146,7 @@ def _requirements_table(evaluations: dict, title: str):
     table.add_column("paper (combined)", justify="right")
     first = next(iter(evaluations.values()))
     for key, check in first.requirements.items():
-        unit, factor = _DISPLAY[key]
+        unit, factor = DISPLAY[key]
         op = ">=" if key == "e_stable_time" else "<="
         cells = []
         for evaluation in evaluations.values():
@@ -186,9 +178,13 @@ def run(
     out: Annotated[Path, typer.Option(help="Folder for the result and the figures.")] = Path("out/run"),
     as_json: Annotated[bool, typer.Option("--json", help="Print the evaluation as JSON only.")] = False,
     quiet: Annotated[bool, typer.Option("--quiet", "-q", help="No progress bar, no table.")] = False,
-    figures: Annotated[bool, typer.Option(help="Write Fig. 12-20.")] = True,
+    figures: Annotated[
+        bool, typer.Option(help="Write Fig. 12-20, the energy budget and report.html.")
+    ] = True,
+    animation: Annotated[bool, typer.Option(help="Write capture.gif (with the figures).")] = True,
 ) -> None:
-    """Simulate the capture, evaluate the five requirements, save the result (Parquet + JSON) and figures."""
+    """Simulate the capture, evaluate the five requirements; save the result (Parquet + JSON), Fig. 12-20,
+    the energy budget, an animation and report.html."""
     from .evaluate import evaluate
     from .scenario import load_scenario
     from .simulate import simulate
@@ -201,9 +197,9 @@ def run(
     summary["message"] = result.message
     (folder / "evaluation.json").write_text(json.dumps(evaluation.to_dict(), indent=2))
     if figures:
-        from .plotting.capture import capture_figures
+        from .outputs import write_capture_outputs
 
-        capture_figures([(strategy, result, evaluation)], scn, folder)
+        write_capture_outputs(folder, scn, [(strategy, result, evaluation)], animation=animation)
     if as_json:
         typer.echo(json.dumps(summary, indent=2))
     elif not quiet:
@@ -214,7 +210,7 @@ def run(
         console.print(_requirements_table({strategy: evaluation}, title))
         since = evaluation.stable_since
         console.print(f"stable since {since:.2f} s" if since is not None else "never stable at the end")
-        console.print(f"result, evaluation and figures in {folder}/")
+        console.print(f"result, evaluation{', figures and report.html' if figures else ''} in {folder}/")
     if not result.success:
         raise typer.Exit(1)
 
@@ -228,10 +224,12 @@ def compare(
     ] = None,
     out: Annotated[Path, typer.Option(help="Folder for the results and the figures.")] = Path("out/compare"),
     as_json: Annotated[bool, typer.Option("--json", help="Print both evaluations as JSON only.")] = False,
+    animation: Annotated[bool, typer.Option(help="Write capture.gif of the combined strategy.")] = True,
 ) -> None:
-    """Run the combined and the independent strategy on one scenario (Section 4.3) and compare them."""
+    """Run the combined and the independent strategy on one scenario (Section 4.3) and compare them;
+    Fig. 10-17-style overlaid figures, energy budgets and report.html."""
     from .evaluate import evaluate
-    from .plotting.capture import capture_figures
+    from .outputs import write_capture_outputs
     from .scenario import load_scenario
     from .simulate import simulate
 
@@ -242,16 +240,40 @@ def compare(
         result.save(out / name)
         evaluations[name] = evaluate(result, scn)
         runs.append((name, result, evaluations[name]))
-    capture_figures(runs, scn, out)
     data = {name: _evaluation_json(e) for name, e in evaluations.items()}
     (out / "comparison.json").write_text(json.dumps(data, indent=2))
+    write_capture_outputs(out, scn, runs, animation=animation)
     if as_json:
         typer.echo(json.dumps(data, indent=2))
         return
     from rich.console import Console
 
     Console().print(_requirements_table(evaluations, "combined vs independent (Section 4.3)"))
-    Console().print(f"results and figures in {out}/")
+    Console().print(f"results, figures and report.html in {out}/")
+
+
+@app.command()
+@_user_errors
+def animate(
+    result_dir: Annotated[Path, typer.Argument(help="A folder written by 'spacecapture run'.")],
+    out: Annotated[
+        Path | None, typer.Option(help="capture.gif or capture.mp4 (default: RESULT_DIR/capture.gif).")
+    ] = None,
+    fps: Annotated[int, typer.Option(min=1, max=60, help="Frames per second.")] = 12,
+    speed: Annotated[float, typer.Option(min=0.01, help="Simulated seconds per second of video.")] = 4.0,
+) -> None:
+    """Animate a saved run, to scale: chaser, target, contact force, clock."""
+    from .plotting.animation import animate as make_animation
+    from .result import Result
+
+    if not (result_dir / "channels.parquet").exists():
+        raise ScenarioError(
+            f"RESULT_DIR = {str(result_dir)!r}: no saved result there (channels.parquet missing)"
+        )
+    target = out or result_dir / "capture.gif"
+    if target.suffix.lower() not in (".gif", ".mp4"):
+        raise ScenarioError(f"--out = {str(target)!r}: the animation is written as .gif or .mp4")
+    typer.echo(f"wrote {make_animation(Result.load(result_dir), target, fps=fps, speed=speed)}")
 
 
 @app.command()

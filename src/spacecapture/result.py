@@ -97,7 +97,7 @@ class Result:
         folder = Path(folder)
         folder.mkdir(parents=True, exist_ok=True)
         table = pa.table(self._columns())
-        pq.write_table(table, folder / CHANNELS_FILE)
+        pq.write_table(table, folder / CHANNELS_FILE, compression="zstd")
         meta = {
             "status": self.status.value,
             "message": self.message,

@@ -1,0 +1,111 @@
+"""Energy budget of a run: where the target's kinetic energy goes (the paper's claim that the end-effector
+stores the impact energy and releases it gradually)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.integrate import cumulative_trapezoid
+
+from .plant.plant import MujocoPlant
+from .result import Result
+from .scenario import Scenario
+
+__all__ = ["EnergyBudget", "energy_budget", "TERMS"]
+
+#: The terms of the budget, in the order they are stacked, with their labels.
+TERMS = {
+    "kinetic_target": "kinetic energy of the target",
+    "kinetic_chaser": "kinetic energy of the chaser",
+    "spring_axial": "stored in the axial spring",
+    "spring_torsional": "stored in the torsional spring",
+    "dissipated_spring_damping": "dissipated by the spring dampers",
+    "dissipated_contact": "dissipated by the contact",
+    "absorbed_joint_actuators": "absorbed by the joint actuators",
+    "absorbed_base_actuators": "absorbed by the base actuators",
+}
+
+
+@dataclass(frozen=True)
+class EnergyBudget:
+    """Each term is (T,) [J] on the result's time base; their sum is the initial mechanical energy.
+
+    ``residual`` is the sum minus its initial value; ``closure`` is max |residual| over the initial kinetic
+    energy of the target (the budget closes when it is small: every joule is accounted for).
+    """
+
+    t: np.ndarray
+    terms: dict[str, np.ndarray]
+
+    @property
+    def total(self) -> np.ndarray:
+        return np.sum(list(self.terms.values()), axis=0)
+
+    @property
+    def residual(self) -> np.ndarray:
+        return self.total - self.total[0]
+
+    @property
+    def closure(self) -> float:
+        return float(np.abs(self.residual).max() / self.terms["kinetic_target"][0])
+
+    def table(self) -> list[tuple[str, float, float]]:
+        """(label, initial, final) per term [J]."""
+        return [(TERMS[k], float(v[0]), float(v[-1])) for k, v in self.terms.items()]
+
+
+def energy_budget(result: Result, scenario: Scenario | None = None) -> EnergyBudget:
+    """Account for the mechanical energy of a run.
+
+    The kinetic and spring energies come from the logged states. The actuators' work is exact for the held
+    commands: the base wrench and joint torques are constant over each control interval, so their work is
+    the command times the change of the coordinates it drives. The damping and contact powers come from the
+    engine, replaying each logged state (``qfrc_damper . qvel`` and ``qfrc_constraint . qvel``), and are
+    integrated with the trapezoid rule; the contact term includes the little energy a pressed soft contact
+    holds. With logging at every physics step the budget closes to a small fraction of the target's initial
+    kinetic energy; a coarser ``log_period`` integrates the powers more coarsely.
+    """
+    import mujoco
+
+    if scenario is None:
+        scenario = Scenario.model_validate(result.metadata["scenario"])
+    plant = MujocoPlant(scenario)
+    model, data = plant.model, plant.data
+    n = plant.n
+    N = scenario.chaser.n_links
+    t = result.t
+    q, qd = result["q"], result["qd"]
+    target_pose, target_twist = result["target_pose"], result["target_twist"]
+    tau, wrench = result["tau"], result["base_wrench"]
+
+    damping_power = np.empty(len(t))
+    contact_power = np.empty(len(t))
+    kinetic = np.empty(len(t))
+    for k in range(len(t)):
+        data.qpos[:n], data.qpos[n:] = q[k], target_pose[k]
+        data.qvel[:n], data.qvel[n:] = qd[k], target_twist[k]
+        data.qfrc_applied[:3], data.qfrc_applied[3 : 3 + N] = wrench[k], tau[k]
+        mujoco.mj_forward(model, data)
+        damping_power[k] = data.qfrc_damper @ data.qvel
+        contact_power[k] = data.qfrc_constraint @ data.qvel
+        kinetic[k] = data.energy[1]
+
+    target = scenario.target
+    kinetic_target = 0.5 * target.mass * (target_twist[:, 0] ** 2 + target_twist[:, 1] ** 2)
+    kinetic_target += 0.5 * target.inertia * target_twist[:, 2] ** 2
+    ee = scenario.chaser.end_effector
+    dq = np.diff(q, axis=0)
+    joint_work = np.concatenate([[0.0], np.cumsum(np.sum(tau[:-1] * dq[:, 3 : 3 + N], axis=1))])
+    base_work = np.concatenate([[0.0], np.cumsum(np.sum(wrench[:-1] * dq[:, :3], axis=1))])
+    terms = {
+        "kinetic_target": kinetic_target,
+        "kinetic_chaser": kinetic - kinetic_target,
+        "spring_axial": 0.5 * ee.axial_spring.stiffness * q[:, -2] ** 2,
+        "spring_torsional": 0.5 * ee.torsional_spring.stiffness * q[:, -1] ** 2,
+        "dissipated_spring_damping": -cumulative_trapezoid(damping_power, t, initial=0.0),
+        "dissipated_contact": -cumulative_trapezoid(contact_power, t, initial=0.0),
+        "absorbed_joint_actuators": -joint_work,
+        "absorbed_base_actuators": -base_work,
+    }
+    return EnergyBudget(t=t.copy(), terms=terms)

@@ -1,0 +1,177 @@
+"""Self-contained HTML reports: one file, figures and animation embedded, nothing fetched from elsewhere."""
+
+from __future__ import annotations
+
+import base64
+import html
+import math
+from datetime import UTC, datetime
+from pathlib import Path
+
+from .energy import EnergyBudget
+from .evaluate import PAPER_RESULTS, Evaluation
+from .scenario import Scenario, scenario_to_toml
+
+__all__ = ["capture_report", "validation_report"]
+
+_STYLE = """
+body { font-family: system-ui, -apple-system, "Segoe UI", sans-serif; margin: 2em auto; max-width: 1100px;
+       color: #222; line-height: 1.4; padding: 0 1em; }
+h1 { font-size: 1.6em; margin-bottom: 0.2em; } h2 { margin-top: 1.6em; border-bottom: 1px solid #ddd; }
+table { border-collapse: collapse; margin: 0.8em 0; font-size: 0.92em; }
+th, td { border: 1px solid #ccc; padding: 0.3em 0.7em; text-align: right; }
+th:first-child, td:first-child { text-align: left; }
+th { background: #f3f3f3; }
+.pass { color: #137333; font-weight: 600; } .fail { color: #b3261e; font-weight: 600; }
+.meta { color: #555; font-size: 0.9em; } figure { margin: 1em 0; } img { max-width: 100%; }
+figcaption { color: #555; font-size: 0.85em; } pre { background: #f7f7f7; padding: 0.8em; overflow-x: auto;
+       font-size: 0.8em; max-height: 30em; }
+.grid { display: grid; grid-template-columns: repeat(auto-fill, minmax(480px, 1fr)); gap: 0.5em 1.5em; }
+"""
+
+#: How each requirement is shown: unit and factor from SI.
+DISPLAY = {
+    "a_distance": ("cm", 100.0),
+    "b_velocity": ("cm/s", 100.0),
+    "b_angular_velocity": ("deg/s", 180.0 / math.pi),
+    "c_base_position": ("cm", 100.0),
+    "c_base_attitude": ("deg", 180.0 / math.pi),
+    "d_contact_force": ("N", 1.0),
+    "e_stable_time": ("s", 1.0),
+}
+
+
+def _embed(path: Path, caption: str = "") -> str:
+    mime = {".png": "image/png", ".gif": "image/gif"}[path.suffix.lower()]
+    data = base64.b64encode(path.read_bytes()).decode("ascii")
+    cap = f"<figcaption>{html.escape(caption)}</figcaption>" if caption else ""
+    return f'<figure><img alt="{html.escape(path.stem)}" src="data:{mime};base64,{data}">{cap}</figure>'
+
+
+def _page(title: str, provenance: dict, sections: list[str]) -> str:
+    meta = " · ".join(f"{html.escape(k)}: {html.escape(str(v))}" for k, v in provenance.items())
+    return (
+        '<!DOCTYPE html>\n<html lang="en"><head><meta charset="utf-8">'
+        f"<title>{html.escape(title)}</title><style>{_STYLE}</style></head><body>"
+        f'<h1>{html.escape(title)}</h1><p class="meta">{meta}</p>' + "".join(sections) + "</body></html>\n"
+    )
+
+
+def _provenance(scenario: Scenario, extra: dict) -> dict:
+    from . import __version__
+
+    return {
+        "spacecapture": __version__,
+        "scenario hash": scenario.digest(),
+        "date": datetime.now(UTC).strftime("%Y-%m-%d %H:%M UTC"),
+        **extra,
+    }
+
+
+def _requirements_table(evaluations: dict[str, Evaluation]) -> str:
+    head = "".join(f"<th>{html.escape(name)}</th>" for name in evaluations)
+    rows = []
+    first = next(iter(evaluations.values()))
+    for key, check in first.requirements.items():
+        unit, factor = DISPLAY[key]
+        op = "≥" if key == "e_stable_time" else "≤"
+        cells = []
+        for evaluation in evaluations.values():
+            c = evaluation.requirements[key]
+            verdict = '<span class="pass">pass</span>' if c.passed else '<span class="fail">fail</span>'
+            cells.append(f"<td>{c.value * factor:.4g} {verdict}</td>")
+        rows.append(
+            f"<tr><td>{key}</td><td>{op} {check.threshold * factor:.4g} {unit}</td>{''.join(cells)}"
+            f"<td>{html.escape(PAPER_RESULTS[key][1])}</td></tr>"
+        )
+    verdicts = "".join(
+        f'<td><span class="{"pass" if e.all_passed else "fail"}">{"yes" if e.all_passed else "no"}</span>'
+        f" ({html.escape(e.status)})</td>"
+        for e in evaluations.values()
+    )
+    stable = "".join(
+        f"<td>{'never' if e.stable_since is None else f'{e.stable_since:.2f} s'}</td>"
+        for e in evaluations.values()
+    )
+    return (
+        f"<table><tr><th>requirement (Section 4.1)</th><th>threshold</th>{head}<th>paper (combined)</th></tr>"
+        + "".join(rows)
+        + f"<tr><td>all passed</td><td></td>{verdicts}<td>yes</td></tr>"
+        + f"<tr><td>stable since</td><td></td>{stable}<td>13 s</td></tr></table>"
+    )
+
+
+def _energy_section(name: str, budget: EnergyBudget, figure: Path) -> str:
+    rows = "".join(
+        f"<tr><td>{html.escape(label)}</td><td>{first:.4f}</td><td>{last:.4f}</td></tr>"
+        for label, first, last in budget.table()
+    )
+    peak_axial = 1e3 * float(budget.terms["spring_axial"].max())
+    peak_torsion = 1e3 * float(budget.terms["spring_torsional"].max())
+    return (
+        f'<h3>{html.escape(name)}</h3><div class="grid"><div><table><tr><th>term</th><th>initial [J]</th>'
+        f"<th>final [J]</th></tr>{rows}<tr><td>sum</td><td>{budget.total[0]:.4f}</td>"
+        f"<td>{budget.total[-1]:.4f}</td></tr></table>"
+        f"<p>The balance closes to {100 * budget.closure:.3f} % of the target's initial kinetic energy "
+        f"(largest |sum − initial| over the run). The springs hold at most {peak_axial:.1f} mJ (axial) and "
+        f"{peak_torsion:.1f} mJ (torsional) and give it back gradually.</p></div>"
+        f"{_embed(figure, 'Energy budget over time; below, the balance.')}</div>"
+    )
+
+
+def capture_report(
+    path: Path,
+    scenario: Scenario,
+    evaluations: dict[str, Evaluation],
+    figures: dict[str, Path],
+    budgets: dict[str, tuple[EnergyBudget, Path]],
+    *,
+    animation: Path | None = None,
+    extra: dict | None = None,
+) -> Path:
+    """The report of ``spacecapture run`` (one strategy) or ``compare`` (several)."""
+    names = ", ".join(evaluations)
+    sections = ["<h2>Requirements of Section 4.1</h2>", _requirements_table(evaluations)]
+    if animation is not None:
+        sections += [
+            "<h2>Animation</h2>",
+            _embed(animation, "The capture, to scale; the arrow is the contact force."),
+        ]
+    sections.append('<h2>Figures 12–20</h2><div class="grid">')
+    sections += [_embed(p, name.replace("_", " ")) for name, p in figures.items()]
+    sections.append("</div><h2>Energy budget</h2>")
+    sections += [_energy_section(name, budget, fig) for name, (budget, fig) in budgets.items()]
+    sections += ["<h2>Scenario</h2>", f"<pre>{html.escape(scenario_to_toml(scenario, header=False))}</pre>"]
+    page = _page(f"spacecapture — {names}", _provenance(scenario, extra or {}), sections)
+    path.write_text(page, encoding="utf-8")
+    return path
+
+
+def validation_report(path: Path, scenario: Scenario, summary: dict, figures: dict[str, Path]) -> Path:
+    """The report of ``spacecapture validate``: the model against the engine (Section 4.2)."""
+    paper = summary["paper_max_rel_error_percent_3_5s"]
+    window = summary.get("statewise_rel_error_3_5s") or {}
+    rows = "".join(
+        f"<tr><td>{name}</td><td>{100 * value:.2e}</td>"
+        f"<td>{'%.2e' % (100 * window[name]) if name in window else '–'}</td>"
+        f"<td>{paper.get(name, '–')}</td><td>{summary['trajectory_max_abs_error'][name]:.2e}</td></tr>"
+        for name, value in summary["statewise_max_rel_error"].items()
+    )
+    table = (
+        "<table><tr><th>coordinate</th><th>ours, whole run [%]</th><th>ours, 3–5 s [%]</th>"
+        f"<th>paper, 3–5 s [%]</th><th>trajectory max |Δq|</th></tr>{rows}</table>"
+    )
+    note = (
+        f"<p>Constant joint torques {summary['joint_torques']} N·m for {summary['duration']:g} s, no base "
+        f"control, no contact; {summary['integrator']} at {summary['physics_step']:g} s; model back end "
+        f"{summary['model_backend']}. Relative error: largest |model − engine| over the largest |engine|.</p>"
+    )
+    sections = ["<h2>Model against engine (Section 4.2)</h2>", table, note, '<div class="grid">']
+    sections += [_embed(p, name.replace("_", " ")) for name, p in figures.items()]
+    sections += [
+        "</div><h2>Scenario</h2>",
+        f"<pre>{html.escape(scenario_to_toml(scenario, header=False))}</pre>",
+    ]
+    page = _page("spacecapture — model validation", _provenance(scenario, {}), sections)
+    path.write_text(page, encoding="utf-8")
+    return path

@@ -254,6 +254,56 @@ def compare(
 
 @app.command()
 @_user_errors
+def campaign(
+    file: Annotated[Path, typer.Argument(help="Campaign TOML file.")],
+    out: Annotated[Path, typer.Option(help="Folder for rows, summary and maps.")] = Path("out/campaign"),
+    workers: Annotated[
+        int | None, typer.Option(min=1, help="Local worker processes (default: one per core).")
+    ] = None,
+    scheduler: Annotated[
+        str | None, typer.Option(help="An existing Dask scheduler, tcp://host:port.")
+    ] = None,
+    resume: Annotated[bool, typer.Option(help="Continue an interrupted campaign in --out.")] = False,
+    as_json: Annotated[bool, typer.Option("--json", help="Print the summary as JSON only.")] = False,
+) -> None:
+    """A robustness campaign on dask.distributed: one row per run, written as it finishes."""
+    from .campaign import load_campaign, run_campaign, summarize
+    from .plotting.campaign import success_maps
+
+    spec = load_campaign(file)
+    table = run_campaign(spec, out, workers=workers, scheduler=scheduler, resume=resume, progress=not as_json)
+    summary = summarize(table, spec, file, out)
+    maps = success_maps(table, [v.key for v in spec.vary], out / "success_map.png")
+    if maps is not None:
+        summary["success_map"] = str(maps)
+    if as_json:
+        typer.echo(json.dumps(summary, indent=2, default=str))
+        return
+    from rich.console import Console
+    from rich.table import Table
+
+    console = Console()
+    table_view = Table(title=f"campaign {file}: {summary['runs']} runs")
+    table_view.add_column("strategy")
+    table_view.add_column("all five", justify="right")
+    from .campaign import REQUIREMENT_NAMES
+
+    for name in REQUIREMENT_NAMES:
+        table_view.add_column(name, justify="right")
+    for strategy, entry in summary["strategies"].items():
+        rates = [f"{entry['requirements'][n]:.0%}" for n in REQUIREMENT_NAMES]
+        table_view.add_row(strategy, f"{entry['all_passed']:.0%}", *rates)
+    console.print(table_view)
+    for strategy, entry in summary["strategies"].items():
+        console.print(f"worst {strategy} runs:")
+        for case in entry["worst"]:
+            failed = ", ".join(case["failed"]) or "none failed"
+            console.print(f"  run {case['index']} ({case['status']}; {failed}): {case['command']}")
+    console.print(f"rows, summary.json{' and success_map.png' if maps else ''} in {out}/")
+
+
+@app.command()
+@_user_errors
 def animate(
     result_dir: Annotated[Path, typer.Argument(help="A folder written by 'spacecapture run'.")],
     out: Annotated[

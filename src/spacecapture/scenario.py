@@ -268,8 +268,11 @@ class Control(_Section):
     xi: _quantity("dimensionless", ge=0, le=1) = Field(0.8, description="weight of Eq. 23")
     lam: _quantity("length", ge=0) = Field(0.1, description="lambda of Eq. 25")
     eps: _quantity("speed", gt=0) = Field(0.01, description="relative speed threshold of Eq. 25")
-    joint_kp: Gain2 = Field(400.0, description="stiffness of the joint tracking loop (acceleration gain)")
-    joint_kd: Gain = Field(40.0, description="damping of the joint tracking loop (acceleration gain)")
+    joint_kp: Gain2 = Field(
+        100.0,
+        description="stiffness of the joint tracking loop (acceleration gain; 10 rad/s, critically damped)",
+    )
+    joint_kd: Gain = Field(20.0, description="damping of the joint tracking loop (acceleration gain)")
     ik_gain: Gain = Field(20.0, description="pose-error gain of the closed-loop inverse kinematics")
     command_time_constant: Time = Field(
         0.02, description="time constant with which the joint rate command follows the inverse kinematics"

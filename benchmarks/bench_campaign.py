@@ -1,0 +1,64 @@
+"""Campaign throughput: runs per minute with 1 and with 2 workers, in one run of this script.
+
+    python benchmarks/bench_campaign.py [--runs 24] [--duration 20]
+
+Each worker count gets its own LocalCluster, started before the clock starts (a real campaign pays the
+start-up once); the clock covers submitting the runs, running them and writing every row. Goal on a
+2-core machine: 2 workers >= 1.8x one.
+"""
+
+from __future__ import annotations
+
+import argparse
+import tempfile
+import time
+from pathlib import Path
+
+from spacecapture.campaign import load_campaign, local_cluster, run_campaign
+
+CAMPAIGN = """
+[campaign]
+strategies = ["combined"]
+seed = 1
+duration = {duration}
+[[vary]]
+key = "initial.target.speed"
+start = 0.08
+stop = 0.22
+num = {runs}
+"""
+
+
+def throughput(campaign, workers: int, folder: Path) -> float:
+    with local_cluster(workers) as cluster:
+        # warm each worker (imports, generated code) outside the clock, as a long campaign amortizes it
+        run_campaign(
+            campaign, folder / "warm", scheduler=cluster.scheduler_address, progress=False, limit=workers
+        )
+        start = time.perf_counter()
+        table = run_campaign(campaign, folder / "timed", scheduler=cluster.scheduler_address, progress=False)
+        elapsed = time.perf_counter() - start
+    assert (table["status"] == "completed").all()
+    return len(table) / elapsed * 60.0
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--runs", type=int, default=24)
+    parser.add_argument("--duration", type=float, default=20.0)
+    args = parser.parse_args()
+    with tempfile.TemporaryDirectory() as tmp:
+        tmp = Path(tmp)
+        path = tmp / "bench.toml"
+        path.write_text(CAMPAIGN.format(duration=args.duration, runs=args.runs))
+        campaign = load_campaign(path)
+        one = throughput(campaign, 1, tmp / "one")
+        two = throughput(campaign, 2, tmp / "two")
+    print(f"{args.runs} runs of {args.duration:g} s (strategy combined)")
+    print(f"1 worker:  {one:6.1f} runs/min")
+    print(f"2 workers: {two:6.1f} runs/min")
+    print(f"speed-up: {two / one:.2f} (goal >= 1.8)")
+
+
+if __name__ == "__main__":
+    main()

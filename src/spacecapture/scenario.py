@@ -275,7 +275,7 @@ class Control(_Section):
     joint_kd: Gain = Field(20.0, description="damping of the joint tracking loop (acceleration gain)")
     ik_gain: Gain = Field(20.0, description="pose-error gain of the closed-loop inverse kinematics")
     command_time_constant: Time = Field(
-        0.02, description="time constant with which the joint rate command follows the inverse kinematics"
+        0.05, description="time constant with which the joint rate command follows the inverse kinematics"
     )
     joint_angle_limits: tuple[tuple[Angle, Angle], ...] | None = Field(
         None,

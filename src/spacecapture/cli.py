@@ -135,8 +135,7 @@ def validate(
 def _requirements_table(evaluations: dict, title: str):
     from rich.table import Table
 
-    from .evaluate import PAPER_RESULTS
-    from .report import DISPLAY
+    from .report import requirement_rows
 
     table = Table(title=title)
     table.add_column("requirement (Section 4.1)")
@@ -144,16 +143,11 @@ def _requirements_table(evaluations: dict, title: str):
     for name in evaluations:
         table.add_column(f"{name}", justify="right")
     table.add_column("paper (combined)", justify="right")
-    first = next(iter(evaluations.values()))
-    for key, check in first.requirements.items():
-        unit, factor = DISPLAY[key]
-        op = ">=" if key == "e_stable_time" else "<="
-        cells = []
-        for evaluation in evaluations.values():
-            c = evaluation.requirements[key]
-            mark = "[green]pass[/green]" if c.passed else "[red]FAIL[/red]"
-            cells.append(f"{c.value * factor:.4g} {mark}")
-        table.add_row(key, f"{op} {check.threshold * factor:.4g} {unit}", *cells, PAPER_RESULTS[key][1])
+    for row in requirement_rows(evaluations):
+        cells = [
+            f"{value} {'[green]pass[/green]' if ok else '[red]FAIL[/red]'}" for value, ok in row["cells"]
+        ]
+        table.add_row(row["name"], f"{row['bound']} {row['threshold']}", *cells, row["paper"])
     table.add_row("all passed", "", *[
         "[green]yes[/green]" if e.all_passed else f"[red]no[/red] ({e.status})" for e in evaluations.values()
     ], "yes")  # fmt: skip

@@ -41,6 +41,27 @@ DISPLAY = {
 }
 
 
+def requirement_rows(evaluations: dict[str, Evaluation]) -> list[dict]:
+    """The requirements of one or more runs, ready to show: name, bound ("<=" or ">="), threshold text,
+    per run (value text, passed), and the paper's value."""
+    first = next(iter(evaluations.values()))
+    rows = []
+    for key, check in first.requirements.items():
+        unit, factor = DISPLAY[key]
+        cells = []
+        for evaluation in evaluations.values():
+            c = evaluation.requirements[key]
+            cells.append((f"{c.value * factor:.4g}", c.passed))
+        rows.append({
+            "name": key,
+            "bound": ">=" if key == "e_stable_time" else "<=",
+            "threshold": f"{check.threshold * factor:.4g} {unit}",
+            "cells": cells,
+            "paper": PAPER_RESULTS[key][1],
+        })  # fmt: skip
+    return rows
+
+
 def _embed(path: Path, caption: str = "") -> str:
     mime = {".png": "image/png", ".gif": "image/gif"}[path.suffix.lower()]
     data = base64.b64encode(path.read_bytes()).decode("ascii")
@@ -71,18 +92,15 @@ def _provenance(scenario: Scenario, extra: dict) -> dict:
 def _requirements_table(evaluations: dict[str, Evaluation]) -> str:
     head = "".join(f"<th>{html.escape(name)}</th>" for name in evaluations)
     rows = []
-    first = next(iter(evaluations.values()))
-    for key, check in first.requirements.items():
-        unit, factor = DISPLAY[key]
-        op = "≥" if key == "e_stable_time" else "≤"
-        cells = []
-        for evaluation in evaluations.values():
-            c = evaluation.requirements[key]
-            verdict = '<span class="pass">pass</span>' if c.passed else '<span class="fail">fail</span>'
-            cells.append(f"<td>{c.value * factor:.4g} {verdict}</td>")
+    for row in requirement_rows(evaluations):
+        cells = "".join(
+            f'<td>{value} <span class="{"pass" if ok else "fail"}">{"pass" if ok else "fail"}</span></td>'
+            for value, ok in row["cells"]
+        )
+        bound = {"<=": "≤", ">=": "≥"}[row["bound"]]
         rows.append(
-            f"<tr><td>{key}</td><td>{op} {check.threshold * factor:.4g} {unit}</td>{''.join(cells)}"
-            f"<td>{html.escape(PAPER_RESULTS[key][1])}</td></tr>"
+            f"<tr><td>{row['name']}</td><td>{bound} {row['threshold']}</td>{cells}"
+            f"<td>{html.escape(row['paper'])}</td></tr>"
         )
     verdicts = "".join(
         f'<td><span class="{"pass" if e.all_passed else "fail"}">{"yes" if e.all_passed else "no"}</span>'

@@ -63,6 +63,22 @@ def _inertial(body: ET.Element, mass: float, inertia: float, com_x: float) -> No
     )
 
 
+def _part(parent: ET.Element, name: str, offset: float, part, half_section: tuple[float, float], rgba: str,
+          joint: tuple | None = None) -> ET.Element:  # fmt: skip
+    """An end-effector part along the tool axis from ``offset``: its body, its spring joint (name, type, axis,
+    spring), its inertia and a box geom of the given half cross-section."""
+    body = ET.SubElement(parent, "body", name=name, pos=_fmt(offset, 0, 0))
+    if joint is not None:
+        joint_name, kind, axis, spring = joint
+        ET.SubElement(body, "joint", name=joint_name, type=kind, axis=axis, stiffness=repr(spring.stiffness),
+                      damping=repr(spring.damping))  # fmt: skip
+    _inertial(body, part.mass, part.inertia, part.length / 2)
+    size = _fmt(part.length / 2, *half_section)
+    ET.SubElement(body, "geom", name=f"{name}_geom", type="box", size=size, pos=_fmt(part.length / 2, 0, 0),
+                  contype="0", conaffinity="0", rgba=rgba, mass="0")  # fmt: skip
+    return body
+
+
 def _chaser(world: ET.Element, scenario: Scenario) -> None:
     chaser = scenario.chaser
     names = joint_names(chaser.n_links)
@@ -104,68 +120,11 @@ def _chaser(world: ET.Element, scenario: Scenario) -> None:
         parent, offset = body, link.length
 
     ee = chaser.end_effector
-    housing = ET.SubElement(parent, "body", name="housing", pos=_fmt(offset, 0, 0))
-    _inertial(housing, ee.housing.mass, ee.housing.inertia, ee.housing.length / 2)
-    ET.SubElement(
-        housing,
-        "geom",
-        name="housing_geom",
-        type="box",
-        size=_fmt(ee.housing.length / 2, 0.04, 0.04),
-        pos=_fmt(ee.housing.length / 2, 0, 0),
-        contype="0",
-        conaffinity="0",
-        rgba="0.5 0.5 0.5 1",
-        mass="0",
-    )
-
-    slider = ET.SubElement(parent, "body", name="slider", pos=_fmt(offset, 0, 0))
-    ET.SubElement(
-        slider,
-        "joint",
-        name=names[-2],
-        type="slide",
-        axis="1 0 0",
-        stiffness=repr(ee.axial_spring.stiffness),
-        damping=repr(ee.axial_spring.damping),
-    )
-    _inertial(slider, ee.slider.mass, ee.slider.inertia, ee.slider.length / 2)
-    ET.SubElement(
-        slider,
-        "geom",
-        name="slider_geom",
-        type="box",
-        size=_fmt(ee.slider.length / 2, 0.025, 0.025),
-        pos=_fmt(ee.slider.length / 2, 0, 0),
-        contype="0",
-        conaffinity="0",
-        rgba="0.9 0.6 0.2 1",
-        mass="0",
-    )
-
-    plate = ET.SubElement(slider, "body", name="plate", pos=_fmt(ee.slider.length, 0, 0))
-    ET.SubElement(
-        plate,
-        "joint",
-        name=names[-1],
-        type="hinge",
-        axis="0 0 1",
-        stiffness=repr(ee.torsional_spring.stiffness),
-        damping=repr(ee.torsional_spring.damping),
-    )
-    _inertial(plate, ee.plate.mass, ee.plate.inertia, ee.plate.length / 2)
-    ET.SubElement(
-        plate,
-        "geom",
-        name="plate_geom",
-        type="box",
-        size=_fmt(ee.plate.length / 2, ee.plate.width / 2, _DEPTH),
-        pos=_fmt(ee.plate.length / 2, 0, 0),
-        contype="0",
-        conaffinity="0",
-        rgba="0.85 0.3 0.3 1",
-        mass="0",
-    )
+    _part(parent, "housing", offset, ee.housing, (0.04, 0.04), "0.5 0.5 0.5 1")
+    slider = _part(parent, "slider", offset, ee.slider, (0.025, 0.025), "0.9 0.6 0.2 1",
+                   joint=(names[-2], "slide", "1 0 0", ee.axial_spring))  # fmt: skip
+    plate = _part(slider, "plate", ee.slider.length, ee.plate, (ee.plate.width / 2, _DEPTH), "0.85 0.3 0.3 1",
+                  joint=(names[-1], "hinge", "0 0 1", ee.torsional_spring))  # fmt: skip
     ET.SubElement(plate, "site", name="contact_face", pos=_fmt(ee.plate.length, 0, 0), size="0.01")
 
 

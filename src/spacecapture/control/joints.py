@@ -3,15 +3,21 @@
 from __future__ import annotations
 
 import numpy as np
+from scipy.linalg import lapack
 
 __all__ = ["JointCommand", "damped_inverse"]
 
+_DAMPING2 = 1e-6 * np.eye(3)
 
-def damped_inverse(jacobian: np.ndarray, twist: np.ndarray, damping: float = 1e-3) -> np.ndarray:
-    """Joint rates for a task twist, damped least squares (exact for a square, well-conditioned Jacobian;
-    the minimum-norm solution for a redundant chain; bounded near singularities)."""
-    jjt = jacobian @ jacobian.T + damping**2 * np.eye(jacobian.shape[0])
-    return jacobian.T @ np.linalg.solve(jjt, twist)
+
+def damped_inverse(jacobian: np.ndarray, twist: np.ndarray) -> np.ndarray:
+    """Joint rates for a task twist, damped least squares with damping 1e-3 (exact for a square,
+    well-conditioned Jacobian; the minimum-norm solution for a redundant chain; bounded near
+    singularities). J J^T + mu^2 I is positive definite: a Cholesky solve (LAPACK dposv)."""
+    _, x, info = lapack.dposv(jacobian @ jacobian.T + _DAMPING2, twist)
+    if info != 0:
+        raise np.linalg.LinAlgError(f"damped_inverse: LAPACK dposv returned info = {info}")
+    return jacobian.T @ x
 
 
 class JointCommand:
@@ -42,12 +48,16 @@ class JointCommand:
         a_max, w_max = self.accel_limit, self.rate_limit
         accel = np.minimum(np.maximum((wanted - self.rates) / max(self.tau, dt), -a_max), a_max)
         rates = self.rates + accel * dt
+        rates = np.minimum(np.maximum(rates, -w_max), w_max)
         # the fastest rate from which the joint still stops at its angle limit braking at a_max, in steps of
-        # dt (v (v + a dt) / 2a <= distance), so the limit is approached braking, never hit
-        step = a_max * dt
-        up = (np.sqrt(step**2 + 8 * a_max * np.maximum(self.hi - self.angles, 0.0)) - step) / 2
-        down = (np.sqrt(step**2 + 8 * a_max * np.maximum(self.angles - self.lo, 0.0)) - step) / 2
-        rates = np.minimum(np.maximum(rates, -np.minimum(down, w_max)), np.minimum(up, w_max))
+        # dt (v (v + a dt) / 2a <= distance), so the limit is approached braking, never hit; it binds only
+        # within the braking distance of the rate limit from an angle limit
+        room = min((self.hi - self.angles).min(), (self.angles - self.lo).min())
+        if room < w_max * (w_max + a_max * dt) / (2 * a_max):
+            step = a_max * dt
+            up = (np.sqrt(step**2 + 8 * a_max * np.maximum(self.hi - self.angles, 0.0)) - step) / 2
+            down = (np.sqrt(step**2 + 8 * a_max * np.maximum(self.angles - self.lo, 0.0)) - step) / 2
+            rates = np.minimum(np.maximum(rates, -down), up)
         angles = np.minimum(np.maximum(self.angles + rates * dt, self.lo), self.hi)
         self.accels = (rates - self.rates) / dt
         self.rates, self.angles = rates, angles

@@ -120,7 +120,7 @@ values = [0.01]
 
 def test_summary_rates_and_worst_cases(small):
     campaign, folder, table = small
-    summary = summarize(table, campaign, folder / "campaign.toml", folder / "out")
+    summary = summarize(table, campaign, folder / "out")
     assert set(summary["strategies"]) == {"combined", "none"}
     entry = summary["strategies"]["none"]
     assert entry["runs"] == 4 and entry["all_passed"] == 0.0  # 0.6 s cannot hold a 10 s stable state

@@ -44,7 +44,7 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from .errors import ScenarioError
-from .scenario import Scenario, format_validation_error, load_scenario, scenario_from_dict
+from .scenario import format_validation_error, load_scenario, scenario_from_dict
 
 __all__ = ["Campaign", "RunSpec", "load_campaign", "run_campaign", "run_one", "summarize"]
 
@@ -430,7 +430,7 @@ REQUIREMENT_NAMES = (
 )  # fmt: skip
 
 
-def summarize(table, campaign: Campaign, campaign_file: str | Path, out: str | Path, worst: int = 5) -> dict:
+def summarize(table, campaign: Campaign, out: str | Path, worst: int = 5) -> dict:
     """Success rates per requirement and overall, per strategy; the worst runs, each with a scenario file
     and the command that reproduces it."""
     out = Path(out)
@@ -481,11 +481,3 @@ def _write_case(campaign: Campaign, row: dict, path: Path) -> None:
     path.write_text(
         f"# campaign run {int(row['index'])} ({row['strategy']}): {row['status']}\n" + tomlkit.dumps(data)
     )
-
-
-def scenario_of(campaign: Campaign, spec: RunSpec) -> Scenario:
-    """The scenario of one run."""
-    data = copy.deepcopy(campaign.base)
-    for key, value in spec.values.items():
-        _set_key(data, key, value)
-    return scenario_from_dict(data)

@@ -266,7 +266,7 @@ def campaign(
 
     spec = load_campaign(file)
     table = run_campaign(spec, out, workers=workers, scheduler=scheduler, resume=resume, progress=not as_json)
-    summary = summarize(table, spec, file, out)
+    summary = summarize(table, spec, out)
     maps = success_maps(table, [v.key for v in spec.vary], out / "success_map.png")
     if maps is not None:
         summary["success_map"] = str(maps)

@@ -59,10 +59,6 @@ NonNegStiffness = _quantity("stiffness", ge=0)
 NonNegDamping = _quantity("damping", ge=0)
 NonNegAngStiffness = _quantity("angular_stiffness", ge=0)
 NonNegAngDamping = _quantity("angular_damping", ge=0)
-Stiffness0 = NonNegStiffness
-Damping0 = NonNegDamping
-AngStiffness0 = _quantity("angular_stiffness", ge=0)
-AngDamping0 = _quantity("angular_damping", ge=0)
 Gap = _quantity("length", ge=0)
 
 DEG = math.pi / 180.0
@@ -238,7 +234,6 @@ class Validation(_Section):
 
 Gain = _quantity("per_second", ge=0)
 Gain2 = _quantity("per_second_squared", ge=0)
-Vec3 = tuple[float, float, float]
 
 
 def _vec3(dimension: str, **bounds: float) -> Any:
@@ -256,10 +251,10 @@ class Control(_Section):
     base_kd: _vec3("per_second", ge=0) = Field(
         (1000.0, 1000.0, 500.0), description="Kd of the base PD, Eq. 9"
     )
-    impedance_stiffness: tuple[Stiffness0, Stiffness0, AngStiffness0] = Field(
+    impedance_stiffness: tuple[NonNegStiffness, NonNegStiffness, NonNegAngStiffness] = Field(
         (120.0, 120.0, 60.0), description="Kc = 120 diag(1, 1, 0.5), Eq. 15 (x, y: N/m; phi: N*m/rad)"
     )
-    impedance_damping: tuple[Damping0, Damping0, AngDamping0] = Field(
+    impedance_damping: tuple[NonNegDamping, NonNegDamping, NonNegAngDamping] = Field(
         (100.0, 100.0, 50.0), description="Bc = 100 diag(1, 1, 0.5), Eq. 15"
     )
     impedance_mass: tuple[Mass, Mass, Inertia] = Field(

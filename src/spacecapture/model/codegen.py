@@ -217,9 +217,6 @@ class CompiledChain:
 
         return run
 
-    def py_function(self, name: str) -> Any:
-        return getattr(self._py, name)
-
 
 def _load_python(path: Path, n_links: int) -> ModuleType:
     spec = importlib.util.spec_from_file_location(f"spacecapture_generated_chain{n_links}", path)

@@ -179,3 +179,19 @@ def test_requirements_fail_when_never_stable():
     assert evaluation.stable_since is None
     assert evaluation.requirements["e_stable_time"].value == 0.0
     assert not evaluation.requirements["b_velocity"].passed
+
+
+@pytest.mark.parametrize(
+    "links",
+    [
+        [{"mass": 20.0, "length": 1.5, "inertia": 3.0}] * 2,  # two joints for a 3-DOF task: least squares
+        [{"mass": 17.1, "length": 0.8, "inertia": 0.9}] * 3
+        + [{"mass": 17.35, "length": 0.6, "inertia": 0.6}],
+    ],
+    ids=["2 links", "4 links (redundant)"],
+)
+def test_combined_captures_with_other_chains(links):
+    scenario = scenario_from_dict({"chaser": {"links": links}})
+    evaluation = evaluate(simulate(scenario, "combined", progress=False), scenario)
+    failed = {k: (r.value, r.threshold) for k, r in evaluation.requirements.items() if not r.passed}
+    assert evaluation.all_passed, failed

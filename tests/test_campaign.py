@@ -164,3 +164,14 @@ def test_campaign_cli(tmp_path):
     assert result.exit_code == 0, result.output
     summary = json.loads(result.output)
     assert summary["runs"] == 4 and (tmp_path / "out" / "success_map.png").stat().st_size > 5_000
+
+
+def test_campaign_on_an_existing_scheduler(small, tmp_path):
+    from spacecapture.campaign import local_cluster
+
+    campaign, _folder, table = small
+    with local_cluster(2) as cluster:
+        rows = run_campaign(
+            campaign, tmp_path / "remote", scheduler=cluster.scheduler_address, progress=False
+        )
+    assert _comparable(rows).equals(_comparable(table))

@@ -26,6 +26,7 @@ app.add_typer(scenario_app, name="scenario")
 ScenarioOption = Annotated[
     Path | None, typer.Option("--scenario", "-s", help="Scenario TOML file (default: the paper's scenario).")
 ]
+DurationOption = Annotated[float | None, typer.Option(help="Simulated time, s (default: the scenario's).")]
 
 
 def _fail(message: str) -> None:
@@ -87,7 +88,7 @@ def validate(
     """Section 4.2: the Lagrangian model against MuJoCo under constant joint torques."""
     from .plotting.validation import validation_figures
     from .scenario import load_scenario
-    from .validation import PAPER_MAX_ERRORS, validate_model
+    from .validation import validate_model
 
     scn = load_scenario(scenario)
     tau = _parse_floats(torques, "torques", "N*m") if torques is not None else None
@@ -97,7 +98,7 @@ def validate(
     (out / "validation.json").write_text(json.dumps(summary, indent=2))
     figures = validation_figures(result, out)
     summary["figures"] = {k: str(v) for k, v in figures.items()}
-    from .report import validation_report
+    from .report import VALIDATION_COLUMNS, validation_report, validation_rows
 
     summary["report"] = str(validation_report(out / "report.html", scn, summary, figures))
     if as_json:
@@ -108,21 +109,10 @@ def validate(
     from rich.table import Table
 
     table = Table(title="Model vs engine (Section 4.2): maximum acceleration error")
-    table.add_column("coordinate")
-    table.add_column("ours, whole run [%]", justify="right")
-    table.add_column("ours, 3–5 s [%]", justify="right")
-    table.add_column("paper, 3–5 s [%]", justify="right")
-    table.add_column("trajectory max |Δq|", justify="right")
-    window = summary["statewise_rel_error_3_5s"] or {}
-    for name in result.coordinate_names:
-        paper = PAPER_MAX_ERRORS.get(name)
-        table.add_row(
-            name,
-            f"{100 * summary['statewise_max_rel_error'][name]:.2e}",
-            f"{100 * window[name]:.2e}" if name in window else "–",
-            f"{paper:.2f}" if paper is not None else "–",
-            f"{summary['trajectory_max_abs_error'][name]:.2e}",
-        )
+    for i, column in enumerate(VALIDATION_COLUMNS):
+        table.add_column(column, justify="left" if i == 0 else "right")
+    for row in validation_rows(summary):
+        table.add_row(*row)
     console = Console()
     console.print(table)
     console.print(
@@ -166,9 +156,7 @@ def _evaluation_json(evaluation) -> dict:
 def run(
     scenario: ScenarioOption = None,
     strategy: Annotated[str, typer.Option(help="Control strategy (registered name).")] = "combined",
-    duration: Annotated[
-        float | None, typer.Option(help="Simulated time, s (default: the scenario's).")
-    ] = None,
+    duration: DurationOption = None,
     out: Annotated[Path, typer.Option(help="Folder for the result and the figures.")] = Path("out/run"),
     as_json: Annotated[bool, typer.Option("--json", help="Print the evaluation as JSON only.")] = False,
     quiet: Annotated[bool, typer.Option("--quiet", "-q", help="No progress bar, no table.")] = False,
@@ -213,9 +201,7 @@ def run(
 @_user_errors
 def compare(
     scenario: ScenarioOption = None,
-    duration: Annotated[
-        float | None, typer.Option(help="Simulated time, s (default: the scenario's).")
-    ] = None,
+    duration: DurationOption = None,
     out: Annotated[Path, typer.Option(help="Folder for the results and the figures.")] = Path("out/compare"),
     as_json: Annotated[bool, typer.Option("--json", help="Print both evaluations as JSON only.")] = False,
     animation: Annotated[bool, typer.Option(help="Write capture.gif of the combined strategy.")] = True,

@@ -165,20 +165,35 @@ def capture_report(
     return path
 
 
-def validation_report(path: Path, scenario: Scenario, summary: dict, figures: dict[str, Path]) -> Path:
-    """The report of ``spacecapture validate``: the model against the engine (Section 4.2)."""
+#: Columns of the model-validation table (Section 4.2).
+VALIDATION_COLUMNS = ("coordinate", "ours, whole run [%]", "ours, 3–5 s [%]", "paper, 3–5 s [%]",
+                      "trajectory max |Δq|")  # fmt: skip
+
+
+def validation_rows(summary: dict) -> list[tuple[str, ...]]:
+    """The model-validation table as text, one row per coordinate (columns ``VALIDATION_COLUMNS``)."""
     paper = summary["paper_max_rel_error_percent_3_5s"]
     window = summary.get("statewise_rel_error_3_5s") or {}
-    rows = "".join(
-        f"<tr><td>{name}</td><td>{100 * value:.2e}</td>"
-        f"<td>{'%.2e' % (100 * window[name]) if name in window else '–'}</td>"
-        f"<td>{paper.get(name, '–')}</td><td>{summary['trajectory_max_abs_error'][name]:.2e}</td></tr>"
+    return [
+        (
+            name,
+            f"{100 * value:.2e}",
+            f"{100 * window[name]:.2e}" if name in window else "–",
+            f"{paper[name]:.2f}" if name in paper else "–",
+            f"{summary['trajectory_max_abs_error'][name]:.2e}",
+        )
         for name, value in summary["statewise_max_rel_error"].items()
+    ]
+
+
+def validation_report(path: Path, scenario: Scenario, summary: dict, figures: dict[str, Path]) -> Path:
+    """The report of ``spacecapture validate``: the model against the engine (Section 4.2)."""
+    head = "".join(f"<th>{html.escape(c)}</th>" for c in VALIDATION_COLUMNS)
+    body = "".join(
+        "<tr>" + "".join(f"<td>{html.escape(cell)}</td>" for cell in row) + "</tr>"
+        for row in validation_rows(summary)
     )
-    table = (
-        "<table><tr><th>coordinate</th><th>ours, whole run [%]</th><th>ours, 3–5 s [%]</th>"
-        f"<th>paper, 3–5 s [%]</th><th>trajectory max |Δq|</th></tr>{rows}</table>"
-    )
+    table = f"<table><tr>{head}</tr>{body}</table>"
     note = (
         f"<p>Constant joint torques {summary['joint_torques']} N·m for {summary['duration']:g} s, no base "
         f"control, no contact; {summary['integrator']} at {summary['physics_step']:g} s; model back end "

@@ -139,7 +139,6 @@ class MujocoPlant:
         self.xml = scene_mjcf(scenario)
         self.model = mujoco.MjModel.from_xml_string(self.xml)
         self.data = mujoco.MjData(self.model)
-        self._face = self.model.site("contact_face").id
         self.state_spec = int(
             mujoco.mjtState.mjSTATE_TIME | mujoco.mjtState.mjSTATE_QPOS | mujoco.mjtState.mjSTATE_QVEL
         )
@@ -152,11 +151,6 @@ class MujocoPlant:
     @property
     def time(self) -> float:
         return float(self.data.time)
-
-    @property
-    def face_site(self) -> int:
-        """MuJoCo id of the site at the centre of the contact face."""
-        return self._face
 
     @property
     def dt(self) -> float:
@@ -190,9 +184,9 @@ class MujocoPlant:
         self._mj.mj_getState(self.model, self.data, out, self.state_spec)
         return out
 
-    def measure(self, snapshot: np.ndarray | None = None) -> Measurement:
-        """The measurement of the current state (or of a snapshot taken with :meth:`snapshot`)."""
-        return Measurement(self.snapshot() if snapshot is None else snapshot, self.n_links)
+    def measure(self) -> Measurement:
+        """The measurement of the current state."""
+        return Measurement(self.snapshot(), self.n_links)
 
     def forward(self) -> None:
         """Recompute every derived quantity (sensors, contacts, energy) for the current state."""
@@ -232,8 +226,3 @@ class MujocoPlant:
         com = data.subtree_com[0]
         angular = data.subtree_angmom[0][2] + com[0] * linear[1] - com[1] * linear[0]
         return np.array([linear[0], linear[1], angular])
-
-    def ee_pose(self) -> np.ndarray:
-        """Centre of the contact face and the plate's angle, [x, y, phi]."""
-        xmat = self.data.site_xmat[self._face]
-        return np.array([*self.data.site_xpos[self._face][:2], np.arctan2(xmat[3], xmat[0])])

@@ -16,11 +16,6 @@ __all__ = ["capture_figures"]
 _COLORS = {"combined": "C0", "independent": "C3", "none": "0.5"}
 
 
-def _series(runs: list[tuple[str, Result, Evaluation]], scenario: Scenario):
-    for name, result, evaluation in runs:
-        yield name, result, evaluation, capture_metrics(result, scenario)
-
-
 def _finish(ax, ylabel: str, threshold: float | None = None, symmetric: bool = False) -> None:
     if threshold is not None:
         ax.axhline(threshold, color="k", ls=":", lw=1, label="requirement")
@@ -38,7 +33,7 @@ def _shade_stable(ax, evaluation: Evaluation, t_end: float, color: str) -> None:
 def _single(runs, scenario, key: str, scale: float, ylabel: str, title: str, threshold=None, symmetric=False,
             log: bool = False, smooth: bool = False):  # fmt: skip
     fig, ax = plt.subplots(figsize=(7, 3))
-    for name, result, evaluation, metrics in _series(runs, scenario):
+    for name, result, evaluation, metrics in runs:
         color = _COLORS.get(name, None)
         values = metrics[key] if key in metrics else result[key]
         values = np.abs(values) if log else values
@@ -67,7 +62,7 @@ def _base(runs, scenario):
     rows = [("x0 [mm]", 0, 1e3, "cm", 100.0), ("y0 [mm]", 1, 1e3, "cm", 100.0),
             ("th0 [deg]", 2, np.degrees(1.0), "deg", np.degrees(1.0))]  # fmt: skip
     peaks = np.zeros(3)
-    for name, result, _evaluation, _metrics in _series(runs, scenario):
+    for name, result, _evaluation, _metrics in runs:
         q = result["q"]
         for ax, (_label, i, scale, _unit, _f) in zip(axes, rows, strict=True):
             values = (q[:, i] - q[0, i]) * scale
@@ -90,7 +85,7 @@ def _joints(runs, scenario, order: int):
     n = scenario.chaser.n_links
     fig, axes = plt.subplots(n, 1, figsize=(7, 2.0 * n + 0.6), sharex=True)
     axes = np.atleast_1d(axes)
-    for name, result, _evaluation, _metrics in _series(runs, scenario):
+    for name, result, _evaluation, _metrics in runs:
         values = result["q"][:, 3 : 3 + n] if order == 0 else result["qd"][:, 3 : 3 + n]
         if order == 2:
             values = np.gradient(values, result.t, axis=0)
@@ -124,6 +119,9 @@ def capture_figures(
     """Write Fig. 12-20 as PNG into ``out``; several runs are overlaid, one colour per strategy, their stable
     intervals shaded. Returns name -> path."""
     req = scenario.requirements
+    runs = [
+        (name, result, evaluation, capture_metrics(result, scenario)) for name, result, evaluation in runs
+    ]
     figures = {
         "fig12_distance": _single(runs, scenario, "distance", 100.0, "distance [cm]",
                                   "Fig. 12: distance from the contact face to the target", req.distance),

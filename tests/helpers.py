@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from spacecapture import Command
 from spacecapture.scenario import scenario_from_dict
 
 LINK = {"mass": 17.1, "length": 1.0, "inertia": 1.52}
@@ -22,3 +23,15 @@ def random_state(rng: np.random.Generator, n: int) -> tuple[np.ndarray, np.ndarr
     q[-2] = rng.uniform(-0.1, 0.1)
     qd = rng.uniform(-1.0, 1.0, n)
     return q, qd
+
+
+class Lost:
+    """A controller that raises after 0.3 s (a navigation fault)."""
+
+    def reset(self, scenario, first):
+        pass
+
+    def __call__(self, t, m):
+        if t > 0.3:
+            raise RuntimeError("navigation lost")
+        return Command.zero(3)

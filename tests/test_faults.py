@@ -15,6 +15,8 @@ from spacecapture import Command, ScenarioError, Status, load_scenario, simulate
 from spacecapture.campaign import load_campaign, run_campaign
 from spacecapture.campaign.folder import LOCK_FILE, ROWS_DIR
 
+from .helpers import Lost
+
 CAMPAIGN = """
 [campaign]
 strategies = ["none"]
@@ -145,15 +147,6 @@ def test_nan_mid_run_stops_at_its_sample():
 
 
 def test_a_controller_that_raises_is_an_error_with_the_data_up_to_it():
-    class Lost:
-        def reset(self, scenario, first):
-            pass
-
-        def __call__(self, t, m):
-            if t > 0.3:
-                raise RuntimeError("navigation lost")
-            return Command.zero(3)
-
     result = simulate(load_scenario(), Lost(), duration=1.0, progress=False)
     assert result.status is Status.ERROR and "RuntimeError: navigation lost" in result.message
     assert 0.29 < result.t[-1] <= 0.3

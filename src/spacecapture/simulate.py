@@ -24,6 +24,7 @@ from .interface import Channel, Controller, Measurement, check_command
 from .layout import TARGET_COORDINATES, TASK_COORDINATES, TASK_UNITS, WRENCH_LABELS, WRENCH_UNITS
 from .plant.mjcf import SENSORS
 from .plant.plant import MujocoPlant, compressive_force
+from .plant.stepper import CLoop, Code, c_loop_available
 from .result import Result, Status
 from .scenario import Scenario
 
@@ -315,8 +316,9 @@ def simulate(
     wall0 = time.perf_counter()
     try:  # a diverging run may overflow inside a controller: the loop reports it, numpy need not
         with np.errstate(all="ignore"):
-            rows, status, message = _loop(plant, controller, name, layout, log, monitor, bar, n_steps,
-                                          k_ctrl, k_log)  # fmt: skip
+            loop = _c_loop if c_loop_available() else _loop
+            rows, status, message = loop(plant, controller, name, layout, log, monitor, bar, n_steps,
+                                         k_ctrl, k_log)  # fmt: skip
     finally:
         bar.close()
     wall = time.perf_counter() - wall0
@@ -324,6 +326,125 @@ def simulate(
         message = f"completed {duration:g} s"
     channels, labels, units = layout.channels(log[:rows])
     return Result(channels, labels, units, status, message, run_metadata(scenario, name, duration, wall))
+
+
+def _sample(controller: Controller, name: str, plant: MujocoPlant, snap: np.ndarray,
+            n_links: int) -> tuple[Status, str] | None:  # fmt: skip
+    """Call the controller on the state ``snap`` and hold its command; the reason the run ends, if any."""
+    t = snap[0]
+    try:
+        command = controller(t, Measurement(snap, plant.layout))
+    except CommandError:
+        raise
+    except Exception as exc:  # the controller's own failure: a status, the data kept
+        return Status.ERROR, _raised(name, t, exc)
+    plant.apply(check_command(command, n_links, name))
+    if not math.isfinite(plant.wanted.sum()):
+        return Status.DIVERGED, _nonfinite_command(name, t, plant.wanted)
+    return None
+
+
+def _raised(name: str, t: float, exc: Exception) -> str:
+    return f"strategy {name!r} raised at t = {t:.4f} s: {type(exc).__name__}: {exc}"
+
+
+def _bad_acceleration(layout: LogLayout, log: np.ndarray, row: int, name: str,
+                      t: float) -> tuple[int, Status, str]:  # fmt: skip
+    """MuJoCo's bad-acceleration warning in the step from ``t``: a non-finite row logged since the last
+    check is named first."""
+    bad = _first_nonfinite(log, row, _CHECK_EVERY)
+    if bad is not None:
+        return bad, Status.DIVERGED, _nonfinite_row(layout, log[bad], name)
+    return row, Status.DIVERGED, (
+        f"non-finite acceleration in the step from t = {t:.4f} s (strategy {name!r}); nothing after it is "
+        "logged")  # fmt: skip
+
+
+#: Physics steps per call into the loop in C when no Python runs between samples (the progress bar and
+#: Ctrl-C are served between calls).
+_C_CHUNK = 2000
+
+
+def _c_loop(plant: MujocoPlant, controller: Controller, name: str, layout: LogLayout, log: np.ndarray,
+            monitor: DivergenceMonitor, bar: _Progress, n_steps: int, k_ctrl: int,
+            k_log: int) -> tuple[int, Status, str]:  # fmt: skip
+    """:func:`_loop` in C (``plant/stepper.c``): the same steps, rows and checks. A controller that offers
+    its law in C (``law_in_c``) runs there too, without Python between the chunks of ``_C_CHUNK`` steps;
+    any other is called from Python at its samples, and the steps between run in C."""
+    offer = getattr(controller, "law_in_c", None)
+    law = offer() if callable(offer) else None
+    loop = CLoop(plant, layout, log, monitor, n_steps, k_ctrl, k_log, _CHECK_EVERY, law)
+    extra = [(slice(c.start - layout.sensors.stop, c.stop - layout.sensors.stop), key)
+             for key, c in layout.extra.items()]  # fmt: skip
+    for cols, key in extra:
+        loop.extra[cols] = getattr(controller, key)
+    if law is None:
+        code = _python_samples(plant, controller, name, layout, log, loop, extra, bar, n_steps, k_ctrl, k_log)
+        if isinstance(code, tuple):
+            return code
+    else:
+        if law.function is None and n_steps > 0:  # a constant command: held from the start
+            ended = _sample(controller, name, plant, plant.snapshot(), plant.layout.n_links)
+            if ended is not None:
+                return loop.row, *ended
+        code = Code.RUNNING
+        while code == Code.RUNNING:
+            code = loop.advance(loop.step + _C_CHUNK)
+            bar.update(plant.data.time)
+    if code != Code.COMPLETED:
+        return _c_failure(code, loop, plant, layout, log, monitor, name)
+    finish = getattr(controller, "finish", None)
+    if law is not None and callable(finish):
+        finish()
+    return loop.row, Status.COMPLETED, ""
+
+
+def _python_samples(plant: MujocoPlant, controller: Controller, name: str, layout: LogLayout,
+                    log: np.ndarray, loop: CLoop, extra: list[tuple[slice, str]], bar: _Progress,
+                    n_steps: int, k_ctrl: int, k_log: int) -> int | tuple[int, Status, str]:  # fmt: skip
+    """The loop in C with a controller in Python, called at each sample (the steps between run in C, which
+    also checks the command): the final :class:`Code`, or the end of a run the controller ended."""
+    import mujoco
+
+    get_state, model, data, spec = mujoco.mj_getState, plant.model, plant.data, plant.state_spec
+    lay, width, apply, state = plant.layout, layout.state.stop, plant.apply, loop._loop
+    n_links, held = lay.n_links, loop.extra
+    code = Code.RUNNING
+    while code == Code.RUNNING:
+        step = state.step
+        if step < n_steps:
+            snap = log[state.row, :width] if step % k_log == 0 else np.empty(width)
+            get_state(model, data, snap, spec)
+            try:
+                command = controller(snap[0], Measurement(snap, lay))
+            except CommandError:
+                raise
+            except Exception as exc:  # the controller's own failure: a status, the data kept
+                return state.row, Status.ERROR, _raised(name, snap[0], exc)
+            apply(check_command(command, n_links, name))
+            for cols, key in extra:
+                held[cols] = getattr(controller, key)
+        code = loop.advance(step + k_ctrl)
+        if step % (200 * k_ctrl) == 0:
+            bar.update(data.time)
+    return code
+
+
+def _c_failure(code: int, loop: CLoop, plant: MujocoPlant, layout: LogLayout, log: np.ndarray,
+               monitor: DivergenceMonitor, name: str) -> tuple[int, Status, str]:  # fmt: skip
+    """The rows kept, the status and the message of a run the loop in C stopped with ``code``."""
+    if code == Code.BAD_COMMAND:
+        return loop.bad, Status.DIVERGED, _nonfinite_command(name, plant.data.time, plant.wanted)
+    if code == Code.BAD_ACCELERATION:
+        return _bad_acceleration(layout, log, loop.row, name, loop.step * plant.dt)
+    if code == Code.BAD_ROW:
+        return loop.bad, Status.DIVERGED, _nonfinite_row(layout, log[loop.bad], name)
+    record = log[loop.row - 1]
+    reason = monitor.check(record[0], record[layout.sensor["kinetic_energy"].start]
+                           + record[layout.sensor["potential_energy"].start],
+                           record[layout.sensor["distance"].start])  # fmt: skip
+    assert code == Code.MONITOR and reason is not None, f"loop code {code}"
+    return loop.row, Status.DIVERGED, reason
 
 
 def _loop(plant: MujocoPlant, controller: Controller, name: str, layout: LogLayout, log: np.ndarray,
@@ -336,7 +457,7 @@ def _loop(plant: MujocoPlant, controller: Controller, name: str, layout: LogLayo
     ``_CHECK_EVERY`` rows, and the log ends before the first bad one), MuJoCo's
     bad-acceleration warning (after every step, before MuJoCo's reset of the state could be logged); the
     energy and penetration bounds are checked every ``_CHECK_EVERY`` rows. A controller that raises ends
-    the run with status ``error``.
+    the run with status ``error``. The reference of the loop in C (:func:`_c_loop`) and its fallback.
     """
     import mujoco
 
@@ -356,8 +477,8 @@ def _loop(plant: MujocoPlant, controller: Controller, name: str, layout: LogLayo
     extra = [(layout.extra[key], key) for key in layout.extra]
     i_kin, i_pot = layout.sensor["kinetic_energy"].start, layout.sensor["potential_energy"].start
     i_dist = layout.sensor["distance"].start
-    isfinite = math.isfinite
-    row, t = 0, 0.0
+    row = 0
+    held = [(cols, getattr(controller, key)) for cols, key in extra]
     for step in range(n_steps + 1):
         logging = step % k_log == 0
         if logging:
@@ -368,27 +489,13 @@ def _loop(plant: MujocoPlant, controller: Controller, name: str, layout: LogLayo
             if step % k_ctrl == 0:
                 if not logging:
                     snap = plant.snapshot()
-                t = snap[0]
-                try:
-                    command = controller(t, Measurement(snap, lay))
-                except CommandError:
-                    raise
-                except Exception as exc:  # the controller's own failure: a status, the data kept
-                    return row, Status.ERROR, f"strategy {name!r} raised at t = {t:.4f} s: " + (
-                        f"{type(exc).__name__}: {exc}")  # fmt: skip
-                plant.apply(check_command(command, n_links, name))
-                if not logging and not isfinite(wanted.sum()):  # a logged one is checked with its row
-                    return row, Status.DIVERGED, _nonfinite_command(name, t, wanted)
+                ended = _sample(controller, name, plant, snap, n_links)
+                if ended is not None:
+                    return row, *ended
+                held = [(cols, getattr(controller, key)) for cols, key in extra]
             mj_step(model, data)
             if warning.number:
-                bad = _first_nonfinite(log, row, _CHECK_EVERY)
-                if bad is not None:  # a row logged since the last check: name what in it is not finite
-                    return bad, Status.DIVERGED, _nonfinite_row(layout, log[bad], name)
-                if logging and not np.isfinite(wanted).all():  # this sample's command, its row unwritten
-                    return row, Status.DIVERGED, _nonfinite_command(name, t, wanted)
-                return row, Status.DIVERGED, (
-                    f"non-finite acceleration in the step from t = {data.time - plant.dt:.4f} s "
-                    f"(strategy {name!r}); nothing after it is logged")  # fmt: skip
+                return _bad_acceleration(layout, log, row, name, step * plant.dt)
         else:
             mujoco.mj_forward(model, data)  # the sensors of the final state
         if not logging:
@@ -396,8 +503,8 @@ def _loop(plant: MujocoPlant, controller: Controller, name: str, layout: LogLayo
         record[c_cmd:c_want] = applied
         record[c_want:c_sens] = wanted
         record[c_sens:c_end] = sensordata
-        for cols, key in extra:
-            record[cols] = getattr(controller, key)
+        for cols, value in held:
+            record[cols] = value
         row += 1
         if row % _CHECK_EVERY and step < n_steps:
             continue
@@ -416,9 +523,8 @@ def _loop(plant: MujocoPlant, controller: Controller, name: str, layout: LogLayo
 def _first_nonfinite(log: np.ndarray, row: int, span: int) -> int | None:
     """The first of the last ``span`` rows before ``row`` that holds a non-finite value, or None."""
     recent = log[max(row - span, 0) : row]
-    if math.isfinite(recent.sum()):
-        return None
-    return max(row - span, 0) + int(np.flatnonzero(~np.isfinite(recent).all(axis=1))[0])
+    bad = np.flatnonzero(~np.isfinite(recent).all(axis=1))
+    return max(row - span, 0) + int(bad[0]) if bad.size else None
 
 
 def _nonfinite_command(name: str, t: float, wanted: np.ndarray) -> str:

@@ -6,18 +6,39 @@ no compiler is found (or with ``SPACECAPTURE_CONTROL=python``)."""
 from __future__ import annotations
 
 import os
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
 from ..interface import Command, Measurement
 
-__all__ = ["CompiledLaw", "compiled_control_enabled"]
+__all__ = ["CompiledLaw", "LawInC", "compiled_control_enabled"]
 
 
 def compiled_control_enabled() -> bool:
     """False when ``SPACECAPTURE_CONTROL=python`` asks for the Python reference."""
     return os.environ.get("SPACECAPTURE_CONTROL", "compiled") != "python"
+
+
+@dataclass(frozen=True)
+class LawInC:
+    """A controller's law for the loop in C (``plant/stepper.c``), which then calls it at every control
+    sample without Python: ``function(q, qd, rel, p, cp, mem, out)`` with ``q``, ``qd`` the chaser's
+    coordinates and rates, ``rel`` the target's twist relative to the base and ``out`` = [base wrench (3),
+    joint torques (N), the declared channels in their order]. ``function`` None: the command ``out`` is
+    constant and is held from the start. The buffers are the controller's own (its state is ``mem``)."""
+
+    function: int | None
+    p: np.ndarray
+    cp: np.ndarray
+    mem: np.ndarray
+    out: np.ndarray
+
+    @classmethod
+    def constant(cls, command: Command) -> LawInC:
+        empty = np.zeros(0)
+        return cls(None, empty, empty, empty, np.concatenate([command.base_wrench, command.joint_torques]))
 
 
 class CompiledLaw:
@@ -50,6 +71,20 @@ class CompiledLaw:
     @property
     def available(self) -> bool:
         return self._run is not None
+
+    def in_c(self, strategy: Any) -> LawInC | None:
+        """The law for the loop in C; its outputs after a run are synchronized by :meth:`finish`."""
+        found = strategy.dyn.compiled_function("impedance_capture")
+        if found is None:
+            return None
+        address, p = found
+        return LawInC(address, p, self.params, self.state, self.out)
+
+    def finish(self, strategy: Any) -> None:
+        """The strategy's channels as the last sample in C left them."""
+        out, a = self.out, self._a
+        strategy.ee_ref = out[a : a + 3].copy()
+        strategy.joint_acceleration = out[a + 3 :].copy()
 
     def __call__(self, strategy: Any, m: Measurement) -> Command:
         self.q[:] = m.q

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from ..interface import Command, Measurement
 from ..scenario import Scenario
+from .compiled import LawInC
 from .registry import register_strategy
 
 
@@ -18,3 +19,7 @@ class NoControl:
 
     def __call__(self, t: float, measurement: Measurement) -> Command:
         return self._command
+
+    def law_in_c(self) -> LawInC:
+        """For the loop in C: a constant command, held from the start without a call per sample."""
+        return LawInC.constant(self._command)

@@ -10,7 +10,7 @@ from ..layout import TASK_COORDINATES, TASK_UNITS
 from ..model import ChaserDynamics
 from ..scenario import Scenario
 from .base_pd import BasePD
-from .compiled import CompiledLaw, compiled_control_enabled
+from .compiled import CompiledLaw, LawInC, compiled_control_enabled
 from .estimate import SpringSensor
 from .impedance import Admittance
 from .joints import JointCommand, matvec
@@ -114,6 +114,15 @@ class ImpedanceCapture:
         if self._law is not None:
             return self._law(self, m)
         return self.reference_step(m)
+
+    def law_in_c(self) -> LawInC | None:
+        """The compiled law for the loop in C (None: the Python reference is asked for, or no compiler)."""
+        return None if self._law is None else self._law.in_c(self)
+
+    def finish(self) -> None:
+        """After a run in C: the channels of the last sample."""
+        if self._law is not None:
+            self._law.finish(self)
 
     def reference_step(self, m: Measurement) -> Command:
         """One sample of the control law in Python: the reference the compiled path is checked against."""

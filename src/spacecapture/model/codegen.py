@@ -146,7 +146,7 @@ void terms_jg(const double *restrict q, const double *restrict qd, const double 
 """
 
 
-def _write_atomic(path: Path, data: str | bytes) -> None:
+def write_atomic(path: Path, data: str | bytes) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
     with os.fdopen(fd, "wb") as fh:
@@ -154,7 +154,8 @@ def _write_atomic(path: Path, data: str | bytes) -> None:
     os.replace(tmp, path)
 
 
-def _compiler() -> str | None:
+def find_compiler() -> str | None:
+    """The C compiler command (``$CC``, else Python's, else ``cc``), or None where none is found."""
     cc = os.environ.get("CC") or sysconfig.get_config_var("CC") or "cc"
     exe = cc.split()[0]
     return cc if shutil.which(exe) else None
@@ -171,12 +172,12 @@ def _generate(n_links: int, folder: Path, want_c: bool) -> None:
         + "\n\n\n".join(_python_function(name, chain) for name in FUNCTIONS)
         + "\n"
     )
-    _write_atomic(folder / "chain.py", py)
+    write_atomic(folder / "chain.py", py)
     if want_c:
         c = "#include <math.h>\n\n" + "\n\n".join(_c_function(name, chain) for name in FUNCTIONS)
         c += "\n\n" + _C_GENERALIZED_JACOBIAN.replace("@n@", str(chain.n)).replace("@N@", str(n_links))
         c += "\n\n" + _control_source().replace("@n@", str(chain.n)).replace("@N@", str(n_links))
-        _write_atomic(folder / "chain.c", c)
+        write_atomic(folder / "chain.c", c)
 
 
 def _control_source() -> str:
@@ -188,22 +189,18 @@ def _control_source() -> str:
 
 
 def _compile(folder: Path, cc: str) -> Path | None:
-    lib = folder / "chain.so"
-    fd, tmp = tempfile.mkstemp(dir=folder, prefix=".chain.", suffix=".so")
+    return compile_shared(folder / "chain.c", folder / "chain.so", cc)
+
+
+def compile_shared(source: Path, lib: Path, cc: str, include: tuple[str, ...] = ()) -> Path | None:
+    """Compile the C file ``source`` into the shared library ``lib`` (written atomically); None when the
+    compiler fails."""
+    fd, tmp = tempfile.mkstemp(dir=lib.parent, prefix=f".{lib.stem}.", suffix=".so")
     os.close(fd)
     # no fused multiply-add: the compiled control law must round as its Python reference does
-    cmd = [
-        *cc.split(),
-        "-O2",
-        "-ffp-contract=off",
-        "-shared",
-        "-fPIC",
-        "-o",
-        tmp,
-        str(folder / "chain.c"),
-        "-lm",
-    ]
-    proc = subprocess.run(cmd, capture_output=True, text=True)
+    flags = ["-O2", "-ffp-contract=off", "-shared", "-fPIC", *(f"-I{folder}" for folder in include)]
+    command = [*cc.split(), *flags, "-o", tmp, str(source), "-lm"]
+    proc = subprocess.run(command, capture_output=True, text=True)
     if proc.returncode != 0:
         os.unlink(tmp)
         return None
@@ -237,6 +234,12 @@ class CompiledChain:
                 out[:] = values
 
         return run
+
+    def address(self, name: str) -> int:
+        """The address of the compiled function ``name`` (C back end only)."""
+        address = ctypes.cast(getattr(self._lib, name), ctypes.c_void_p).value
+        assert address is not None
+        return address
 
 
 def _load_python(path: Path, n_links: int) -> ModuleType:
@@ -277,7 +280,7 @@ def load_chain(n_links: int, *, backend: str | None = None, folder: Path | None 
     backend = backend or os.environ.get("SPACECAPTURE_BACKEND") or "auto"
     if backend not in ("auto", "c", "python"):
         raise ValueError(f"backend = {backend!r}: allowed are 'c', 'python' (or unset for automatic)")
-    cc = _compiler() if backend in ("auto", "c") else None
+    cc = find_compiler() if backend in ("auto", "c") else None
     if backend == "c" and cc is None:
         raise RuntimeError("backend 'c' asked for, but no C compiler was found (set CC)")
     target = (folder or cache_dir()) / _structure_key(n_links)

@@ -99,6 +99,14 @@ class ChaserDynamics:
             return None
         return self._code.bind(name, (*before, self._p), after)
 
+    def compiled_function(self, name: str) -> tuple[int, np.ndarray] | None:
+        """The address of the function ``name`` of the chain's compiled C code and the parameter vector it
+        takes (the buffer itself, kept alive by this object), for C that calls it; None with the Python
+        back end."""
+        if self._code.backend != "c":
+            return None
+        return self._code.address(name), self._p
+
     def _vec(self, x: object, name: str) -> np.ndarray:
         arr = np.asarray(x, dtype=float)
         if arr.shape != (self.n,):

@@ -38,7 +38,7 @@ class ActuatorLimits:
         """The applied (base wrench (3,), joint torques (N,)) for a wanted command."""
         wrench = np.array(wrench, dtype=float)
         if self.base_force is not None:
-            magnitude = math.hypot(wrench[0], wrench[1])
+            magnitude = math.sqrt(wrench[0] * wrench[0] + wrench[1] * wrench[1])  # as stepper.c rounds
             if magnitude > self.base_force:
                 wrench[:2] *= self.base_force / magnitude
         if self.base_torque is not None:

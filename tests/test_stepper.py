@@ -1,0 +1,138 @@
+"""The loop in C (plant/stepper.c) gives the Python loop's log, status and message bit for bit: for a law in
+C, a Python controller, a constant command, held samples, saturated actuators and every way a run ends."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from spacecapture import Channel, Command, load_scenario, simulate
+from spacecapture.control import make_controller
+from spacecapture.plant.stepper import c_loop_available
+from spacecapture.result import Status
+from spacecapture.scenario import scenario_from_dict
+
+from .helpers import Lost
+
+pytestmark = pytest.mark.skipif(not c_loop_available(), reason="no C compiler: the Python loop runs alone")
+
+sys.path.insert(0, str(Path(__file__).parents[1] / "examples"))
+from custom_controller import JointDamper  # noqa: E402
+
+SLOW_SAMPLES = {"simulation": {"control_period": "5 ms", "log_period": "3 ms", "duration": 6.0}}
+LIMITS = {"base_force": "20 N", "base_torque": "5 N*m", "joint_torque": [40, 30, 20]}
+LIMITED = {"chaser": {"actuators": LIMITS}}
+
+
+def _both(scenario, make, duration, monkeypatch):
+    runs = []
+    for loop in ("c", "python"):
+        monkeypatch.setenv("SPACECAPTURE_LOOP", loop)
+        runs.append(simulate(scenario, make(), duration=duration, progress=False))
+    return runs
+
+
+def _reference(strategy):
+    def make():
+        controller = make_controller(strategy)
+        controller.compiled = False
+        return controller
+
+    return make
+
+
+class NaNLater:
+    def reset(self, scenario, first):
+        pass
+
+    def __call__(self, t, m):
+        return Command(np.zeros(3), np.full(3, np.nan if t >= 0.2505 else 0.0))
+
+
+class Kicks:
+    """A base force that drives the chaser into the target: penetration or energy beyond their bounds."""
+
+    def reset(self, scenario, first):
+        pass
+
+    def __call__(self, t, m):
+        return Command(np.array([5e5, 0.0, 0.0]), np.zeros(3))
+
+
+class Blows:
+    """A base force no step survives: MuJoCo's bad-acceleration warning."""
+
+    def reset(self, scenario, first):
+        pass
+
+    def __call__(self, t, m):
+        return Command(np.array([1e308 if t > 0.1 else 0.0, 0.0, 0.0]), np.zeros(3))
+
+
+class LosesItsChannel:
+    """A declared channel that turns non-finite: a bad row, found by the check of every tenth row."""
+
+    channels = {"health": Channel(("h",), ("1",))}
+
+    def reset(self, scenario, first):
+        self.health = np.zeros(1)
+
+    def __call__(self, t, m):
+        self.health = np.array([np.nan if t > 0.2035 else t])
+        return Command.zero(3)
+
+
+CASES = {
+    "combined, law in C": ({}, lambda: "combined", 12.0),
+    "independent (diverges), law in C": ({}, lambda: "independent", 12.0),
+    "combined, Python reference": ({}, _reference("combined"), 3.0),
+    "none, a constant command": ({}, lambda: "none", 12.0),
+    "a Python controller with a channel": ({}, JointDamper, 4.0),
+    "held samples, law in C": (SLOW_SAMPLES, lambda: "combined", None),
+    "held samples, Python": (SLOW_SAMPLES, JointDamper, None),
+    "saturated actuators, law in C": (LIMITED, lambda: "combined", 12.0),
+    "saturated actuators, Python": (LIMITED, _reference("fixed_base"), 3.0),
+    "a non-finite command": ({}, NaNLater, 1.0),
+    "a raising controller": ({}, Lost, 1.0),
+    "a kick beyond the bounds": ({}, Kicks, 3.0),
+    "a kick beyond the penetration bound": (
+        {"simulation": {"max_penetration": "0.5 mm", "max_energy_growth": 1e12}},
+        Kicks,
+        3.0,
+    ),
+    "a bad acceleration": ({}, Blows, 1.0),
+    "a non-finite channel": ({}, LosesItsChannel, 1.0),
+}
+
+
+@pytest.mark.parametrize("case", list(CASES))
+def test_the_loop_in_c_logs_what_the_python_loop_logs(case, monkeypatch):
+    overrides, make, duration = CASES[case]
+    scenario = scenario_from_dict(overrides) if overrides else load_scenario()
+    fast, reference = _both(scenario, make, duration, monkeypatch)
+    assert (fast.status, fast.message) == (reference.status, reference.message)
+    assert fast.channels.keys() == reference.channels.keys()
+    for name, values in reference.channels.items():
+        assert np.array_equal(fast[name], values, equal_nan=True), name
+
+
+def test_the_cases_reach_every_way_a_run_ends(monkeypatch):
+    """The comparison above is only as good as its cases: they complete, diverge for each reason and err."""
+    monkeypatch.setenv("SPACECAPTURE_LOOP", "c")
+    messages = {}
+    for case, (overrides, make, duration) in CASES.items():
+        scenario = scenario_from_dict(overrides) if overrides else load_scenario()
+        result = simulate(scenario, make(), duration=duration, progress=False)
+        messages[case] = (result.status, result.message)
+    assert messages["combined, law in C"][0] is Status.COMPLETED
+    assert messages["independent (diverges), law in C"][0] is Status.DIVERGED
+    assert "non-finite joint_torques at t = 0.2510 s" in messages["a non-finite command"][1]
+    assert messages["a raising controller"][0] is Status.ERROR
+    assert "mechanical energy" in messages["a kick beyond the bounds"][1]
+    assert "penetration" in messages["a kick beyond the penetration bound"][1]
+    assert "non-finite acceleration" in messages["a bad acceleration"][1]
+    assert "non-finite health at t = 0.2040 s" in messages["a non-finite channel"][1]
+    assert any(status is Status.COMPLETED for status, _ in messages.values())

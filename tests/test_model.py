@@ -139,6 +139,17 @@ def test_terms_agree_with_single_calls(setup, rng):
     assert np.allclose(Jg, dyn.generalized_jacobian(q), rtol=1e-12, atol=1e-14)
 
 
+def test_momentum_series_is_the_momentum_of_each_row(setup, rng):
+    scenario, dyn = setup
+    states = [random_state(rng, dyn.n) for _ in range(7)]
+    q, qd = np.array([s[0] for s in states]), np.array([s[1] for s in states])
+    expected = np.array([dyn.momentum(a, b) for a, b in states])
+    for model in (dyn, ChaserDynamics(scenario.chaser, backend="python")):
+        assert np.allclose(model.momentum_series(q, qd), expected, rtol=1e-13, atol=1e-13)
+    with pytest.raises(ValueError, match="expected"):
+        dyn.momentum_series(q[:, :-1], qd)
+
+
 def test_python_backend_equals_c_backend(setup, rng):
     scenario, dyn = setup
     if dyn.backend != "c":

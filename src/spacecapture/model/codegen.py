@@ -24,6 +24,8 @@ from pathlib import Path
 from types import ModuleType
 from typing import TYPE_CHECKING, Any
 
+import numpy as np
+
 if TYPE_CHECKING:  # sympy is imported only to generate code, never on a warm start
     import sympy as sp
 
@@ -143,6 +145,20 @@ void terms_jg(const double *restrict q, const double *restrict qd, const double 
         }
     }
 }
+
+void momentum_series(const double *restrict q, const double *restrict qd, const double *restrict p,
+                     double *restrict out, long long count) {
+    const int n = @n@;
+    double A[3 * n];
+    for (long long k = 0; k < count; ++k) {
+        momentum_matrix(q + k * n, p, A);
+        for (int r = 0; r < 3; ++r) {
+            double s = 0.0;
+            for (int c = 0; c < n; ++c) s += A[r * n + c] * qd[k * n + c];
+            out[3 * k + r] = s;
+        }
+    }
+}
 """
 
 
@@ -235,6 +251,15 @@ class CompiledChain:
 
         return run
 
+    def momentum_series(self, q: np.ndarray, qd: np.ndarray, p: np.ndarray) -> np.ndarray | None:
+        """[px, py, L] of every row of ``q``, ``qd`` (T, n) in one C call; None with the Python back end."""
+        if self._lib is None:
+            return None
+        q, qd = np.ascontiguousarray(q, dtype=float), np.ascontiguousarray(qd, dtype=float)
+        out = np.empty((len(q), 3))
+        self._lib.momentum_series(q.ctypes.data, qd.ctypes.data, p.ctypes.data, out.ctypes.data, len(q))
+        return out
+
     def address(self, name: str) -> int:
         """The address of the compiled function ``name`` (C back end only)."""
         address = ctypes.cast(getattr(self._lib, name), ctypes.c_void_p).value
@@ -260,6 +285,8 @@ def _load_c(path: Path) -> Any:
         fn = getattr(lib, name)
         fn.argtypes = [ctypes.c_void_p] * arity
         fn.restype = None
+    lib.momentum_series.argtypes = [ctypes.c_void_p] * 4 + [ctypes.c_longlong]
+    lib.momentum_series.restype = None
     return lib
 
 

@@ -180,6 +180,16 @@ class ChaserDynamics:
         self._run_A()
         return self._A @ self._qd
 
+    def momentum_series(self, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
+        """:meth:`momentum` of every row of ``q``, ``qd`` (T, n): (T, 3), in one compiled call."""
+        q, qd = np.asarray(q, dtype=float), np.asarray(qd, dtype=float)
+        if q.ndim != 2 or q.shape[1] != self.n or qd.shape != q.shape:
+            raise ValueError(f"q and qd have shapes {q.shape}, {qd.shape}; expected (T, {self.n}) both")
+        series = self._code.momentum_series(q, qd, self._p)
+        if series is None:
+            series = np.array([self.momentum(q[k], qd[k]) for k in range(len(q))]).reshape(-1, 3)
+        return series
+
     def ee_pose(self, q: object) -> np.ndarray:
         """Centre of the contact face of the plate and its angle: [x, y, phi], (3,) [m, m, rad]."""
         self._set(q)

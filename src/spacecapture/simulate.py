@@ -65,7 +65,9 @@ class LogLayout:
         self.width = start
 
     def channels(self, rows: np.ndarray) -> tuple[dict[str, np.ndarray], dict[str, list[str]], dict]:
-        """Named channels, their column labels and units from the logged ``rows``."""
+        """Named channels, their column labels and units from the logged ``rows``: the logged ones are views
+        of ``rows`` (a log kept in a file stays there), the derived ones (contact force, pose of the face,
+        energy) new arrays."""
         lay, nq = self.layout, self.nq
         qpos, qvel = rows[:, 1 : 1 + nq], rows[:, 1 + nq : self.state.stop]
         face, axis = rows[:, self.sensor["face_pos"]], rows[:, self.sensor["face_axis"]]
@@ -74,20 +76,20 @@ class LogLayout:
         force = wrench[:, :2]
         command, wanted = rows[:, self.command], rows[:, self.wanted]
         channels = {
-            "t": rows[:, 0].copy(),
-            "q": qpos[:, : lay.n].copy(),
-            "qd": qvel[:, : lay.n].copy(),
-            "tau": command[:, lay.joints].copy(),
-            "base_wrench": command[:, lay.base].copy(),
-            "tau_wanted": wanted[:, lay.joints].copy(),
-            "base_wrench_wanted": wanted[:, lay.base].copy(),
+            "t": rows[:, 0],
+            "q": qpos[:, : lay.n],
+            "qd": qvel[:, : lay.n],
+            "tau": command[:, lay.joints],
+            "base_wrench": command[:, lay.base],
+            "tau_wanted": wanted[:, lay.joints],
+            "base_wrench_wanted": wanted[:, lay.base],
             "contact_force": np.asarray(compressive_force(force, axis[:, :2])),
             "contact_force_vector": force,
-            "contact_torque": wrench[:, 2].copy(),
-            "contact_force_sensor": sensed.copy(),
+            "contact_torque": wrench[:, 2],
+            "contact_force_sensor": sensed,
             "penetration": np.maximum(-rows[:, self.sensor["distance"]][:, 0], 0.0),
-            "target_pose": qpos[:, lay.target].copy(),
-            "target_twist": qvel[:, lay.target].copy(),
+            "target_pose": qpos[:, lay.target],
+            "target_twist": qvel[:, lay.target],
             "ee_pose": np.column_stack([face[:, 0], face[:, 1], np.arctan2(axis[:, 1], axis[:, 0])]),
             "energy": np.column_stack([rows[:, self.sensor["kinetic_energy"]][:, 0],
                                        rows[:, self.sensor["potential_energy"]][:, 0]]),
@@ -126,7 +128,7 @@ class LogLayout:
         }
         for name, cols in self.extra.items():
             channel = self.extra_channels[name]
-            channels[name] = rows[:, cols].copy()
+            channels[name] = rows[:, cols]
             labels[name], units[name] = list(channel.labels), list(channel.units)
         return channels, labels, units
 

@@ -170,6 +170,7 @@ def _execute(campaign: Campaign, folder: Path, todo: list[RunSpec], total: int, 
         bar = _bar(progress, total, done)
         started: dict[str, float] = {}
         attempts: dict[int, int] = {}
+        looked = [0.0]
         pending = set(futures)
         while pending:
             finished = [f for f in pending if f.done()]
@@ -195,7 +196,7 @@ def _execute(campaign: Campaign, folder: Path, todo: list[RunSpec], total: int, 
                     write_row(folder, _failed_row(spec, "crashed", f"its workers died running it "
                                                   f"({type(future.exception()).__name__})"))  # fmt: skip
                 bar(1)
-            late = _overdue(client, pending, started, timeout)
+            late = _overdue(client, pending, started, timeout) if _time_to_look(looked) else []
             for future, _worker in late:
                 spec = futures.pop(future)
                 write_row(folder, _failed_row(spec, "timeout", f"still running after run_timeout = "
@@ -210,6 +211,19 @@ def _execute(campaign: Campaign, folder: Path, todo: list[RunSpec], total: int, 
         client.close()
         if cluster is not None:
             cluster.close()
+
+
+#: How often the scheduler is asked which runs are on a worker (for run_timeout) [s].
+_LOOK_EVERY = 2.0
+
+
+def _time_to_look(looked: list[float]) -> bool:
+    """True at most every ``_LOOK_EVERY`` seconds (``looked`` holds the last time)."""
+    now = time.monotonic()
+    if now - looked[0] < _LOOK_EVERY:
+        return False
+    looked[0] = now
+    return True
 
 
 def _overdue(client: Any, pending: set, started: dict[str, float], timeout: float) -> list[tuple]:

@@ -9,6 +9,7 @@ with ctypes (the fast path), and pure Python (used when no compiler is available
 from __future__ import annotations
 
 import ctypes
+import functools
 import hashlib
 import importlib.util
 import os
@@ -310,7 +311,12 @@ def load_chain(n_links: int, *, backend: str | None = None, folder: Path | None 
     cc = find_compiler() if backend in ("auto", "c") else None
     if backend == "c" and cc is None:
         raise RuntimeError("backend 'c' asked for, but no C compiler was found (set CC)")
-    target = (folder or cache_dir()) / _structure_key(n_links)
+    return _load(n_links, backend, cc, (folder or cache_dir()) / _structure_key(n_links))
+
+
+@functools.lru_cache(maxsize=32)
+def _load(n_links: int, backend: str, cc: str | None, target: Path) -> CompiledChain:
+    """The chain's code, loaded once per process (a campaign's runs share it)."""
     want_c = cc is not None
     if not (target / "chain.py").exists() or (want_c and not (target / "chain.c").exists()):
         _generate(n_links, target, want_c)

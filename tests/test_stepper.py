@@ -1,5 +1,6 @@
 """The loop in C (plant/stepper.c) gives the Python loop's log, status and message bit for bit: for a law in
-C, a Python controller, a constant command, held samples, saturated actuators and every way a run ends."""
+C, a Python controller, a constant command, held samples, saturated actuators and every way a run ends.
+And the log's channels: the same whatever the blocks they are derived in, in a file with a log in one."""
 
 from __future__ import annotations
 
@@ -136,3 +137,25 @@ def test_the_cases_reach_every_way_a_run_ends(monkeypatch):
     assert "non-finite acceleration" in messages["a bad acceleration"][1]
     assert "non-finite health at t = 0.2040 s" in messages["a non-finite channel"][1]
     assert any(status is Status.COMPLETED for status, _ in messages.values())
+
+
+def test_the_derived_channels_do_not_depend_on_their_chunks(monkeypatch):
+    loop_module = sys.modules["spacecapture.simulate"]  # the module, not the function it exports
+    whole = simulate(load_scenario(), "combined", duration=1.0, progress=False)
+    monkeypatch.setattr(loop_module, "_DERIVE_ROWS", 7)  # 1001 rows: 143 blocks, the last of one row
+    chunked = simulate(load_scenario(), "combined", duration=1.0, progress=False)
+    for name, values in whole.channels.items():
+        assert np.array_equal(chunked[name], values, equal_nan=True), name
+
+
+def test_a_large_log_and_its_channels_live_in_a_file(monkeypatch):
+    loop_module = sys.modules["spacecapture.simulate"]  # the module, not the function it exports
+    monkeypatch.setattr(loop_module, "_MEMORY_LOG_BYTES", 1 << 16)
+    result = simulate(load_scenario(), "combined", duration=1.0, progress=False)
+    for name in ("q", "contact_force", "ee_pose", "ee_ref"):
+        base = result[name]
+        while not isinstance(base, np.memmap) and base.base is not None:
+            base = base.base
+        assert isinstance(base, np.memmap), name
+    in_memory = simulate(load_scenario(), "combined", duration=1.0, progress=False)
+    assert np.array_equal(result["contact_force"], in_memory["contact_force"])

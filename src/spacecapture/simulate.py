@@ -66,14 +66,16 @@ class LogLayout:
 
     def channels(self, rows: np.ndarray) -> tuple[dict[str, np.ndarray], dict[str, list[str]], dict]:
         """Named channels, their column labels and units from the logged ``rows``: the logged ones are views
-        of ``rows`` (a log kept in a file stays there), the derived ones (contact force, pose of the face,
-        energy) new arrays."""
+        of ``rows``, the derived ones (the applied contact wrench, the compressive force, the penetration,
+        the pose of the face, the energies) views of one more block, filled ``_DERIVE_ROWS`` rows at a
+        time, in a file like the log's when the log is in one."""
         lay, nq = self.layout, self.nq
         qpos, qvel = rows[:, 1 : 1 + nq], rows[:, 1 + nq : self.state.stop]
-        face, axis = rows[:, self.sensor["face_pos"]], rows[:, self.sensor["face_axis"]]
         sensed = rows[:, self.sensor["contact_force"]][:, :2]
-        wrench = applied_contact_wrench(rows[:, 0], qvel[:, lay.target], self.target_inertia)
-        force = wrench[:, :2]
+        derived = _allocate_like(rows, (len(rows), 10))
+        for start in range(0, len(rows), _DERIVE_ROWS):
+            self._derive(rows, start, min(start + _DERIVE_ROWS, len(rows)), derived)
+        wrench, force = derived[:, 0:3], derived[:, 0:2]
         command, wanted = rows[:, self.command], rows[:, self.wanted]
         channels = {
             "t": rows[:, 0],
@@ -83,16 +85,15 @@ class LogLayout:
             "base_wrench": command[:, lay.base],
             "tau_wanted": wanted[:, lay.joints],
             "base_wrench_wanted": wanted[:, lay.base],
-            "contact_force": np.asarray(compressive_force(force, axis[:, :2])),
+            "contact_force": derived[:, 3],
             "contact_force_vector": force,
             "contact_torque": wrench[:, 2],
             "contact_force_sensor": sensed,
-            "penetration": np.maximum(-rows[:, self.sensor["distance"]][:, 0], 0.0),
+            "penetration": derived[:, 4],
             "target_pose": qpos[:, lay.target],
             "target_twist": qvel[:, lay.target],
-            "ee_pose": np.column_stack([face[:, 0], face[:, 1], np.arctan2(axis[:, 1], axis[:, 0])]),
-            "energy": np.column_stack([rows[:, self.sensor["kinetic_energy"]][:, 0],
-                                       rows[:, self.sensor["potential_energy"]][:, 0]]),
+            "ee_pose": derived[:, 5:8],
+            "energy": derived[:, 8:10],
         }  # fmt: skip
         labels = {
             "q": list(lay.coordinate_names),
@@ -131,6 +132,39 @@ class LogLayout:
             channels[name] = rows[:, cols]
             labels[name], units[name] = list(channel.labels), list(channel.units)
         return channels, labels, units
+
+    def _derive(self, rows: np.ndarray, start: int, stop: int, out: np.ndarray) -> None:
+        """Rows ``start:stop`` of the derived block: [applied contact wrench (3), compressive force,
+        penetration, face x, y, angle, kinetic, potential energy]. The wrench of a row needs the next one
+        (and the last row the one before): the block reads one row beyond each end."""
+        lo, hi = max(start - 1, 0), min(stop + 1, len(rows))
+        target = slice(1 + self.nq + self.layout.target.start, 1 + self.nq + self.layout.target.stop)
+        wrench = applied_contact_wrench(rows[lo:hi, 0], rows[lo:hi, target], self.target_inertia)
+        part, block = rows[start:stop], out[start:stop]
+        face, axis = part[:, self.sensor["face_pos"]], part[:, self.sensor["face_axis"]]
+        block[:, 0:3] = wrench[start - lo : stop - lo]
+        block[:, 3] = compressive_force(block[:, 0:2], axis[:, :2])
+        block[:, 4] = np.maximum(-part[:, self.sensor["distance"].start], 0.0)
+        block[:, 5:7] = face[:, :2]
+        block[:, 7] = np.arctan2(axis[:, 1], axis[:, 0])
+        block[:, 8] = part[:, self.sensor["kinetic_energy"].start]
+        block[:, 9] = part[:, self.sensor["potential_energy"].start]
+
+
+#: Rows of the derived channels computed at a time (their temporaries stay small for any duration).
+_DERIVE_ROWS = 1 << 16
+
+
+def _allocate_like(log: np.ndarray, shape: tuple[int, int]) -> np.ndarray:
+    """An array of ``shape`` in memory, or in an unlinked temporary file when ``log`` is in one."""
+    base = log
+    while isinstance(base, np.ndarray) and not isinstance(base, np.memmap) and base.base is not None:
+        base = base.base
+    if isinstance(base, np.memmap):
+        import tempfile
+
+        return np.memmap(tempfile.TemporaryFile(), dtype=float, mode="w+", shape=shape)
+    return np.empty(shape)
 
 
 def applied_contact_wrench(t: np.ndarray, twist: np.ndarray, inertia: np.ndarray) -> np.ndarray:
@@ -409,7 +443,7 @@ def _python_samples(plant: MujocoPlant, controller: Controller, name: str, layou
     import mujoco
 
     get_state, model, data, spec = mujoco.mj_getState, plant.model, plant.data, plant.state_spec
-    lay, width, apply, state = plant.layout, layout.state.stop, plant.apply, loop._loop
+    lay, width, apply, state = plant.layout, layout.state.stop, plant.apply, loop.fields
     n_links, held = lay.n_links, loop.extra
     code = Code.RUNNING
     while code == Code.RUNNING:

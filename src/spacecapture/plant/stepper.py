@@ -143,7 +143,8 @@ class CLoop:
         else:
             L.extra = self._buffer(extra)
         self.extra = extra
-        self._loop = L
+        #: The ``Loop`` structure itself: its ``step`` and ``row`` are cheapest read here in a hot loop.
+        self.fields = L
         self._ref = ctypes.byref(L)
         self._advance = self._code.advance
 
@@ -159,14 +160,14 @@ class CLoop:
     @property
     def step(self) -> int:
         """The next physics step."""
-        return self._loop.step
+        return self.fields.step
 
     @property
     def row(self) -> int:
         """The rows logged."""
-        return self._loop.row
+        return self.fields.row
 
     @property
     def bad(self) -> int:
         """The row a failure refers to (the log ends before it)."""
-        return self._loop.bad
+        return self.fields.bad

@@ -9,6 +9,7 @@ from spacecapture import Measurement, load_scenario, simulate
 from spacecapture.control import make_controller
 from spacecapture.control.strategies import ImpedanceCapture
 from spacecapture.layout import ChainLayout
+from spacecapture.model.codegen import find_compiler
 
 from .helpers import scenario_with_links
 
@@ -43,7 +44,9 @@ def test_compiled_law_equals_the_python_reference_on_every_sample(n_links, strat
     python.compiled, compiled.compiled = False, True
     python.reset(scenario, samples[0])
     compiled.reset(scenario, samples[0])
-    assert compiled._law is not None, "the compiled law is not available (no C compiler?)"
+    if compiled._law is None and find_compiler() is None:
+        pytest.skip("no C compiler here: only the Python reference exists")
+    assert compiled._law is not None, "a C compiler is here, but the compiled law is not available"
     worst = 0.0
     for m in samples:
         a, b = python(m.t, m), compiled(m.t, m)

@@ -427,11 +427,11 @@ def _c_loop(plant: MujocoPlant, controller: Controller, name: str, layout: LogLa
         while code == Code.RUNNING:
             code = loop.advance(loop.step + _C_CHUNK)
             bar.update(plant.data.time)
+    finish = getattr(controller, "finish", None)
+    if law is not None and callable(finish):  # the controller's own attributes as the law in C left them
+        finish()
     if code != Code.COMPLETED:
         return _c_failure(code, loop, plant, layout, log, monitor, name)
-    finish = getattr(controller, "finish", None)
-    if law is not None and callable(finish):
-        finish()
     return loop.row, Status.COMPLETED, ""
 
 

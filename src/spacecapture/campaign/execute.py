@@ -170,7 +170,7 @@ def _execute(campaign: Campaign, folder: Path, todo: list[RunSpec], total: int, 
         bar = _bar(progress, total, done)
         started: dict[str, float] = {}
         attempts: dict[int, int] = {}
-        looked = [0.0]
+        look = _Every(_LOOK_EVERY)
         pending = set(futures)
         while pending:
             finished = [f for f in pending if f.done()]
@@ -196,7 +196,7 @@ def _execute(campaign: Campaign, folder: Path, todo: list[RunSpec], total: int, 
                     write_row(folder, _failed_row(spec, "crashed", f"its workers died running it "
                                                   f"({type(future.exception()).__name__})"))  # fmt: skip
                 bar(1)
-            late = _overdue(client, pending, started, timeout) if _time_to_look(looked) else []
+            late = _overdue(client, pending, started, timeout) if look.due() else []
             for future, _worker in late:
                 spec = futures.pop(future)
                 write_row(folder, _failed_row(spec, "timeout", f"still running after run_timeout = "
@@ -217,13 +217,18 @@ def _execute(campaign: Campaign, folder: Path, todo: list[RunSpec], total: int, 
 _LOOK_EVERY = 2.0
 
 
-def _time_to_look(looked: list[float]) -> bool:
-    """True at most every ``_LOOK_EVERY`` seconds (``looked`` holds the last time)."""
-    now = time.monotonic()
-    if now - looked[0] < _LOOK_EVERY:
-        return False
-    looked[0] = now
-    return True
+class _Every:
+    """``due()`` is True at most once every ``seconds``."""
+
+    def __init__(self, seconds: float) -> None:
+        self.seconds, self._last = seconds, -math.inf
+
+    def due(self) -> bool:
+        now = time.monotonic()
+        if now - self._last < self.seconds:
+            return False
+        self._last = now
+        return True
 
 
 def _overdue(client: Any, pending: set, started: dict[str, float], timeout: float) -> list[tuple]:

@@ -163,7 +163,7 @@ void momentum_series(const double *restrict q, const double *restrict qd, const 
 """
 
 
-def write_atomic(path: Path, data: str | bytes) -> None:
+def _write_atomic(path: Path, data: str | bytes) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
     with os.fdopen(fd, "wb") as fh:
@@ -189,12 +189,12 @@ def _generate(n_links: int, folder: Path, want_c: bool) -> None:
         + "\n\n\n".join(_python_function(name, chain) for name in FUNCTIONS)
         + "\n"
     )
-    write_atomic(folder / "chain.py", py)
+    _write_atomic(folder / "chain.py", py)
     if want_c:
         c = "#include <math.h>\n\n" + "\n\n".join(_c_function(name, chain) for name in FUNCTIONS)
         c += "\n\n" + _C_GENERALIZED_JACOBIAN.replace("@n@", str(chain.n)).replace("@N@", str(n_links))
         c += "\n\n" + _control_source().replace("@n@", str(chain.n)).replace("@N@", str(n_links))
-        write_atomic(folder / "chain.c", c)
+        _write_atomic(folder / "chain.c", c)
 
 
 def _control_source() -> str:

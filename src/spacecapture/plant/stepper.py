@@ -137,9 +137,10 @@ class CLoop:
                 raise ValueError(f"the law's out has {len(law.out)} values; expected {lay.n_actuated} + "
                                  f"{L.n_extra} declared channel values")  # fmt: skip
             L.law = law.function
-            L.law_p, L.law_cp = self._buffer(law.p), self._buffer(law.cp)
-            L.law_mem, L.law_out = self._buffer(law.mem), self._buffer(law.out)
-            L.extra = _address(law.out) + 8 * lay.n_actuated
+            L.law_p, L.law_cp = self._buffer(law.p), self._buffer(law.cp)  # read only: a copy would do
+            self._keep += [law.mem, law.out]  # written by the law: the controller's own buffers, never copies
+            L.law_mem, L.law_out = _address(law.mem), _address(law.out)
+            L.extra = L.law_out + 8 * lay.n_actuated
         else:
             L.extra = self._buffer(extra)
         self.extra = extra

@@ -159,3 +159,23 @@ def test_a_large_log_and_its_channels_live_in_a_file(monkeypatch):
         assert isinstance(base, np.memmap), name
     in_memory = simulate(load_scenario(), "combined", duration=1.0, progress=False)
     assert np.array_equal(result["contact_force"], in_memory["contact_force"])
+
+
+def test_a_law_in_c_of_the_wrong_size_is_a_command_error():
+    from spacecapture.control.compiled import LawInC
+    from spacecapture.errors import CommandError
+    from spacecapture.plant.stepper import function_address
+
+    class Short:
+        def reset(self, scenario, first):
+            self.mem = np.zeros(1)
+
+        def __call__(self, t, m):
+            return Command.zero(3)
+
+        def law_in_c(self):
+            table = np.zeros(6)
+            return LawInC(function_address("replay_commands"), np.array([6.0]), table, self.mem, np.zeros(5))
+
+    with pytest.raises(CommandError, match="out has 5 values; expected 6"):
+        simulate(load_scenario(), Short(), duration=0.1, progress=False)

@@ -19,6 +19,7 @@ from typing import Any
 
 import numpy as np
 
+from ..errors import CommandError
 from ..model.codegen import cache_dir, compile_shared, find_compiler
 
 __all__ = ["CLoop", "Code", "c_loop_available", "function_address"]
@@ -134,8 +135,8 @@ class CLoop:
         )  # fmt: skip
         if law is not None and law.function is not None:
             if len(law.out) != lay.n_actuated + L.n_extra:
-                raise ValueError(f"the law's out has {len(law.out)} values; expected {lay.n_actuated} + "
-                                 f"{L.n_extra} declared channel values")  # fmt: skip
+                raise CommandError(f"law_in_c(): out has {len(law.out)} values; expected {lay.n_actuated} "
+                                   f"(the command) + {L.n_extra} (the declared channels)")  # fmt: skip
             L.law = law.function
             L.law_p, L.law_cp = self._buffer(law.p), self._buffer(law.cp)  # read only: a copy would do
             self._keep += [law.mem, law.out]  # written by the law: the controller's own buffers, never copies

@@ -18,7 +18,7 @@ from spacecapture.scenario import scenario_from_dict
 
 from .helpers import Lost
 
-pytestmark = pytest.mark.skipif(not c_loop_available(), reason="no C compiler: the Python loop runs alone")
+needs_c = pytest.mark.skipif(not c_loop_available(), reason="no C compiler: the Python loop runs alone")
 
 sys.path.insert(0, str(Path(__file__).parents[1] / "examples"))
 from custom_controller import JointDamper  # noqa: E402
@@ -109,6 +109,7 @@ CASES = {
 }
 
 
+@needs_c
 @pytest.mark.parametrize("case", list(CASES))
 def test_the_loop_in_c_logs_what_the_python_loop_logs(case, monkeypatch):
     overrides, make, duration = CASES[case]
@@ -120,6 +121,7 @@ def test_the_loop_in_c_logs_what_the_python_loop_logs(case, monkeypatch):
         assert np.array_equal(fast[name], values, equal_nan=True), name
 
 
+@needs_c
 def test_the_cases_reach_every_way_a_run_ends(monkeypatch):
     """The comparison above is only as good as its cases: they complete, diverge for each reason and err."""
     monkeypatch.setenv("SPACECAPTURE_LOOP", "c")
@@ -161,6 +163,7 @@ def test_a_large_log_and_its_channels_live_in_a_file(monkeypatch):
     assert np.array_equal(result["contact_force"], in_memory["contact_force"])
 
 
+@needs_c
 def test_a_law_in_c_of_the_wrong_size_is_a_command_error():
     from spacecapture.control.compiled import LawInC
     from spacecapture.errors import CommandError

@@ -11,6 +11,7 @@ from __future__ import annotations
 import math
 import sys
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from datetime import UTC, datetime
 from typing import Any
@@ -160,11 +161,14 @@ def _allocate_like(log: np.ndarray, shape: tuple[int, int]) -> np.ndarray:
     base = log
     while isinstance(base, np.ndarray) and not isinstance(base, np.memmap) and base.base is not None:
         base = base.base
-    if isinstance(base, np.memmap):
-        import tempfile
+    return _file_backed(shape) if isinstance(base, np.memmap) else np.empty(shape)
 
-        return np.memmap(tempfile.TemporaryFile(), dtype=float, mode="w+", shape=shape)
-    return np.empty(shape)
+
+def _file_backed(shape: tuple[int, int]) -> np.ndarray:
+    """A float array in an unlinked temporary file: the memory map keeps the file until it is dropped."""
+    import tempfile
+
+    return np.memmap(tempfile.TemporaryFile(), dtype=float, mode="w+", shape=shape)
 
 
 def applied_contact_wrench(t: np.ndarray, twist: np.ndarray, inertia: np.ndarray) -> np.ndarray:
@@ -278,10 +282,7 @@ def _allocate_log(rows: int, width: int, duration: float, allow_large: bool) -> 
             "(allow_large, --allow-large)"
         )
     if size > _MEMORY_LOG_BYTES:
-        import tempfile
-
-        handle = tempfile.TemporaryFile()  # unlinked: the memory map keeps it until the log is dropped
-        log = np.memmap(handle, dtype=float, mode="w+", shape=(rows, width))
+        log = _file_backed((rows, width))
         log[:] = np.nan
         return log
     return np.full((rows, width), np.nan)
@@ -365,23 +366,25 @@ def simulate(
 
 
 def _sample(controller: Controller, name: str, plant: MujocoPlant, snap: np.ndarray,
-            n_links: int) -> tuple[Status, str] | None:  # fmt: skip
-    """Call the controller on the state ``snap`` and hold its command; the reason the run ends, if any."""
+            n_links: int) -> str | None:  # fmt: skip
+    """Call the controller on the state ``snap`` and hold its command (``plant.wanted`` is then checked
+    by the loop); the message of a controller that raised (status ``error``), else None."""
     t = snap[0]
     try:
         command = controller(t, Measurement(snap, plant.layout))
     except CommandError:
         raise
     except Exception as exc:  # the controller's own failure: a status, the data kept
-        return Status.ERROR, _raised(name, t, exc)
+        return f"strategy {name!r} raised at t = {t:.4f} s: {type(exc).__name__}: {exc}"
     plant.apply(check_command(command, n_links, name))
-    if not math.isfinite(plant.wanted.sum()):
-        return Status.DIVERGED, _nonfinite_command(name, t, plant.wanted)
     return None
 
 
-def _raised(name: str, t: float, exc: Exception) -> str:
-    return f"strategy {name!r} raised at t = {t:.4f} s: {type(exc).__name__}: {exc}"
+def _monitor_reason(monitor: DivergenceMonitor, layout: LogLayout, record: np.ndarray) -> str | None:
+    """Why the run must stop at the logged ``record`` (:meth:`DivergenceMonitor.check`), or None."""
+    sensor = layout.sensor
+    energy = record[sensor["kinetic_energy"].start] + record[sensor["potential_energy"].start]
+    return monitor.check(record[0], energy, record[sensor["distance"].start])
 
 
 def _bad_acceleration(layout: LogLayout, log: np.ndarray, row: int, name: str,
@@ -412,17 +415,23 @@ def _c_loop(plant: MujocoPlant, controller: Controller, name: str, layout: LogLa
     loop = CLoop(plant, layout, log, monitor, n_steps, k_ctrl, k_log, _CHECK_EVERY, law)
     extra = [(slice(c.start - layout.sensors.stop, c.stop - layout.sensors.stop), key)
              for key, c in layout.extra.items()]  # fmt: skip
-    for cols, key in extra:
-        loop.extra[cols] = getattr(controller, key)
+
+    def hold_channels() -> None:  # the declared channels of the last sample, logged with its command
+        for cols, key in extra:
+            loop.extra[cols] = getattr(controller, key)
+
+    hold_channels()
     if law is None:
-        code = _python_samples(plant, controller, name, layout, log, loop, extra, bar, n_steps, k_ctrl, k_log)
+        code = _python_samples(plant, controller, name, layout, log, loop, hold_channels, bar, n_steps,
+                               k_ctrl, k_log)  # fmt: skip
         if isinstance(code, tuple):
             return code
     else:
         if law.function is None and n_steps > 0:  # a constant command: held from the start
-            ended = _sample(controller, name, plant, plant.snapshot(), plant.layout.n_links)
-            if ended is not None:
-                return loop.row, *ended
+            raised = _sample(controller, name, plant, plant.snapshot(), plant.layout.n_links)
+            if raised is not None:
+                return loop.row, Status.ERROR, raised
+            hold_channels()
         code = Code.RUNNING
         while code == Code.RUNNING:
             code = loop.advance(loop.step + _C_CHUNK)
@@ -436,33 +445,23 @@ def _c_loop(plant: MujocoPlant, controller: Controller, name: str, layout: LogLa
 
 
 def _python_samples(plant: MujocoPlant, controller: Controller, name: str, layout: LogLayout,
-                    log: np.ndarray, loop: CLoop, extra: list[tuple[slice, str]], bar: _Progress,
+                    log: np.ndarray, loop: CLoop, hold_channels: Callable[[], None], bar: _Progress,
                     n_steps: int, k_ctrl: int, k_log: int) -> int | tuple[int, Status, str]:  # fmt: skip
     """The loop in C with a controller in Python, called at each sample (the steps between run in C, which
     also checks the command): the final :class:`Code`, or the end of a run the controller ended."""
-    import mujoco
-
-    get_state, model, data, spec = mujoco.mj_getState, plant.model, plant.data, plant.state_spec
-    lay, width, apply, state = plant.layout, layout.state.stop, plant.apply, loop.fields
-    n_links, held = lay.n_links, loop.extra
+    width, n_links, state = layout.state.stop, plant.layout.n_links, loop.fields
     code = Code.RUNNING
     while code == Code.RUNNING:
         step = state.step
         if step < n_steps:
-            snap = log[state.row, :width] if step % k_log == 0 else np.empty(width)
-            get_state(model, data, snap, spec)
-            try:
-                command = controller(snap[0], Measurement(snap, lay))
-            except CommandError:
-                raise
-            except Exception as exc:  # the controller's own failure: a status, the data kept
-                return state.row, Status.ERROR, _raised(name, snap[0], exc)
-            apply(check_command(command, n_links, name))
-            for cols, key in extra:
-                held[cols] = getattr(controller, key)
+            snap = plant.snapshot(log[state.row, :width] if step % k_log == 0 else None)
+            raised = _sample(controller, name, plant, snap, n_links)
+            if raised is not None:
+                return state.row, Status.ERROR, raised
+            hold_channels()
         code = loop.advance(step + k_ctrl)
         if step % (200 * k_ctrl) == 0:
-            bar.update(data.time)
+            bar.update(plant.data.time)
     return code
 
 
@@ -475,10 +474,7 @@ def _c_failure(code: int, loop: CLoop, plant: MujocoPlant, layout: LogLayout, lo
         return _bad_acceleration(layout, log, loop.row, name, loop.step * plant.dt)
     if code == Code.BAD_ROW:
         return loop.bad, Status.DIVERGED, _nonfinite_row(layout, log[loop.bad], name)
-    record = log[loop.row - 1]
-    reason = monitor.check(record[0], record[layout.sensor["kinetic_energy"].start]
-                           + record[layout.sensor["potential_energy"].start],
-                           record[layout.sensor["distance"].start])  # fmt: skip
+    reason = _monitor_reason(monitor, layout, log[loop.row - 1])
     assert code == Code.MONITOR and reason is not None, f"loop code {code}"
     return loop.row, Status.DIVERGED, reason
 
@@ -511,8 +507,6 @@ def _loop(plant: MujocoPlant, controller: Controller, name: str, layout: LogLayo
     )
     wanted = plant.wanted
     extra = [(layout.extra[key], key) for key in layout.extra]
-    i_kin, i_pot = layout.sensor["kinetic_energy"].start, layout.sensor["potential_energy"].start
-    i_dist = layout.sensor["distance"].start
     row = 0
     held = [(cols, getattr(controller, key)) for cols, key in extra]
     for step in range(n_steps + 1):
@@ -525,9 +519,11 @@ def _loop(plant: MujocoPlant, controller: Controller, name: str, layout: LogLayo
             if step % k_ctrl == 0:
                 if not logging:
                     snap = plant.snapshot()
-                ended = _sample(controller, name, plant, snap, n_links)
-                if ended is not None:
-                    return row, *ended
+                raised = _sample(controller, name, plant, snap, n_links)
+                if raised is not None:
+                    return row, Status.ERROR, raised
+                if not math.isfinite(wanted.sum()):
+                    return row, Status.DIVERGED, _nonfinite_command(name, snap[0], wanted)
                 held = [(cols, getattr(controller, key)) for cols, key in extra]
             mj_step(model, data)
             if warning.number:
@@ -547,8 +543,7 @@ def _loop(plant: MujocoPlant, controller: Controller, name: str, layout: LogLayo
         first = _first_nonfinite(log, row, _CHECK_EVERY)
         if first is not None:  # the first row with a non-finite value ends the log
             return first, Status.DIVERGED, _nonfinite_row(layout, log[first], name)
-        energy = record[i_kin] + record[i_pot]
-        reason = monitor.check(record[0], energy, record[i_dist])
+        reason = _monitor_reason(monitor, layout, record)
         if reason is not None:
             return row, Status.DIVERGED, reason
         if row % (20 * _CHECK_EVERY) == 0:

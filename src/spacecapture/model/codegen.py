@@ -263,9 +263,14 @@ class CompiledChain:
 
     def address(self, name: str) -> int:
         """The address of the compiled function ``name`` (C back end only)."""
-        address = ctypes.cast(getattr(self._lib, name), ctypes.c_void_p).value
-        assert address is not None
-        return address
+        return symbol_address(self._lib, name)
+
+
+def symbol_address(lib: ctypes.CDLL, name: str) -> int:
+    """The address of the function ``name`` of a loaded library, for C that calls it."""
+    address = ctypes.cast(getattr(lib, name), ctypes.c_void_p).value
+    assert address is not None, name
+    return address
 
 
 def _load_python(path: Path, n_links: int) -> ModuleType:

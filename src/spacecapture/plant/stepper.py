@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import CommandError
-from ..model.codegen import cache_dir, compile_shared, find_compiler
+from ..model.codegen import cache_dir, compile_shared, find_compiler, symbol_address
 
 __all__ = ["CLoop", "Code", "c_loop_available", "function_address"]
 
@@ -76,9 +76,8 @@ def _compiled() -> tuple[ctypes.CDLL, tuple[int, int, int]] | None:
     code = ctypes.CDLL(str(lib))
     code.advance.argtypes = [ctypes.POINTER(_Loop), _L]
     code.advance.restype = _I
-    addresses = tuple(ctypes.cast(getattr(engine, name), _P).value or 0
-                      for name in ("mj_step", "mj_forward", "mj_getState"))  # fmt: skip
-    return code, (addresses[0], addresses[1], addresses[2])
+    return code, (symbol_address(engine, "mj_step"), symbol_address(engine, "mj_forward"),
+                  symbol_address(engine, "mj_getState"))  # fmt: skip
 
 
 def c_loop_available() -> bool:
@@ -90,7 +89,7 @@ def function_address(name: str) -> int:
     """The address of a function of stepper.c (``replay_commands``: a law that replays a table)."""
     compiled = _compiled()
     assert compiled is not None, "check c_loop_available() first"
-    return ctypes.cast(getattr(compiled[0], name), _P).value or 0
+    return symbol_address(compiled[0], name)
 
 
 def _address(array: np.ndarray) -> int:

@@ -3,6 +3,7 @@
 contacts).
 
     python benchmarks/bench_loop.py [--strategies combined,none] [--duration 40] [--repeat 5]
+        [--scenario FILE] [--implementation auto|c|python]
 
 For each strategy: one run gives the commands; each replay is checked to reproduce every logged state to
 the last bit; then, interleaved, best of --repeat, in this process:
@@ -21,8 +22,9 @@ none <= 1.1x.
 from __future__ import annotations
 
 import argparse
-import os
+import sys
 import time
+from pathlib import Path
 
 import mujoco
 import numpy as np
@@ -31,7 +33,11 @@ from mujoco import rollout
 from spacecapture import Command, load_scenario, simulate
 from spacecapture.control.compiled import LawInC
 from spacecapture.plant import MujocoPlant
-from spacecapture.plant.stepper import c_loop_available, function_address
+from spacecapture.plant.stepper import c_loop_available
+from spacecapture.scenario.schema import Actuators
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+from tests.helpers import replay_commands_address  # noqa: E402  (test support, not shipped)
 
 
 class HeldCommands:
@@ -52,7 +58,7 @@ class HeldCommands:
         if not c_loop_available():
             return None
         n_act = self.table.shape[1]
-        return LawInC(function_address("replay_commands"), np.array([float(n_act)]), self.table.reshape(-1),
+        return LawInC(replay_commands_address(), np.array([float(n_act)]), self.table.reshape(-1),
                       self._row, np.zeros(n_act))  # fmt: skip
 
 
@@ -91,9 +97,9 @@ def python_steps(scenario, commands: np.ndarray, k_ctrl: int, n_steps: int) -> f
     return time.perf_counter() - t0
 
 
-def _timed(run, scenario, strategy, duration: float) -> float:
+def _timed(run, scenario, strategy, duration: float, implementation: str) -> float:
     t0 = time.perf_counter()
-    run(scenario, strategy, duration=duration, progress=False)
+    run(scenario, strategy, duration=duration, progress=False, implementation=implementation)
     return time.perf_counter() - t0
 
 
@@ -102,37 +108,46 @@ def main() -> None:
     parser.add_argument("--strategies", default="combined,none")
     parser.add_argument("--duration", type=float, default=40.0)
     parser.add_argument("--repeat", type=int, default=5)
+    parser.add_argument("--scenario", default=None, help="a scenario file (default: the paper's)")
+    parser.add_argument("--implementation", default="auto", choices=("auto", "c", "python"))
     args = parser.parse_args()
-    scenario = load_scenario()
+    scenario = load_scenario(args.scenario)
+    impl = args.implementation
     sim, duration = scenario.simulation, args.duration
     k_ctrl = sim.steps_per(sim.control_period, "control_period")
     k_log = sim.steps_per(sim.log_period, "log_period")
     if k_log != 1:
         raise SystemExit("the check of the replays needs a log at every physics step (simulation.log_period)")
     n_steps = int(round(args.duration / sim.physics_step))
-    loop_kind = "C" if c_loop_available() else "Python"
+    loop_kind = "C" if c_loop_available() and impl != "python" else "Python"
     print(f"scene: {args.duration:g} s, {sim.integrator} at {sim.physics_step:g} s, control every "
-          f"{sim.control_period:g} s; the loop in {loop_kind} (SPACECAPTURE_LOOP="
-          f"{os.environ.get('SPACECAPTURE_LOOP', 'c')}); best of {args.repeat}, interleaved")  # fmt: skip
+          f"{sim.control_period:g} s; the loop in {loop_kind} (implementation={impl}); best of "
+          f"{args.repeat}, interleaved")  # fmt: skip
     print(f"{'strategy':12s} {'loop [s]':>9s} {'engine [s]':>10s} {'ratio':>6s} {'held':>6s} "
           f"{'py-mj_step':>10s}   per step [us]: {'engine':>7s} {'logging':>8s} {'control':>8s}")  # fmt: skip
     for strategy in args.strategies.split(","):
-        first = simulate(scenario, strategy, duration=args.duration, progress=False)
+        first = simulate(scenario, strategy, duration=args.duration, progress=False, implementation=impl)
         if len(first.t) != n_steps + 1:
             raise SystemExit(f"{strategy}: {first.message}; the benchmark needs a completed run")
         commands = np.column_stack([first["base_wrench"], first["tau"]])[:-1:k_ctrl]
         held = HeldCommands(commands)
+        # the logged commands are the applied ones, already within the actuator limits: replayed without
+        # the limits (saturating them again could round their last bit differently)
+        unlimited = scenario.model_copy(update={"chaser": scenario.chaser.model_copy(update={
+            "actuators": Actuators()})})  # fmt: skip
         logged = _states(first)
         _, replayed = engine(scenario, commands, k_ctrl, n_steps)
         if not np.array_equal(replayed, logged[1:]):
             raise SystemExit(f"{strategy}: the engine's replay did not reproduce the run's states exactly")
-        if not np.array_equal(_states(simulate(scenario, held, duration=duration, progress=False)), logged):
+        if not np.array_equal(
+            _states(simulate(unlimited, held, duration=duration, progress=False, implementation=impl)), logged
+        ):
             raise SystemExit(f"{strategy}: the held commands did not reproduce the run's states exactly")
         times: dict[str, list[float]] = {"loop": [], "engine": [], "held": [], "python": []}
         for _ in range(args.repeat):  # interleaved, so that drifts of the machine hit all alike
-            times["loop"].append(_timed(simulate, scenario, strategy, duration))
+            times["loop"].append(_timed(simulate, scenario, strategy, duration, impl))
             times["engine"].append(engine(scenario, commands, k_ctrl, n_steps)[0])
-            times["held"].append(_timed(simulate, scenario, HeldCommands(commands), duration))
+            times["held"].append(_timed(simulate, unlimited, HeldCommands(commands), duration, impl))
             times["python"].append(python_steps(scenario, commands, k_ctrl, n_steps))
         best = {key: min(values) for key, values in times.items()}
         per = 1e6 / n_steps

@@ -35,3 +35,29 @@ class Lost:
         if t > 0.3:
             raise RuntimeError("navigation lost")
         return Command.zero(3)
+
+
+def replay_commands_address() -> int:
+    """The address of ``replay_commands`` (tests/replay_commands.c, compiled like the package's own C): a
+    law in C that replays a table of commands."""
+    from pathlib import Path
+
+    from spacecapture.native import (
+        build_key,
+        cache_dir,
+        compile_shared,
+        find_compiler,
+        load_library,
+        symbol_address,
+    )
+
+    source = Path(__file__).with_name("replay_commands.c")
+    cc = find_compiler()
+    assert cc is not None, "a C compiler is needed"
+    lib_path = cache_dir() / f"replay-{build_key(cc, source.read_bytes())}" / "replay.so"
+    lib = load_library(lib_path)
+    if lib is None:
+        assert compile_shared(source, lib_path, cc) is not None, "compiling tests/replay_commands.c failed"
+        lib = load_library(lib_path)
+    assert lib is not None
+    return symbol_address(lib, "replay_commands")

@@ -174,3 +174,65 @@ def test_campaign_on_an_existing_scheduler(small, tmp_path):
             campaign, tmp_path / "remote", scheduler=cluster.scheduler_address, progress=False
         )
     assert _comparable(rows).equals(_comparable(table))
+
+
+REALISM = """
+[campaign]
+strategies = ["allocated", "ideal"]
+seed = 3
+duration = 0.4
+
+[campaign.variants.ideal]
+strategy = "combined"
+[campaign.variants.ideal.scenario]
+chaser = { actuators = { base_force = "unlimited", base_torque = "unlimited" } }
+sensing = { delay = 0, noise = { joint_angles = 0 } }
+
+[[vary]]
+key = "sensing.noise.joint_angles"
+values = ["0.01 deg", "0.02 deg"]
+
+[[vary]]
+key = "chaser.actuators.base_force"
+values = ["22 N"]
+"""
+
+
+def test_a_variant_runs_its_strategy_on_its_own_scenario_paired_with_the_others(tmp_path):
+    campaign = load_campaign(_write(tmp_path, REALISM))
+    specs = run_specs(campaign)
+    assert [(s.strategy, s.runs) for s in specs[:2]] == [("allocated", None), ("ideal", "combined")]
+    # each scenario's noise seed comes from the campaign's seed and the scenario, the same for both
+    seeds = {s.scenario: s.values["sensing.seed"] for s in specs}
+    assert all(s.values["sensing.seed"] == seeds[s.scenario] for s in specs) and len(set(seeds.values())) == 2
+    table = run_campaign(campaign, tmp_path / "out", workers=1, progress=False)
+    assert set(table["strategy"]) == {"allocated", "ideal"} and table["feasible"].all()
+    assert (table["status"] == "completed").all()
+    from spacecapture.campaign.execute import run_one
+    from spacecapture.campaign.spec import apply_values
+    from spacecapture.scenario import scenario_from_dict
+
+    ideal = next(s for s in specs if s.strategy == "ideal")
+    scenario = scenario_from_dict(apply_values(campaign.base, ideal.values, ideal.overrides, ideal.variant))
+    assert scenario.chaser.actuators.base_force is None  # the variant's tables merged last
+    assert scenario.sensing.noise.joint_angles == (0.0,)
+    again = run_one(ideal, campaign.base, 0.4)
+    assert again["all_passed"] == table.set_index("index").loc[ideal.index, "all_passed"]
+    summary = summarize(table, campaign, tmp_path / "out")
+    assert summary["feasible"]["scenarios"] == 2 and summary["feasible"]["passed_although_infeasible"] == 0
+
+
+def test_a_strategy_named_twice_is_refused(tmp_path):
+    with pytest.raises(ScenarioError, match="appears twice"):
+        load_campaign(_write(tmp_path, CAMPAIGN.replace('["combined", "none"]', '["combined", "combined"]')))
+
+
+@pytest.mark.parametrize("name", ["envelope.toml", "robustness.toml", "strategies.toml", "realistic.toml"])
+def test_the_example_campaigns_load(name):
+    from pathlib import Path
+
+    campaign = load_campaign(Path(__file__).resolve().parents[1] / "examples" / name)
+    specs = run_specs(campaign)
+    assert len(specs) >= len(campaign.campaign.strategies)
+    if name == "realistic.toml":  # the issue's size: >= 500 scenarios, five strategies, the ceiling paired
+        assert len({s.scenario for s in specs}) >= 500 and len(campaign.campaign.strategies) == 5

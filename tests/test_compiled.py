@@ -1,4 +1,12 @@
-"""The compiled control law equals the readable Python reference on every sample of a capture."""
+"""The compiled control law agrees with the readable Python reference: on every sample of 40 s captures,
+and on random states near the joint limits (the braking branch of Eq. 26) for N = 2, 3, 4.
+
+The reference is written with NumPy's products and solves, the compiled law with loops in index order, so
+the two round differently: from the same state, each output of a sample agrees to ``SAMPLE_TOLERANCE``
+of its scale (max(1, |value|)). Along a capture both start each sample from the reference's state (the
+compiled law's state buffer is set from it), so the comparison is of the law at every state the capture
+visits, not of two integrations whose rounding drifts apart.
+"""
 
 from __future__ import annotations
 
@@ -6,12 +14,23 @@ import numpy as np
 import pytest
 
 from spacecapture import Measurement, load_scenario, simulate
+from spacecapture.buffers import IMPEDANCE_STATE
 from spacecapture.control import make_controller
+from spacecapture.control.compiled import _state_of
 from spacecapture.control.strategies import ImpedanceCapture
 from spacecapture.layout import ChainLayout
-from spacecapture.model.codegen import find_compiler
+from spacecapture.native import find_compiler
 
 from .helpers import scenario_with_links
+
+#: Agreement of one sample's outputs from the same state, relative to each output's scale (max(1, |x|)),
+#: in units of what rounding allows: machine epsilon times the condition number of the damped solve of the
+#: inverse kinematics, ``J J^T + mu^2 I`` (mu^2 = 1e-6; about 1e3 for the paper's arm, up to 1e9 for a
+#: 2-link arm, whose 3 x 3 J J^T has rank 2). Measured: at most 680 along the captures, 0.07 near the
+#: limits.
+SAMPLE_TOLERANCE = 1e4
+#: Agreement of the controller's state after 0.5 s run by either path (the rounding drifts apart).
+STATE_TOLERANCE = 1e-9
 
 
 def _measurements(result, n_links: int, k_ctrl: int) -> list[Measurement]:
@@ -21,50 +40,115 @@ def _measurements(result, n_links: int, k_ctrl: int) -> list[Measurement]:
     return [Measurement(states[k], layout) for k in range(0, len(states) - 1, k_ctrl)]
 
 
-@pytest.mark.parametrize(
-    ("n_links", "strategy"),
-    [
-        (3, "combined"),
-        (3, "independent"),
-        (3, "fixed_base"),
-        (3, "combined_jm"),
-        (2, "combined"),
-        (4, "combined"),
-    ],  # fmt: skip
-)
-def test_compiled_law_equals_the_python_reference_on_every_sample(n_links, strategy):
-    scenario = load_scenario() if n_links == 3 else scenario_with_links(n_links)
-    reference = make_controller(strategy)
-    reference.compiled = False
-    result = simulate(scenario, reference, duration=40.0, progress=False)
-    samples = _measurements(result, n_links, scenario.simulation.steps_per(scenario.simulation.control_period,
-                                                                           "control_period"))  # fmt: skip
+def _pair(strategy: str, scenario, first: Measurement) -> tuple[ImpedanceCapture, ImpedanceCapture]:
     python, compiled = make_controller(strategy), make_controller(strategy)
     assert isinstance(python, ImpedanceCapture) and isinstance(compiled, ImpedanceCapture)
     python.compiled, compiled.compiled = False, True
-    python.reset(scenario, samples[0])
-    compiled.reset(scenario, samples[0])
+    python.reset(scenario, first)
+    compiled.reset(scenario, first)
     if compiled._law is None and find_compiler() is None:
         pytest.skip("no C compiler here: only the Python reference exists")
     assert compiled._law is not None, "a C compiler is here, but the compiled law is not available"
+    return python, compiled
+
+
+def _conditioning(python: ImpedanceCapture, m: Measurement) -> float:
+    """The condition number of the damped solve of the inverse kinematics at ``m``: ``J J^T + mu^2 I``."""
+    _, _, J, Jg = python.dyn.terms(m.q, m.qd)
+    jac = Jg if python.jacobian == "generalized" else J[:, python.layout.joints]
+    return float(np.linalg.cond(jac @ jac.T + 1e-6 * np.eye(3)))
+
+
+def _worst(python: ImpedanceCapture, compiled: ImpedanceCapture, m: Measurement) -> float:
+    """The largest difference of one sample's outputs, both laws starting from the reference's state,
+    relative to each output's scale and to what rounding allows: machine epsilon times the condition
+    number of the inverse kinematics' solve."""
+    assert compiled._law is not None
+    compiled._law.state[:] = IMPEDANCE_STATE.pack(python.layout.n_links, _state_of(python))
+    allowed = np.finfo(float).eps * _conditioning(python, m)
+    a, b = python(m.t, m), compiled(m.t, m)
     worst = 0.0
-    for m in samples:
-        a, b = python(m.t, m), compiled(m.t, m)
-        for x, y in (
-            (a.base_wrench, b.base_wrench),
-            (a.joint_torques, b.joint_torques),
-            (python.ee_ref, compiled.ee_ref),
-            (python.joint_acceleration, compiled.joint_acceleration),
-        ):
-            scale = max(1.0, float(np.abs(x).max()))
-            worst = max(worst, float(np.abs(x - y).max()) / scale)  # fmt: skip
-    assert worst <= 1e-12, worst
+    pairs = [(a.base_wrench, b.base_wrench), (a.joint_torques, b.joint_torques)]
+    pairs += [(python.ee_ref, compiled.ee_ref), (python.joint_acceleration, compiled.joint_acceleration)]
+    for x, y in pairs:
+        scale = max(1.0, float(np.abs(x).max()))
+        worst = max(worst, float(np.abs(x - y).max()) / scale / allowed)
+    return worst
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(
+    ("n_links", "strategy"),
+    [(3, "combined"), (3, "independent"), (3, "fixed_base"), (3, "combined_jm"), (3, "combined_eq14"),
+     (2, "combined"), (4, "combined")],
+)  # fmt: skip
+def test_compiled_law_agrees_with_the_python_reference_on_every_sample(n_links, strategy):
+    scenario = load_scenario() if n_links == 3 else scenario_with_links(n_links)
+    result = simulate(scenario, strategy, duration=40.0, progress=False, implementation="python")
+    k_ctrl = scenario.simulation.steps_per(scenario.simulation.control_period, "control_period")
+    samples = _measurements(result, n_links, k_ctrl)
+    python, compiled = _pair(strategy, scenario, samples[0])
+    worst = max(_worst(python, compiled, m) for m in samples)
+    assert worst <= SAMPLE_TOLERANCE, worst
     # every sample of the run: the whole 40 s, or up to where it diverged (independent, at about 1 s)
     assert len(samples) == 40_000 or result.status.value == "diverged"
 
 
-def test_user_strategies_and_the_python_path_keep_working(monkeypatch):
-    monkeypatch.setenv("SPACECAPTURE_CONTROL", "python")
+def _near_limits(rng: np.random.Generator, scenario, t: float) -> Measurement:
+    """A random state whose joint angles lie within the braking distance of their limits."""
+    layout = ChainLayout(scenario.chaser.n_links)
+    nq = layout.n + 3
+    state = np.zeros(1 + 2 * nq)
+    state[0] = t
+    lo, hi = np.array(scenario.control.joint_angle_limits).T
+    side = rng.integers(0, 2, layout.n_links)
+    angles = np.where(
+        side, hi - rng.uniform(0, 0.3, layout.n_links), lo + rng.uniform(0, 0.3, layout.n_links)
+    )
+    qpos, qvel = state[1 : 1 + nq], state[1 + nq :]
+    qpos[layout.base] = rng.uniform(-0.05, 0.05, 3)
+    qpos[layout.joints] = angles
+    qpos[layout.springs] = rng.uniform(-0.03, 0.0), rng.uniform(-0.1, 0.1)
+    qpos[layout.target] = qpos[layout.base] + rng.uniform(-1, 1, 3)
+    qvel[:] = rng.uniform(-0.5, 0.5, nq)
+    return Measurement(state, layout)
+
+
+@pytest.mark.parametrize("n_links", [2, 3, 4])
+@pytest.mark.parametrize("strategy", ["combined", "fixed_base", "combined_eq14"])
+def test_compiled_law_agrees_near_the_joint_limits(n_links, strategy):
+    scenario = load_scenario() if n_links == 3 else scenario_with_links(n_links)
+    rng = np.random.default_rng(n_links)
+    braking = 0
+    for trial in range(20):
+        python, compiled = _pair(strategy, scenario, _near_limits(rng, scenario, 0.0))
+        for k in range(5):
+            cmd = python.joints
+            room = min((cmd.hi - cmd.angles).min(), (cmd.angles - cmd.lo).min())
+            w, a = cmd.rate_limit, cmd.accel_limit
+            braking += room < w * (w + a * python.dt) / (2 * a)
+            worst = _worst(python, compiled, _near_limits(rng, scenario, 1e-3 * (k + 1)))
+            assert worst <= SAMPLE_TOLERANCE, (trial, k, worst)
+    assert braking >= 50, f"only {braking} of 100 samples reached the braking branch"
+
+
+def test_the_controller_state_after_a_run_is_the_same_whichever_path_ran_it():
+    scenario = load_scenario()
+    states = []
+    for implementation in ("c", "python"):
+        if implementation == "c" and find_compiler() is None:
+            pytest.skip("no C compiler here")
+        controller = make_controller("combined")
+        simulate(scenario, controller, duration=0.5, progress=False, implementation=implementation)
+        states.append({k: np.array(v) for k, v in _state_of(controller).items()})
+        states[-1]["ee_ref"] = controller.ee_ref
+    for key in states[0]:
+        scale = max(1.0, float(np.abs(states[1][key]).max()))
+        assert np.abs(states[0][key] - states[1][key]).max() <= STATE_TOLERANCE * scale, key
+    assert not np.allclose(states[0]["angles"], load_scenario().initial.arm_angles), "the state moved"
+
+
+def test_user_strategies_and_the_python_path_keep_working():
     controller = make_controller("combined")
-    result = simulate(load_scenario(), controller, duration=0.5, progress=False)
+    result = simulate(load_scenario(), controller, duration=0.5, progress=False, implementation="python")
     assert controller._law is None and result.success

@@ -22,10 +22,15 @@ def _modules() -> dict[str, Path]:
 
 
 def _imports(name: str, path: Path, modules: dict[str, Path]) -> set[str]:
-    """The package's modules that ``name`` imports, at any depth of its code (lazy imports included)."""
+    """The package's modules that ``name`` imports at run time, at any depth of its code (lazy imports
+    included, those under ``if TYPE_CHECKING:`` not)."""
     package = name if path.name == "__init__.py" else name.rpartition(".")[0]
     found = set()
-    for node in ast.walk(ast.parse(path.read_text())):
+    tree = ast.parse(path.read_text())
+    for guard in ast.walk(tree):  # imports only a type checker reads are not imports at run time
+        if isinstance(guard, ast.If) and "TYPE_CHECKING" in ast.unparse(guard.test):
+            guard.body = []
+    for node in ast.walk(tree):
         if isinstance(node, ast.ImportFrom):
             base = package
             for _ in range(node.level - 1):
@@ -90,6 +95,9 @@ def test_the_readme_controller_example_runs():
     text = (ROOT / "README.md").read_text()
     section = text.split("## Your own controller", 1)[1].split("\n## ", 1)[0]
     code = section.split("```python\n", 1)[1].split("```", 1)[0]
-    namespace: dict = {}
+    imported: dict = {"__name__": "mymod"}  # saved as a module and imported: nothing runs
+    exec(compile(code, "README.md", "exec"), imported)
+    assert "result" not in imported and "JointSprings" in imported
+    namespace: dict = {"__name__": "__main__"}
     exec(compile(code.replace("duration=20.0", "duration=2.0"), "README.md", "exec"), namespace)
     assert namespace["result"].t[-1] == pytest.approx(2.0)

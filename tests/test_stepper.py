@@ -16,7 +16,7 @@ from spacecapture.plant.stepper import c_loop_available
 from spacecapture.result import Status
 from spacecapture.scenario import scenario_from_dict
 
-from .helpers import Lost
+from .helpers import Lost, replay_commands_address
 
 needs_c = pytest.mark.skipif(not c_loop_available(), reason="no C compiler: the Python loop runs alone")
 
@@ -28,11 +28,16 @@ LIMITS = {"base_force": "20 N", "base_torque": "5 N*m", "joint_torque": [40, 30,
 LIMITED = {"chaser": {"actuators": LIMITS}}
 
 
-def _both(scenario, make, duration, monkeypatch):
+def _both(scenario, make, duration):
+    """The run in the loop in C and in the Python loop, each law as ``make`` gives it (a built-in strategy
+    by name: the compiled law in both loops)."""
     runs = []
     for loop in ("c", "python"):
-        monkeypatch.setenv("SPACECAPTURE_LOOP", loop)
-        runs.append(simulate(scenario, make(), duration=duration, progress=False))
+        controller = make()
+        if isinstance(controller, str):  # the same law in both loops: the compiled one
+            controller = make_controller(controller)
+            controller.compiled = True
+        runs.append(simulate(scenario, controller, duration=duration, progress=False, implementation=loop))
     return runs
 
 
@@ -111,10 +116,10 @@ CASES = {
 
 @needs_c
 @pytest.mark.parametrize("case", list(CASES))
-def test_the_loop_in_c_logs_what_the_python_loop_logs(case, monkeypatch):
+def test_the_loop_in_c_logs_what_the_python_loop_logs(case):
     overrides, make, duration = CASES[case]
     scenario = scenario_from_dict(overrides) if overrides else load_scenario()
-    fast, reference = _both(scenario, make, duration, monkeypatch)
+    fast, reference = _both(scenario, make, duration)
     assert (fast.status, fast.message) == (reference.status, reference.message)
     assert fast.channels.keys() == reference.channels.keys()
     for name, values in reference.channels.items():
@@ -122,13 +127,12 @@ def test_the_loop_in_c_logs_what_the_python_loop_logs(case, monkeypatch):
 
 
 @needs_c
-def test_the_cases_reach_every_way_a_run_ends(monkeypatch):
+def test_the_cases_reach_every_way_a_run_ends():
     """The comparison above is only as good as its cases: they complete, diverge for each reason and err."""
-    monkeypatch.setenv("SPACECAPTURE_LOOP", "c")
     messages = {}
     for case, (overrides, make, duration) in CASES.items():
         scenario = scenario_from_dict(overrides) if overrides else load_scenario()
-        result = simulate(scenario, make(), duration=duration, progress=False)
+        result = simulate(scenario, make(), duration=duration, progress=False, implementation="c")
         messages[case] = (result.status, result.message)
     assert messages["combined, law in C"][0] is Status.COMPLETED
     assert messages["independent (diverges), law in C"][0] is Status.DIVERGED
@@ -142,7 +146,7 @@ def test_the_cases_reach_every_way_a_run_ends(monkeypatch):
 
 
 def test_the_derived_channels_do_not_depend_on_their_chunks(monkeypatch):
-    loop_module = sys.modules["spacecapture.simulate"]  # the module, not the function it exports
+    loop_module = sys.modules["spacecapture.runlog"]
     whole = simulate(load_scenario(), "combined", duration=1.0, progress=False)
     monkeypatch.setattr(loop_module, "_DERIVE_ROWS", 7)  # 1001 rows: 143 blocks, the last of one row
     chunked = simulate(load_scenario(), "combined", duration=1.0, progress=False)
@@ -151,7 +155,7 @@ def test_the_derived_channels_do_not_depend_on_their_chunks(monkeypatch):
 
 
 def test_a_large_log_and_its_channels_live_in_a_file(monkeypatch):
-    loop_module = sys.modules["spacecapture.simulate"]  # the module, not the function it exports
+    loop_module = sys.modules["spacecapture.runlog"]
     monkeypatch.setattr(loop_module, "_MEMORY_LOG_BYTES", 1 << 16)
     result = simulate(load_scenario(), "combined", duration=1.0, progress=False)
     for name in ("q", "contact_force", "ee_pose", "ee_ref"):
@@ -167,7 +171,6 @@ def test_a_large_log_and_its_channels_live_in_a_file(monkeypatch):
 def test_a_law_in_c_of_the_wrong_size_is_a_command_error():
     from spacecapture.control.compiled import LawInC
     from spacecapture.errors import CommandError
-    from spacecapture.plant.stepper import function_address
 
     class Short:
         def reset(self, scenario, first):
@@ -178,7 +181,7 @@ def test_a_law_in_c_of_the_wrong_size_is_a_command_error():
 
         def law_in_c(self):
             table = np.zeros(6)
-            return LawInC(function_address("replay_commands"), np.array([6.0]), table, self.mem, np.zeros(5))
+            return LawInC(replay_commands_address(), np.array([6.0]), table, self.mem, np.zeros(5))
 
     with pytest.raises(CommandError, match="out has 5 values; expected 6"):
         simulate(load_scenario(), Short(), duration=0.1, progress=False)

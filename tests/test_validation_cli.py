@@ -157,5 +157,8 @@ def test_mjcf_prints_the_scene():
 def test_run_bad_strategy_exits_2(tmp_path):
     proc = _cli("run", "--strategy", "nope", "--out", str(tmp_path))
     assert proc.returncode == 2
-    assert "registered strategies: combined, combined_jm, fixed_base, independent, none" in proc.stderr
+    assert (
+        "registered strategies: allocated, combined, combined_eq14, combined_jm, fixed_base, independent, "
+        "none" in proc.stderr
+    )
     assert "Traceback" not in proc.stderr

@@ -202,7 +202,10 @@ def run(
     evaluation = evaluate(result, scn)
     write_run(out, scn, strategy, result, evaluation, figures=figures, animation=animation)
     if as_json:
-        typer.echo(json.dumps(evaluation.to_dict() | {"message": result.message}, indent=2))
+        from .feasibility import feasibility
+
+        extra = {"message": result.message, "feasibility": feasibility(scn, result.metadata["duration"])}
+        typer.echo(json.dumps(evaluation.to_dict() | extra, indent=2))
     elif not quiet:
         from rich.console import Console
 
@@ -452,12 +455,14 @@ def scenario_show(
     ] = None,
     as_json: Annotated[bool, typer.Option("--json", help="Print JSON instead of TOML.")] = False,
 ) -> None:
-    """Print the resolved scenario (every key, SI units)."""
+    """Print the resolved scenario (every key, SI units); with --json also what is possible at all
+    (``feasibility``: the necessary conditions of a capture, whatever the controller)."""
+    from .feasibility import feasibility
     from .scenario import load_scenario, scenario_to_toml
 
     scn = load_scenario(file)
     if as_json:
-        typer.echo(json.dumps(scn.model_dump(mode="json"), indent=2))
+        typer.echo(json.dumps(scn.model_dump(mode="json") | {"feasibility": feasibility(scn)}, indent=2))
     else:
         typer.echo(scenario_to_toml(scn, header=False))
 

@@ -42,9 +42,13 @@ def run_one(spec: RunSpec, base: dict, duration: float | None) -> dict:
     row["spec_digest"] = spec_digest(spec)
     start = time.perf_counter()
     try:
-        data = apply_values(base, spec.values, spec.overrides)
+        from ..feasibility import feasibility
+
+        data = apply_values(base, spec.values, spec.overrides, spec.variant)
         scenario = scenario_from_dict(data, source=f"run {spec.index}")
-        result = simulate(scenario, spec.strategy, duration=duration, progress=False)
+        possible = feasibility(scenario, duration)
+        row.update({"feasible": possible["feasible"], "min_time": possible["min_time"]})
+        result = simulate(scenario, spec.runs or spec.strategy, duration=duration, progress=False)
         evaluation = evaluate(result, scenario)
         row.update({"status": result.status.value, "message": result.message})
         for name, check in evaluation.requirements.items():

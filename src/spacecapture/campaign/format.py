@@ -13,6 +13,11 @@ seed = 2020     # seeds the random draws: the same file gives the same rows
 samples = 0     # random draws of the distribution keys (needed if any)
 duration = 40   # optional, s; default: the scenario's simulation.duration
 
+[campaign.variants.ideal]  # optional: a name in strategies that runs a
+strategy = "combined"      # strategy on a scenario of its own, paired
+[campaign.variants.ideal.scenario]  # with the others; merged last
+chaser = { actuators = { base_force = "unlimited" } }
+
 [[vary]]        # a grid: values = [...], or start/stop/num (evenly spaced)
 key = "initial.target.speed"
 start = "5 cm/s"

@@ -77,11 +77,25 @@ class Vary(BaseModel):
         return self.distribution is None
 
 
+class Variant(BaseModel):
+    """A strategy on a scenario of its own: ``strategy`` run with the ``scenario`` tables merged over every
+    scenario of the campaign, after its varied values (for an ideal ceiling: unlimited actuators, perfect
+    sensing). It is paired with the others on the same scenarios."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    strategy: str
+    scenario: dict[str, Any] = Field(default_factory=dict)
+
+
 class CampaignSection(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
 
     scenario: str | None = Field(None, description="base scenario file, relative to the campaign file")
     strategies: list[str] = Field(["combined"], min_length=1)
+    variants: dict[str, Variant] = Field(
+        default_factory=dict, description="names in strategies that run a strategy on a scenario of its own"
+    )
     seed: int = Field(0, ge=0)
     samples: int = Field(0, ge=0, description="random draws of the distribution keys")
     duration: float | None = Field(None, gt=0)
@@ -104,11 +118,20 @@ class Campaign(BaseModel):
     def _check(self) -> Campaign:
         from ..control import resolve_strategy
 
-        for strategy in self.campaign.strategies:
+        strategies = self.campaign.strategies
+        if len(set(strategies)) != len(strategies):
+            raise ValueError(f"campaign.strategies = {strategies}: a strategy appears twice")
+        for strategy in strategies:
+            variant = self.campaign.variants.get(strategy)
             try:
-                resolve_strategy(strategy)
+                resolve_strategy(variant.strategy if variant is not None else strategy)
             except ScenarioError as exc:
                 raise ValueError(f"campaign.strategies: {exc}") from None
+            if variant is not None:
+                try:
+                    scenario_from_dict(merge(self.base, variant.scenario), source=f"variant {strategy!r}")
+                except ScenarioError as exc:
+                    raise ValueError(f"campaign.variants.{strategy}.scenario: {exc}") from None
         keys = [v.key for v in self.vary]
         if len(set(keys)) != len(keys):
             raise ValueError(f"vary: a key appears twice in {keys}")
@@ -119,14 +142,16 @@ class Campaign(BaseModel):
         return self
 
 
-def apply_values(base: dict, values: dict[str, Any], overrides: dict[str, Any] | None = None) -> dict:
-    """The scenario data of ``base`` with the option tables ``overrides`` merged over it and the dotted
-    ``values`` set (lists a file leaves out are taken from the defaults the data resolves to)."""
+def apply_values(base: dict, values: dict[str, Any], overrides: dict[str, Any] | None = None,
+                 variant: dict[str, Any] | None = None) -> dict:  # fmt: skip
+    """The scenario data of ``base`` with the option tables ``overrides`` merged over it, the dotted
+    ``values`` set (lists a file leaves out are taken from the defaults the data resolves to), and a
+    variant's tables merged over the result."""
     data = merge(base, overrides or {})
     defaults = scenario_from_dict(data).model_dump()
     for key, value in values.items():
         set_key(data, key, value, defaults)
-    return data
+    return merge(data, variant or {})
 
 
 def _to_si(base: dict, key: str, value: Any, source: str) -> float:
@@ -222,6 +247,9 @@ class RunSpec(BaseModel):
     values: dict[str, float]
     options: dict[str, str] = Field(default_factory=dict)
     overrides: dict[str, Any] = Field(default_factory=dict)
+    #: For a variant: the strategy it runs and the tables merged last.
+    runs: str | None = None
+    variant: dict[str, Any] = Field(default_factory=dict)
 
 
 def _grid_values(campaign: Campaign, vary: Vary) -> list[float | str]:
@@ -272,10 +300,23 @@ def run_specs(campaign: Campaign) -> list[RunSpec]:
         options = {k: str(v) for k, v in chosen.items() if k in option_keys(campaign)}
         values = {k: float(v) for k, v in chosen.items() if k not in options} | draw
         overrides = option_tables(campaign, options)
+        if _senses(campaign):  # the noise of each scenario: from the campaign's seed, the same for all
+            seed = np.random.SeedSequence([campaign.campaign.seed, scenario]).generate_state(1)[0]
+            values = values | {"sensing.seed": float(seed)}
         for strategy in campaign.campaign.strategies:
+            variant = campaign.campaign.variants.get(strategy)
+            extra = {} if variant is None else {"runs": variant.strategy, "variant": variant.scenario}
             specs.append(RunSpec(index=len(specs), scenario=scenario, strategy=strategy, values=values,
-                                 options=options, overrides=overrides))  # fmt: skip
+                                 options=options, overrides=overrides, **extra))  # fmt: skip
     return specs
+
+
+def _senses(campaign: Campaign) -> bool:
+    """Whether any run of the campaign may have sensing noise (its seed is then drawn per scenario)."""
+    import json
+
+    text = json.dumps([campaign.base, [v.model_dump(mode="json") for v in campaign.vary]])
+    return "sensing" in text
 
 
 def option_keys(campaign: Campaign) -> set[str]:

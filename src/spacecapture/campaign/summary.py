@@ -5,6 +5,7 @@ command that reproduces it."""
 from __future__ import annotations
 
 import json
+import shlex
 from pathlib import Path
 from typing import Any
 
@@ -41,6 +42,8 @@ def _worst(campaign: Campaign, group: Any, strategy: str, out: Path, count: int)
         scenario_file = out / "worst" / f"run-{int(row['index']):06d}.toml"
         _write_case(campaign, row, scenario_file)
         duration = f" --duration {campaign.campaign.duration:g}" if campaign.campaign.duration else ""
+        variant = campaign.campaign.variants.get(strategy)
+        runs = strategy if variant is None else variant.strategy
         cases.append({
             "index": int(row["index"]),
             "status": row["status"],
@@ -48,7 +51,8 @@ def _worst(campaign: Campaign, group: Any, strategy: str, out: Path, count: int)
             "all_passed": bool(row["all_passed"]),
             "values": {k.removeprefix("value:"): v for k, v in row.items() if k.startswith("value:")},
             "failed": [n for n in REQUIREMENT_KEYS if row.get(f"{n}:passed") is not True],
-            "command": f"spacecapture run --scenario {scenario_file} --strategy {strategy}{duration}",
+            "command": f"spacecapture run --scenario {shlex.quote(str(scenario_file))} --strategy "
+                       f"{shlex.quote(runs)}{duration}",
         })  # fmt: skip
     return cases
 
@@ -73,6 +77,8 @@ def summarize(table: Any, campaign: Campaign, out: str | Path, worst: int = 5) -
             "worst": _worst(campaign, group, name, out, worst),
         }
     summary["paired"] = paired_counts(table) if "scenario" in table and len(summary["success"]) > 1 else []
+    if "feasible" in table:
+        summary["feasible"] = _feasible(table)
     from ..plotting.campaign import margin_histograms, success_maps
 
     numeric = [v.key for v in campaign.vary if v.options is None]
@@ -88,13 +94,30 @@ def summarize(table: Any, campaign: Campaign, out: str | Path, worst: int = 5) -
     return summary
 
 
+def _feasible(table: Any) -> dict[str, Any]:
+    """Success among the scenarios every strategy's run calls feasible (the necessary conditions of
+    :mod:`spacecapture.feasibility` for that run's scenario), per strategy; and how many no run of any
+    strategy may meet."""
+    feasible = table.groupby("scenario")["feasible"].all()
+    out: dict[str, Any] = {"scenarios": int(feasible.sum()), "infeasible_scenarios": int((~feasible).sum()),
+                           "success": {}}  # fmt: skip
+    kept = table[table["scenario"].map(feasible).astype(bool)]
+    for strategy, group in kept.groupby("strategy", sort=False):
+        out["success"][str(strategy)] = _rate(group["all_passed"])
+    bad = table[~table["scenario"].map(feasible).astype(bool) & table["all_passed"].astype(bool)]
+    out["passed_although_infeasible"] = int(len(bad))
+    return out
+
+
 def _write_case(campaign: Campaign, row: dict, path: Path) -> None:
     import tomlkit
 
     chosen = {k.removeprefix("value:"): v for k, v in row.items() if k.startswith("value:")}
     options = {k: str(v) for k, v in chosen.items() if k in option_keys(campaign)}
     values = {k: float(v) for k, v in chosen.items() if k not in options}
-    data = apply_values(campaign.base, values, option_tables(campaign, options))
+    variant = campaign.campaign.variants.get(str(row["strategy"]))
+    data = apply_values(campaign.base, values, option_tables(campaign, options),
+                        None if variant is None else variant.scenario)  # fmt: skip
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(
         f"# campaign run {int(row['index'])} ({row['strategy']}): {row['status']}\n" + tomlkit.dumps(data)

@@ -1,24 +1,19 @@
 """The compiled path of the built-in strategies: one call per sample of the control law in C
 (``impedance_capture.c``, compiled with the chain's generated code), the same law as the Python reference
 of :class:`~spacecapture.control.strategies.ImpedanceCapture`, which stays as the reference and runs where
-no compiler is found (or with ``SPACECAPTURE_CONTROL=python``)."""
+no compiler is found (or with ``simulate(..., implementation="python")``)."""
 
 from __future__ import annotations
 
-import os
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
+from ..buffers import IMPEDANCE_OUT, IMPEDANCE_PARAMS, IMPEDANCE_STATE
 from ..interface import Command, Measurement
 
-__all__ = ["CompiledLaw", "LawInC", "compiled_control_enabled"]
-
-
-def compiled_control_enabled() -> bool:
-    """False when ``SPACECAPTURE_CONTROL=python`` asks for the Python reference."""
-    return os.environ.get("SPACECAPTURE_CONTROL", "compiled") != "python"
+__all__ = ["BASE_LAW_CODES", "CompiledLaw", "LawInC"]
 
 
 @dataclass(frozen=True)
@@ -42,28 +37,30 @@ class LawInC:
 
 
 class CompiledLaw:
-    """The control law of one strategy (an ``ImpedanceCapture``) in C, its state copied from the Python
-    reference after ``reset``.
-
-    Parameters and state travel in flat float64 buffers whose layout ``impedance_capture.c`` reads.
-    """
+    """The control law of one strategy (an ``ImpedanceCapture``) in C, its state packed from the Python
+    reference after ``reset``. Parameters, state and outputs travel in the flat float64 buffers declared
+    once in :mod:`spacecapture.buffers` (``IMPEDANCE_PARAMS``, ``IMPEDANCE_STATE``, ``IMPEDANCE_OUT``), whose
+    named offsets ``impedance_capture.c`` is compiled with."""
 
     def __init__(self, strategy: Any) -> None:
         s, lay = strategy, strategy.layout
-        N = lay.n_links
+        self.n_links = N = lay.n_links
         adm, ref, cmd, base = s.admittance, s.reference, s.joints, s.base
-        flags = (s.base_law == "coupled", s.jacobian == "generalized", s.torques == "coupled")
-        self.params = np.concatenate([
-            [s.dt, ref.xi, ref.lam, ref.eps], adm.m, adm.b, adm.k, s.sensor.k, s.sensor.c, cmd.lo, cmd.hi,
-            [cmd.rate_limit, cmd.accel_limit, cmd.ik_gain, cmd.tau, s.kp, s.kd], base.kp, base.kd, base.d0,
-            np.array(flags, dtype=float),
-        ]).astype(float)  # fmt: skip
-        self.state = np.concatenate(
-            [ref.value, adm.pose, adm.rate, cmd.angles, cmd.rates, cmd.accels, base.pose_d]
-        ).astype(float)
+        self.params = IMPEDANCE_PARAMS.pack(N, {
+            "dt": s.dt, "xi": ref.xi, "lam": ref.lam, "eps": ref.eps, "adm_m": adm.m, "adm_b": adm.b,
+            "adm_k": adm.k, "spring_k": s.sensor.k, "spring_c": s.sensor.c, "angle_lo": cmd.lo,
+            "angle_hi": cmd.hi, "rate_limit": cmd.rate_limit, "accel_limit": cmd.accel_limit,
+            "ik_gain": cmd.ik_gain, "tau": cmd.tau, "joint_kp": s.kp, "joint_kd": s.kd, "base_kp": base.kp,
+            "base_kd": base.kd, "d0": base.d0, "base_law": BASE_LAW_CODES[s.base_law],
+            "generalized": s.jacobian == "generalized", "torques_coupled": s.torques == "coupled",
+            "base_force_limit": s.limits[0], "base_torque_limit": s.limits[1],
+            "joint_torque_limit": s.limits[2], "alloc_weights": s.allocation_weights,
+            "alloc_rho": s.allocation_effort, "twist_filter": s.twist_filter,
+        })  # fmt: skip
+        self.state = IMPEDANCE_STATE.pack(N, _state_of(strategy))
         self.q, self.qd, self.rel = np.zeros(lay.n), np.zeros(lay.n), np.zeros(3)
-        self.out = np.zeros(2 * (3 + N))
-        self._a = 3 + N
+        self.out = np.zeros(IMPEDANCE_OUT.size(N))
+        self._out = IMPEDANCE_OUT.views(self.out, N)
         self._run = s.dyn.bind_compiled(
             "impedance_capture", (self.q, self.qd, self.rel), (self.params, self.state, self.out)
         )
@@ -73,7 +70,7 @@ class CompiledLaw:
         return self._run is not None
 
     def in_c(self, strategy: Any) -> LawInC | None:
-        """The law for the loop in C; its outputs after a run are synchronized by :meth:`finish`."""
+        """The law for the loop in C; the strategy's state after a run is synchronized by :meth:`finish`."""
         found = strategy.dyn.compiled_function("impedance_capture")
         if found is None:
             return None
@@ -81,17 +78,39 @@ class CompiledLaw:
         return LawInC(address, p, self.params, self.state, self.out)
 
     def finish(self, strategy: Any) -> None:
-        """The strategy's channels as the last sample in C left them."""
-        out, a = self.out, self._a
-        strategy.ee_ref = out[a : a + 3].copy()
-        strategy.joint_acceleration = out[a + 3 :].copy()
+        """The strategy as the last sample in C left it: its channels and the state of its parts (the
+        reference, the admittance, the joint command, the base PD), as the Python reference would."""
+        _set_state(strategy, IMPEDANCE_STATE.views(self.state, self.n_links))
+        strategy.ee_ref = self._out["ee_ref"].copy()
+        strategy.joint_acceleration = self._out["joint_acceleration"].copy()
 
     def __call__(self, strategy: Any, m: Measurement) -> Command:
         self.q[:] = m.q
         self.qd[:] = m.qd
         self.rel[:] = m.target_twist
         self._run()
-        out, a = self.out, self._a
-        strategy.ee_ref = out[a : a + 3].copy()
-        strategy.joint_acceleration = out[a + 3 :].copy()
-        return Command(out[:3].copy(), out[3:a].copy())
+        out = self._out
+        strategy.ee_ref = out["ee_ref"].copy()
+        strategy.joint_acceleration = out["joint_acceleration"].copy()
+        return Command(out["base_wrench"].copy(), out["joint_torques"].copy())
+
+
+#: The code of each base law in the parameter buffer.
+BASE_LAW_CODES = {"decoupled": 0, "coupled": 1, "given_torques": 2, "allocated": 3}
+
+
+def _state_of(s: Any) -> dict[str, np.ndarray]:
+    """The state of an impedance capture's parts, by the names of ``IMPEDANCE_STATE``."""
+    return {"ref": s.reference.value, "adm_pose": s.admittance.pose, "adm_rate": s.admittance.rate,
+            "angles": s.joints.angles, "rates": s.joints.rates, "accels": s.joints.accels,
+            "base_pose_d": s.base.pose_d, "twist": s.twist}  # fmt: skip
+
+
+def _set_state(s: Any, state: dict[str, np.ndarray]) -> None:
+    """Set the state of an impedance capture's parts from ``state`` (copies)."""
+    s.reference.value = state["ref"].copy()
+    s.admittance.pose, s.admittance.rate = state["adm_pose"].copy(), state["adm_rate"].copy()
+    s.joints.angles, s.joints.rates = state["angles"].copy(), state["rates"].copy()
+    s.joints.accels = state["accels"].copy()
+    s.base.pose_d = state["base_pose_d"].copy()
+    s.twist = state["twist"].copy()

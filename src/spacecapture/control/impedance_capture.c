@@ -7,28 +7,185 @@
  * whose terms_jg and ee_pose it calls; @n@ and @N@ are the chain's coordinates and links.
  *
  * q, qd: (n,) chaser coordinates and rates; rel: (3,) target twist relative to the base;
- * p: chain parameters; cp: control parameters (layout in control/compiled.py);
- * mem: controller state, updated in place; out: [base wrench (3), torques (N), ee_ref (3), joint acc (N)].
+ * p: chain parameters; cp: control parameters (CP_*), mem: controller state, updated in place (MEM_*),
+ * out: the command and the declared channels (OUT_*): offsets from the buffers declared once in
+ * spacecapture/buffers.py, generated into the header this file is compiled with.
  */
 #ifndef M_PI
 #define M_PI 3.14159265358979323846
 #endif
 
-void impedance_capture(const double *restrict q, const double *restrict qd, const double *restrict rel,
+/* x <- A^-1 x for a symmetric positive definite A (size x size, row-major, overwritten by its factor). */
+static void cholesky_solve(int size, double *A, double *x) {
+    for (int j = 0; j < size; ++j) {
+        double d = A[j * size + j];
+        for (int k = 0; k < j; ++k) d -= A[j * size + k] * A[j * size + k];
+        A[j * size + j] = sqrt(d);
+        for (int i = j + 1; i < size; ++i) {
+            double s = A[i * size + j];
+            for (int k = 0; k < j; ++k) s -= A[i * size + k] * A[j * size + k];
+            A[i * size + j] = s / A[j * size + j];
+        }
+    }
+    for (int i = 0; i < size; ++i) {
+        for (int k = 0; k < i; ++k) x[i] -= A[i * size + k] * x[k];
+        x[i] /= A[i * size + i];
+    }
+    for (int i = size - 1; i >= 0; --i) {
+        for (int k = i + 1; k < size; ++k) x[i] -= A[k * size + i] * x[k];
+        x[i] /= A[i * size + i];
+    }
+}
+
+/* x <- A^-1 for a symmetric positive definite A (size x size): inv (size x size) from the Cholesky factor
+ * (A is overwritten by it). */
+static void cholesky_inverse(int size, double *A, double *inv) {
+    for (int c = 0; c < size; ++c) {
+        double e[size];
+        for (int i = 0; i < size; ++i) e[i] = i == c ? 1.0 : 0.0;
+        if (c == 0) {
+            cholesky_solve(size, A, e);
+        } else { /* A already holds its factor: the two triangular solves only */
+            for (int i = 0; i < size; ++i) {
+                for (int k = 0; k < i; ++k) e[i] -= A[i * size + k] * e[k];
+                e[i] /= A[i * size + i];
+            }
+            for (int i = size - 1; i >= 0; --i) {
+                for (int k = i + 1; k < size; ++k) e[i] -= A[k * size + i] * e[k];
+                e[i] /= A[i * size + i];
+            }
+        }
+        for (int i = 0; i < size; ++i) inv[i * size + c] = e[i];
+    }
+}
+
+static double dot(int size, const double *a, const double *b) {
+    double s = 0.0;
+    for (int i = 0; i < size; ++i) s += a[i] * b[i];
+    return s;
+}
+
+/* argmin 1/2 x'Qx + c'x subject to A x >= b (m rows), by Goldfarb and Idnani's dual active-set method:
+ * control/allocation.py's solve_qp, its readable reference. Returns 1 if feasible (x is the solution),
+ * 0 if not (x is the last iterate). Q is overwritten. */
+static int solve_qp(int n, int m, double *Q, const double *c, const double *A, const double *b, double *x) {
+    double Qi[n * n], QiA[n * n], u[n + 1], v[n], z[n], r[n], Mq[n * n];
+    int active[n], q = 0;
+    cholesky_inverse(n, Q, Qi);
+    for (int i = 0; i < n; ++i) x[i] = -dot(n, Qi + i * n, c);
+    for (int iter = 0; iter < 200; ++iter) {
+        int p = 0;
+        double worst = INFINITY;
+        for (int j = 0; j < m; ++j) {
+            const double slack = dot(n, A + j * n, x) - b[j];
+            if (slack < worst) worst = slack, p = j;
+        }
+        if (m == 0 || worst >= -1e-9) return 1;
+        u[q] = 0.0;
+        const double *np_ = A + p * n;
+        for (;;) {
+            for (int i = 0; i < n; ++i) v[i] = dot(n, Qi + i * n, np_);
+            for (int j = 0; j < q; ++j)
+                for (int i = 0; i < n; ++i) QiA[j * n + i] = dot(n, Qi + i * n, A + active[j] * n);
+            for (int j = 0; j < q; ++j) {
+                r[j] = dot(n, A + active[j] * n, v);
+                for (int k = 0; k < q; ++k) Mq[j * q + k] = dot(n, A + active[j] * n, QiA + k * n);
+            }
+            if (q) cholesky_solve(q, Mq, r);
+            for (int i = 0; i < n; ++i) {
+                z[i] = v[i];
+                for (int j = 0; j < q; ++j) z[i] -= QiA[j * n + i] * r[j];
+            }
+            double t1 = INFINITY;
+            int drop = -1;
+            for (int j = 0; j < q; ++j)
+                if (r[j] > 0 && u[j] / r[j] < t1) t1 = u[j] / r[j], drop = j;
+            /* the primal step is zero when p's normal lies in the span of the active ones (relative test) */
+            const double zn = dot(n, z, np_), scale = dot(n, v, np_);
+            const double t2 = zn > 1e-12 * scale ? -(dot(n, np_, x) - b[p]) / zn : INFINITY;
+            const double t = fmin(t1, t2);
+            if (isinf(t)) return 0;
+            if (!isinf(t2))
+                for (int i = 0; i < n; ++i) x[i] += t * z[i];
+            for (int j = 0; j < q; ++j) u[j] -= t * r[j];
+            u[q] += t;
+            if (t == t2) { /* a full step: p joins the active set */
+                active[q++] = p;
+                break;
+            }
+            for (int j = drop; j < q; ++j) active[j] = active[j + 1], u[j] = u[j + 1]; /* p's moves down */
+            q -= 1;
+        }
+    }
+    return 0;
+}
+
+/* The allocation of `allocated` (control/allocation.py): accelerations a within Eq. 26 whose generalized
+ * force u = M a + h the actuators can give, nearest the wanted ones; out: u. Returns solve_qp's flag. */
+static int allocate(int n, const double *M, const double *h, const double *wanted, const double *cp,
+                    double *a, double *u) {
+    enum { FACES = 16 };
+    const int N = n - 3, rows = FACES + 2 + 4 * N;
+    double Q[n * n], c[n], A[rows * n], b[rows], w[n];
+    const double rho = cp[CP_ALLOC_RHO], a_max = cp[CP_ACCEL_LIMIT];
+    for (int i = 0; i < n; ++i) w[i] = i < 3 ? cp[CP_ALLOC_WEIGHTS + i] : 1.0;
+    for (int i = 0; i < n; ++i) {
+        for (int j = 0; j < n; ++j) {
+            double s = 0.0;
+            for (int k = 0; k < n; ++k) s += M[k * n + i] * M[k * n + j];
+            Q[i * n + j] = 2 * ((i == j ? w[i] : 0.0) + rho * s);
+        }
+        double s = 0.0;
+        for (int k = 0; k < n; ++k) s += M[k * n + i] * h[k];
+        c[i] = -2 * w[i] * wanted[i] + 2 * rho * s;
+    }
+    int m = 0;
+#define BOUND(ROW, OFFSET, LIMIT)                                                                       \
+    do {                                                                                                 \
+        for (int i = 0; i < n; ++i) A[m * n + i] = -(ROW)[i], A[(m + 1) * n + i] = (ROW)[i];             \
+        b[m] = (OFFSET) - (LIMIT), b[m + 1] = -(OFFSET) - (LIMIT);                                       \
+        m += 2;                                                                                          \
+    } while (0)
+    const double force = cp[CP_BASE_FORCE_LIMIT], torque = cp[CP_BASE_TORQUE_LIMIT];
+    if (force >= 0) {
+        const double inner = force * cos(M_PI / FACES);
+        for (int k = 0; k < FACES; ++k) {
+            const double angle = 2 * M_PI * k / FACES, ca = cos(angle), sa = sin(angle);
+            for (int i = 0; i < n; ++i) A[m * n + i] = -(ca * M[i] + sa * M[n + i]);
+            b[m++] = ca * h[0] + sa * h[1] - inner;
+        }
+    }
+    if (torque >= 0) BOUND(M + 2 * n, h[2], torque);
+    for (int k = 0; k < N; ++k)
+        if (cp[CP_JOINT_TORQUE_LIMIT + k] >= 0) BOUND(M + (3 + k) * n, h[3 + k], cp[CP_JOINT_TORQUE_LIMIT + k]);
+    for (int k = 3; k < n; ++k) {
+        double e[n];
+        for (int i = 0; i < n; ++i) e[i] = i == k ? 1.0 : 0.0;
+        BOUND(e, 0.0, a_max);
+    }
+#undef BOUND
+    const int feasible = solve_qp(n, m, Q, c, A, b, a);
+    for (int i = 0; i < n; ++i) u[i] = dot(n, M + i * n, a) + h[i];
+    return feasible;
+}
+
+void impedance_capture(const double *restrict q, const double *restrict qd, const double *rel,
                        const double *restrict p, const double *restrict cp, double *restrict mem,
                        double *restrict out) {
     enum { n = @n@, N = @N@, A = 3 + @N@ };
     double H[n * n], C[n], J[3 * n], Jg[3 * N], pose[3], wrench[3], qc[n], ee_c[3], err[3], v[3];
-    const double dt = cp[0], xi = cp[1], lam = cp[2], eps = cp[3];
-    const double *am = cp + 4, *ab = cp + 7, *ak = cp + 10, *sk = cp + 13, *sc = cp + 15;
-    const double *lo = cp + 17, *hi = cp + 17 + N;
-    const double w_max = cp[17 + 2 * N], a_max = cp[18 + 2 * N], ik = cp[19 + 2 * N];
-    const double tau_c = cp[20 + 2 * N], kp = cp[21 + 2 * N], kd = cp[22 + 2 * N];
-    const double *bkp = cp + 23 + 2 * N, *bkd = cp + 26 + 2 * N, *d0 = cp + 29 + 2 * N;
-    const int base_coupled = cp[32 + 2 * N] != 0.0, generalized = cp[33 + 2 * N] != 0.0;
-    const int torques_coupled = cp[34 + 2 * N] != 0.0;
-    double *ref = mem, *xc = mem + 3, *xcd = mem + 6, *ang = mem + 9, *rat = mem + 9 + N;
-    double *acc = mem + 9 + 2 * N, *pose_d = mem + 9 + 3 * N;
+    const double dt = cp[CP_DT], xi = cp[CP_XI], lam = cp[CP_LAM], eps = cp[CP_EPS];
+    const double *am = cp + CP_ADM_M, *ab = cp + CP_ADM_B, *ak = cp + CP_ADM_K;
+    const double *sk = cp + CP_SPRING_K, *sc = cp + CP_SPRING_C;
+    const double *lo = cp + CP_ANGLE_LO, *hi = cp + CP_ANGLE_HI;
+    const double w_max = cp[CP_RATE_LIMIT], a_max = cp[CP_ACCEL_LIMIT], ik = cp[CP_IK_GAIN];
+    const double tau_c = cp[CP_TAU], kp = cp[CP_JOINT_KP], kd = cp[CP_JOINT_KD];
+    const double *bkp = cp + CP_BASE_KP, *bkd = cp + CP_BASE_KD, *d0 = cp + CP_D0;
+    const int base_coupled = cp[CP_BASE_LAW] == 1.0, generalized = cp[CP_GENERALIZED] != 0.0;
+    const int torques_coupled = cp[CP_TORQUES_COUPLED] != 0.0;
+    double *ref = mem + MEM_REF, *xc = mem + MEM_ADM_POSE, *xcd = mem + MEM_ADM_RATE;
+    double *ang = mem + MEM_ANGLES, *rat = mem + MEM_RATES, *acc = mem + MEM_ACCELS;
+    double *pose_d = mem + MEM_BASE_POSE_D;
 
     terms_jg(q, qd, p, H, C, J, Jg);
     ee_pose(q, p, pose);
@@ -39,6 +196,13 @@ void impedance_capture(const double *restrict q, const double *restrict qd, cons
     wrench[1] = -f_e * sin(tool);
     wrench[2] = ts;
 
+    /* the target's twist relative to the base, low-passed when control.relative_twist_filter > 0 */
+    double *twist = mem + MEM_TWIST;
+    if (cp[CP_TWIST_FILTER] > 0) {
+        const double alpha = dt / (cp[CP_TWIST_FILTER] + dt);
+        for (int i = 0; i < 3; ++i) twist[i] = twist[i] + alpha * (rel[i] - twist[i]);
+        rel = twist;
+    }
     /* the reference (Eq. 23, 25), keyed on the target's velocity relative to the base */
     const double speed = hypot(rel[0], rel[1]), spin_rate = fabs(rel[2]);
     const double shift = speed >= eps ? lam * expm1(fmin(speed, 700.0)) : 0.0;
@@ -118,18 +282,49 @@ void impedance_capture(const double *restrict q, const double *restrict qd, cons
         for (int i = 0; i < 3; ++i) jw += J[i * n + r] * wrench[i];
         u[r] = s + C[r] - jw;
     }
-    for (int i = 0; i < 3; ++i) out[i] = base_coupled ? u[i] : d0[i] * wanted_acc[i];
+    for (int i = 0; i < 3; ++i) out[OUT_BASE_WRENCH + i] = base_coupled ? u[i] : d0[i] * wanted_acc[i];
     for (int k = 0; k < N; ++k) {
         if (torques_coupled) {
-            out[3 + k] = u[3 + k];
+            out[OUT_JOINT_TORQUES + k] = u[3 + k];
         } else {
             double s = 0.0;
             for (int c = 0; c < N; ++c) s += H[(3 + k) * n + 3 + c] * wanted_acc[3 + c];
             double jw = 0.0;
             for (int i = 0; i < 3; ++i) jw += J[i * n + 3 + k] * wrench[i];
-            out[3 + k] = s + C[3 + k] - jw;
+            out[OUT_JOINT_TORQUES + k] = s + C[3 + k] - jw;
         }
     }
-    for (int i = 0; i < 3; ++i) out[A + i] = ref[i];
-    for (int k = 0; k < N; ++k) out[A + 3 + k] = wanted_acc[3 + k];
+    if (cp[CP_BASE_LAW] == 3.0) { /* allocated: the command the actuators can give, Eq. 26 as constraints */
+        double Maa[A * A], h[A], a_alloc[A], u_alloc[A];
+        for (int r = 0; r < A; ++r) {
+            for (int c = 0; c < A; ++c) Maa[r * A + c] = H[r * n + c];
+            double jw = 0.0;
+            for (int i = 0; i < 3; ++i) jw += J[i * n + r] * wrench[i];
+            h[r] = C[r] - jw;
+        }
+        allocate(A, Maa, h, wanted_acc, cp, a_alloc, u_alloc);
+        for (int i = 0; i < 3; ++i) out[OUT_BASE_WRENCH + i] = u_alloc[i];
+        for (int k = 0; k < N; ++k) out[OUT_JOINT_TORQUES + k] = u_alloc[3 + k];
+        for (int k = 0; k < N; ++k) wanted_acc[3 + k] = a_alloc[3 + k];
+    }
+    if (cp[CP_BASE_LAW] == 2.0) { /* Eq. 11-14: the base rows given the joint torques and the contact */
+        double Hjj[N * N], a_j[N];
+        for (int k = 0; k < N; ++k) {
+            double jw = 0.0, hb = 0.0;
+            for (int i = 0; i < 3; ++i) jw += J[i * n + 3 + k] * wrench[i];
+            for (int i = 0; i < 3; ++i) hb += H[(3 + k) * n + i] * wanted_acc[i];
+            a_j[k] = out[OUT_JOINT_TORQUES + k] + jw - C[3 + k] - hb;
+            for (int c = 0; c < N; ++c) Hjj[k * N + c] = H[(3 + k) * n + 3 + c];
+        }
+        cholesky_solve(N, Hjj, a_j); /* the joint accelerations these torques give with the PD base's */
+        for (int i = 0; i < 3; ++i) {
+            double s = C[i];
+            for (int c = 0; c < 3; ++c) s += H[i * n + c] * wanted_acc[c];
+            for (int k = 0; k < N; ++k) s += H[i * n + 3 + k] * a_j[k];
+            for (int r = 0; r < 3; ++r) s -= J[r * n + i] * wrench[r];
+            out[OUT_BASE_WRENCH + i] = s;
+        }
+    }
+    for (int i = 0; i < 3; ++i) out[OUT_EE_REF + i] = ref[i];
+    for (int k = 0; k < N; ++k) out[OUT_JOINT_ACCELERATION + k] = wanted_acc[3 + k];
 }

@@ -2,44 +2,19 @@
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
-__all__ = ["JointCommand", "damped_inverse", "matvec"]
+__all__ = ["JointCommand", "damped_inverse"]
 
 #: mu^2 of the damped least squares (mu = 1e-3).
 _DAMPING2 = 1e-6
 
 
-def matvec(matrix: np.ndarray, vector: np.ndarray) -> np.ndarray:
-    """``matrix @ vector`` over the last axis, summed term by term in index order: the order of the
-    compiled law (a BLAS product or numpy's pairwise sum may reorder; the two paths are compared to
-    1e-12 on every sample, tests/test_compiled.py)."""
-    out = matrix[..., 0] * vector[..., 0]
-    for c in range(1, matrix.shape[-1]):
-        out = out + matrix[..., c] * vector[..., c]
-    return out
-
-
 def damped_inverse(jacobian: np.ndarray, twist: np.ndarray) -> np.ndarray:
     """Joint rates for a task twist, ``J^T (J J^T + mu^2 I)^-1 v`` with mu = 1e-3: exact for a square,
     well-conditioned Jacobian; the minimum-norm solution for a redundant chain; bounded near
-    singularities. ``J J^T + mu^2 I`` (3 x 3) is positive definite: solved by its Cholesky factor, written
-    out in the operations of the compiled law."""
-    m = matvec(jacobian[:, None, :], jacobian[None, :, :]) + _DAMPING2 * np.eye(3)
-    l00 = math.sqrt(m[0, 0])
-    l10, l20 = m[1, 0] / l00, m[2, 0] / l00
-    l11 = math.sqrt(m[1, 1] - l10 * l10)
-    l21 = (m[2, 1] - l20 * l10) / l11
-    l22 = math.sqrt(m[2, 2] - l20 * l20 - l21 * l21)
-    y0 = twist[0] / l00
-    y1 = (twist[1] - l10 * y0) / l11
-    y2 = (twist[2] - l20 * y0 - l21 * y1) / l22
-    x2 = y2 / l22
-    x1 = (y1 - l21 * x2) / l11
-    x0 = (y0 - l10 * x1 - l20 * x2) / l00
-    return jacobian[0] * x0 + jacobian[1] * x1 + jacobian[2] * x2
+    singularities (``J J^T + mu^2 I`` is positive definite)."""
+    return jacobian.T @ np.linalg.solve(jacobian @ jacobian.T + _DAMPING2 * np.eye(3), twist)
 
 
 class JointCommand:

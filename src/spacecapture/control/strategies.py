@@ -9,16 +9,19 @@ from ..interface import Channel, Command, Measurement
 from ..layout import TASK_COORDINATES, TASK_UNITS
 from ..model import ChaserDynamics
 from ..scenario import Scenario
+from .allocation import allocation_problem, solve_qp
 from .base_pd import BasePD
-from .compiled import CompiledLaw, LawInC, compiled_control_enabled
+from .compiled import CompiledLaw, LawInC
 from .estimate import SpringSensor
 from .impedance import Admittance
-from .joints import JointCommand, matvec
+from .joints import JointCommand
 from .reference import ReferenceTrajectory
 from .registry import register_strategy
 
 __all__ = [
     "STRATEGY_TABLE",
+    "AllocatedStrategy",
+    "CombinedEq14Strategy",
     "CombinedJmStrategy",
     "CombinedStrategy",
     "FixedBaseStrategy",
@@ -31,15 +34,21 @@ _BASE_LAW = {
     "coupled": "coupled computed torque through the full model, Eq. 10-14 (the arm's reaction and the "
     "contact cancelled)",
     "decoupled": "D0 times the PD acceleration, Eq. 12-13 (the arm ignored)",
+    "allocated": "chosen with the joint torques within the actuator limits (a quadratic program per sample)",
+    "given_torques": "the base rows of the model given the joint torques and the spring-sensed contact, "
+    "Eq. 11-14 (the base wrench that gives the PD acceleration with the arm's torques as they are)",
 }
 _JACOBIAN = {
     "generalized": "generalized J_g (free-floating base, zero momentum), Eq. 24",
     "fixed_base": "fixed-base J_m (the base held still)",
 }
+_TORQUES_ALLOCATED = ("allocated with the base wrench: the accelerations nearest the wanted ones whose "
+                      "generalized force the actuators can give, Eq. 26 as constraints")  # fmt: skip
 _TORQUES = {
     "coupled": "joint rows of the coupled model: inertia and bias of base and arm together, the PD base "
     "acceleration and the spring-sensed contact wrench",
     "arm": "the arm's own inertia and bias and the spring-sensed contact wrench, the base's motion ignored",
+    "allocated": _TORQUES_ALLOCATED,
 }
 
 
@@ -49,7 +58,9 @@ class ImpedanceCapture:
 
     ``base_law``
         "coupled": the base wrench realizes the PD acceleration through the coupled model (Eq. 10-14);
-        "decoupled": ``F_b = D0 a`` with D0 = diag(M0, M0, J0) (Eq. 12-13).
+        "decoupled": ``F_b = D0 a`` with D0 = diag(M0, M0, J0) (Eq. 12-13);
+        "given_torques": ``F_b = H_bb a + H_bj a_j + C_b - J_b^T F_e`` with ``a_j`` the joint accelerations
+        the joint torques give with that base acceleration (Eq. 11-14 read literally).
     ``jacobian``
         "generalized": the end-effector motion maps to the joints through J_g (Eq. 24);
         "fixed_base": through the fixed-base J_m.
@@ -62,8 +73,8 @@ class ImpedanceCapture:
     jacobian: str = "generalized"
     torques: str = "coupled"
     #: True: the compiled law (one C call per sample) where the model is compiled; False: the Python
-    #: reference; None: compiled unless ``SPACECAPTURE_CONTROL=python``. The two give the same commands
-    #: to rounding (tests/test_compiled.py).
+    #: reference; None: as the run's ``implementation`` says (:func:`~spacecapture.simulate`). The two
+    #: agree to 1e-9 of each output's scale on every sample (tests/test_compiled.py).
     compiled: bool | None = None
     channels = {"ee_ref": Channel(TASK_COORDINATES, TASK_UNITS)}
 
@@ -85,6 +96,15 @@ class ImpedanceCapture:
         assert ctrl.base_kp is not None and ctrl.base_kd is not None  # resolved by the Scenario
         self.base = BasePD(ctrl.base_kp, ctrl.base_kd, chaser.base.mass, chaser.base.inertia)
         self.kp, self.kd = ctrl.joint_kp, ctrl.joint_kd
+        act = chaser.actuators
+        joint_limits = act.joint_limits(N)
+        #: What the allocation may ask of the actuators (a negative bound: unlimited).
+        self.limits = (-1.0 if act.base_force is None else act.base_force,
+                       -1.0 if act.base_torque is None else act.base_torque,
+                       np.full(N, -1.0) if joint_limits is None else np.array(joint_limits))  # fmt: skip
+        self.allocation_weights = np.array(ctrl.allocation_weights)
+        self.allocation_effort = ctrl.allocation_effort
+        self.twist_filter = ctrl.relative_twist_filter
         self.layout = self.dyn.layout
         self._joints = self.layout.joints
         names = self.layout.joint_names
@@ -93,7 +113,7 @@ class ImpedanceCapture:
         self.joint_acceleration = np.zeros(N)
         self._start(first)
         self._law: CompiledLaw | None = None
-        if self.compiled if self.compiled is not None else compiled_control_enabled():
+        if self.compiled is not False:
             law = CompiledLaw(self)
             self._law = law if law.available else None
 
@@ -103,8 +123,18 @@ class ImpedanceCapture:
         rigid[self.layout.springs] = 0.0
         return rigid
 
+    def _filtered(self, twist: np.ndarray) -> np.ndarray:
+        """The target's relative twist, low-passed with ``control.relative_twist_filter`` (first order,
+        discretized at the control period) when it is > 0; as measured otherwise."""
+        if self.twist_filter <= 0:
+            return twist
+        alpha = self.dt / (self.twist_filter + self.dt)
+        self.twist = self.twist + alpha * (twist - self.twist)
+        return self.twist
+
     def _start(self, m: Measurement) -> None:
         q = m.q
+        self.twist = np.array(m.target_twist, dtype=float)
         self.base.reset(m.base_pose)
         self.joints.reset(m.joint_angles)
         self.admittance.reset(self.dyn.ee_pose(self._rigid(q)))
@@ -133,7 +163,7 @@ class ImpedanceCapture:
         wrench = self.sensor.wrench(m.spring_offsets, m.spring_rates, pose[2] - q[self.layout.torsional])
 
         # the reference (Eq. 23, 25) keyed on the target's velocity relative to the chaser base
-        relative = m.target_twist
+        relative = self._filtered(m.target_twist)
         self.ee_ref = self.reference.update(pose, relative[:2], relative[2]).copy()
         self.admittance.step(dt, self.ee_ref, wrench)
 
@@ -162,13 +192,29 @@ class ImpedanceCapture:
         """The base wrench and joint torques that realize the wanted accelerations (the three choices)."""
         lay = self.layout
         a, b, j = lay.actuated, lay.base, lay.joints
+        if self.base_law == "allocated":
+            M, h = H[a, a], C[a] - J[:, a].T @ wrench
+            wanted = np.concatenate([base_acc, joint_acc])
+            weights = np.concatenate([self.allocation_weights, np.ones(len(joint_acc))])
+            Q, c, A, bounds = allocation_problem(M, h, wanted, weights, self.allocation_effort, self.limits,
+                                                 self.joints.accel_limit)  # fmt: skip
+            accelerations, _ = solve_qp(Q, c, A, bounds)
+            u = M @ accelerations + h
+            self.joint_acceleration = accelerations[j]
+            return Command(u[b], u[j])
         if self.torques == "coupled" or self.base_law == "coupled":
-            u = matvec(H[a, a], np.concatenate([base_acc, joint_acc])) + C[a] - matvec(J[:, a].T, wrench)
+            u = H[a, a] @ np.concatenate([base_acc, joint_acc]) + C[a] - J[:, a].T @ wrench
         if self.torques == "coupled":
             tau = u[j]
         else:
-            tau = matvec(H[j, j], joint_acc) + C[j] - matvec(J[:, j].T, wrench)
-        base = u[b] if self.base_law == "coupled" else self.base.wrench_decoupled(base_acc)
+            tau = H[j, j] @ joint_acc + C[j] - J[:, j].T @ wrench
+        if self.base_law == "coupled":
+            base = u[b]
+        elif self.base_law == "given_torques":  # Eq. 11-14: the base rows, given tau and the contact
+            a_j = np.linalg.solve(H[j, j], tau + J[:, j].T @ wrench - C[j] - H[j, b] @ base_acc)
+            base = H[b, b] @ base_acc + H[b, j] @ a_j + C[b] - J[:, b].T @ wrench
+        else:
+            base = self.base.wrench_decoupled(base_acc)
         return Command(base, tau)
 
     @classmethod
@@ -230,9 +276,32 @@ CombinedJmStrategy = _strategy(
     with the held-base Jacobian J_m in place of J_g: the kinematics of a base the PD actually holds.""",
 )
 
+CombinedEq14Strategy = _strategy(
+    "combined_eq14",
+    "given_torques",
+    "generalized",
+    "arm",
+    """The paper's Eq. 11-14
+    read literally: the joint torques from the impedance and the arm's own model, the base wrench from the
+    base rows of the model given those torques and the spring-sensed contact wrench (Eq. 14 solved for
+    the wrench that realizes the PD acceleration of Eq. 9).""",
+)
+
+AllocatedStrategy = _strategy(
+    "allocated",
+    "allocated",
+    "fixed_base",
+    "allocated",
+    """A capture for finite actuators:
+    each sample, base wrench and joint torques chosen together within the actuator limits, with Eq. 26 as
+    constraints, so that the joints assume of the base what its thrusters and wheels deliver; the base's
+    stillness weighted above joint tracking (control.allocation_weights); the impedance through J_m.""",
+)
+
 #: What each strategy of this module does, one row each (``spacecapture strategies --json``).
 STRATEGY_TABLE: dict[str, dict[str, str]] = {
     cls_name: cls.table_entry()
     for cls_name, cls in {"combined": CombinedStrategy, "independent": IndependentStrategy,
-                          "fixed_base": FixedBaseStrategy, "combined_jm": CombinedJmStrategy}.items()
+                          "fixed_base": FixedBaseStrategy, "combined_jm": CombinedJmStrategy,
+                          "combined_eq14": CombinedEq14Strategy, "allocated": AllocatedStrategy}.items()
 }  # fmt: skip

@@ -10,13 +10,8 @@ from __future__ import annotations
 
 import ctypes
 import functools
-import hashlib
 import importlib.util
 import os
-import shutil
-import subprocess
-import sysconfig
-import tempfile
 from collections.abc import Callable
 from dataclasses import dataclass
 from functools import partial
@@ -27,12 +22,23 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from ..buffers import LAW_BUFFERS, c_header
+from ..native import (
+    build_key,
+    cache_dir,
+    compile_shared,
+    find_compiler,
+    load_library,
+    symbol_address,
+    write_atomic,
+)
+
 if TYPE_CHECKING:  # sympy is imported only to generate code, never on a warm start
     import sympy as sp
 
     from . import symbolic
 
-__all__ = ["CompiledChain", "load_chain", "cache_dir"]
+__all__ = ["CompiledChain", "cache_dir", "find_compiler", "load_chain"]
 
 #: Functions generated for each chain: name -> (inputs, outputs).
 #: Inputs are among "q", "qd", "p"; outputs are names of SymbolicChain matrices (flattened row-major).
@@ -46,24 +52,16 @@ FUNCTIONS: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
 }
 
 
-def cache_dir() -> Path:
-    """Where generated code lives: ``$SPACECAPTURE_CACHE``, else the user's cache folder."""
-    env = os.environ.get("SPACECAPTURE_CACHE")
-    if env:
-        return Path(env)
-    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
-    return Path(base) / "spacecapture"
-
-
-def _structure_key(n_links: int) -> str:
-    """Changes whenever the chain structure or the code that derives or prints it changes."""
-    digest = hashlib.sha256()
+def _structure_key(n_links: int, cc: str | None) -> str:
+    """Changes whenever anything the generated code depends on changes: the derivation and the printer,
+    the parameter and coordinate order (names, layout), the compiled law and its buffers, the number of
+    links, SymPy's version, the compiler, the flags and the package version."""
     here = Path(__file__)
-    control = here.parent.parent / "control" / "impedance_capture.c"
-    for source in (here.with_name("symbolic.py"), here, control):
-        digest.update(source.read_bytes())
-    digest.update(f"N={n_links};sympy={version('sympy')}".encode())
-    return f"chain{n_links}-{digest.hexdigest()[:12]}"
+    package = here.parent.parent
+    sources = (here.with_name("symbolic.py"), here, here.with_name("names.py"), package / "layout.py",
+               package / "buffers.py", package / "control" / "impedance_capture.c")  # fmt: skip
+    key = build_key(cc, *(path.read_bytes() for path in sources), f"N={n_links};sympy={version('sympy')}")
+    return f"chain{n_links}-{key}"
 
 
 def _inputs(chain: symbolic.SymbolicChain, names: tuple[str, ...]) -> dict[str, list[sp.Symbol]]:
@@ -108,9 +106,11 @@ def _c_function(name: str, chain: symbolic.SymbolicChain) -> str:
     replacements, reduced = sp.cse(flat, symbols=sp.numbered_symbols("cse"))
     args = [f"const double *restrict {a}" for a in inputs] + [f"double *restrict out_{o}" for o in outputs]
     lines = [f"void {name}({', '.join(args)}) {{"]
+    used = set().union(*(e.free_symbols for e in (*[r for _, r in replacements], *reduced)))
     for arg, syms in _inputs(chain, inputs).items():
         for i, s in enumerate(syms):
-            lines.append(f"    const double {s} = {arg}[{i}];")
+            if s in used:  # an unused input would be a warning, and warnings are errors
+                lines.append(f"    const double {s} = {arg}[{i}];")
     for sym, expr in replacements:
         lines.append(f"    const double {sym} = {sp.ccode(expr)};")
     pos = 0
@@ -163,21 +163,6 @@ void momentum_series(const double *restrict q, const double *restrict qd, const 
 """
 
 
-def _write_atomic(path: Path, data: str | bytes) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
-    with os.fdopen(fd, "wb") as fh:
-        fh.write(data.encode() if isinstance(data, str) else data)
-    os.replace(tmp, path)
-
-
-def find_compiler() -> str | None:
-    """The C compiler command (``$CC``, else Python's, else ``cc``), or None where none is found."""
-    cc = os.environ.get("CC") or sysconfig.get_config_var("CC") or "cc"
-    exe = cc.split()[0]
-    return cc if shutil.which(exe) else None
-
-
 def _generate(n_links: int, folder: Path, want_c: bool) -> None:
     from . import symbolic
 
@@ -189,12 +174,13 @@ def _generate(n_links: int, folder: Path, want_c: bool) -> None:
         + "\n\n\n".join(_python_function(name, chain) for name in FUNCTIONS)
         + "\n"
     )
-    _write_atomic(folder / "chain.py", py)
+    write_atomic(folder / "chain.py", py)
     if want_c:
         c = "#include <math.h>\n\n" + "\n\n".join(_c_function(name, chain) for name in FUNCTIONS)
         c += "\n\n" + _C_GENERALIZED_JACOBIAN.replace("@n@", str(chain.n)).replace("@N@", str(n_links))
-        c += "\n\n" + _control_source().replace("@n@", str(chain.n)).replace("@N@", str(n_links))
-        _write_atomic(folder / "chain.c", c)
+        c += "\n\n" + c_header(LAW_BUFFERS, n_links)
+        c += "\n" + _control_source().replace("@n@", str(chain.n)).replace("@N@", str(n_links))
+        write_atomic(folder / "chain.c", c)
 
 
 def _control_source() -> str:
@@ -203,26 +189,6 @@ def _control_source() -> str:
     from importlib.resources import files
 
     return (files("spacecapture.control") / "impedance_capture.c").read_text()
-
-
-def _compile(folder: Path, cc: str) -> Path | None:
-    return compile_shared(folder / "chain.c", folder / "chain.so", cc)
-
-
-def compile_shared(source: Path, lib: Path, cc: str, include: tuple[str, ...] = ()) -> Path | None:
-    """Compile the C file ``source`` into the shared library ``lib`` (written atomically); None when the
-    compiler fails."""
-    fd, tmp = tempfile.mkstemp(dir=lib.parent, prefix=f".{lib.stem}.", suffix=".so")
-    os.close(fd)
-    # no fused multiply-add: the compiled control law must round as its Python reference does
-    flags = ["-O2", "-ffp-contract=off", "-shared", "-fPIC", *(f"-I{folder}" for folder in include)]
-    command = [*cc.split(), *flags, "-o", tmp, str(source), "-lm"]
-    proc = subprocess.run(command, capture_output=True, text=True)
-    if proc.returncode != 0:
-        os.unlink(tmp)
-        return None
-    os.replace(tmp, lib)
-    return lib
 
 
 @dataclass
@@ -266,13 +232,6 @@ class CompiledChain:
         return symbol_address(self._lib, name)
 
 
-def symbol_address(lib: ctypes.CDLL, name: str) -> int:
-    """The address of the function ``name`` of a loaded library, for C that calls it."""
-    address = ctypes.cast(getattr(lib, name), ctypes.c_void_p).value
-    assert address is not None, name
-    return address
-
-
 def _load_python(path: Path, n_links: int) -> ModuleType:
     spec = importlib.util.spec_from_file_location(f"spacecapture_generated_chain{n_links}", path)
     if spec is None or spec.loader is None:
@@ -282,8 +241,7 @@ def _load_python(path: Path, n_links: int) -> ModuleType:
     return module
 
 
-def _load_c(path: Path) -> Any:
-    lib = ctypes.CDLL(str(path))
+def _declare(lib: ctypes.CDLL) -> ctypes.CDLL:
     arities = {name: len(inputs) + len(outputs) for name, (inputs, outputs) in FUNCTIONS.items()}
     arities["terms_jg"] = 7
     arities["impedance_capture"] = 7
@@ -316,7 +274,7 @@ def load_chain(n_links: int, *, backend: str | None = None, folder: Path | None 
     cc = find_compiler() if backend in ("auto", "c") else None
     if backend == "c" and cc is None:
         raise RuntimeError("backend 'c' asked for, but no C compiler was found (set CC)")
-    return _load(n_links, backend, cc, (folder or cache_dir()) / _structure_key(n_links))
+    return _load(n_links, backend, cc, (folder or cache_dir()) / _structure_key(n_links, cc))
 
 
 @functools.lru_cache(maxsize=32)
@@ -327,11 +285,11 @@ def _load(n_links: int, backend: str, cc: str | None, target: Path) -> CompiledC
         _generate(n_links, target, want_c)
     module = _load_python(target / "chain.py", n_links)
     if cc is not None:
-        lib_path: Path | None = target / "chain.so"
-        if lib_path is not None and not lib_path.exists():
-            lib_path = _compile(target, cc)
-        if lib_path is not None:
-            return CompiledChain(n_links, "c", target, module, _load_c(lib_path))
+        lib = load_library(target / "chain.so")
+        if lib is None and compile_shared(target / "chain.c", target / "chain.so", cc) is not None:
+            lib = load_library(target / "chain.so")
+        if lib is not None:
+            return CompiledChain(n_links, "c", target, module, _declare(lib))
         if backend == "c":
             raise RuntimeError(f"compiling the generated C code in {target} failed")
     return CompiledChain(n_links, "python", target, module)

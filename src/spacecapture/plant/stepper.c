@@ -3,16 +3,20 @@
  * The same loop as the Python one in simulate.py (the reference, and the fallback where no compiler is
  * found), step for step: a log row is [time, qpos, qvel] before the step | the command applied and the
  * command wanted | the sensors (read after the step that starts at the sample: the engine computes them
- * at the sample's state) | the controller's declared channels. MuJoCo is called through the function
- * pointers handed in (the library the Python bindings loaded), so nothing is linked; only the headers of
- * that MuJoCo version are compiled in.
+ * at the sample's state) | what the controller was given (with delay or noise) | the controller's declared
+ * channels. MuJoCo is called through the function pointers handed in (the library the Python bindings
+ * loaded), so nothing is linked; only the headers of that MuJoCo version are compiled in.
  *
  * The control law, when there is one in C, is called at every control sample with the chaser's
- * coordinates and rates and the target's twist relative to the base:
+ * coordinates and rates and the target's twist relative to the base, as the controller is given them:
  *     law(q, qd, rel, p, cp, mem, out), out = [command (n_act), declared channels (n_extra)].
  * Without one the command in qfrc_applied (and its wanted copy) is held as Python set it.
+ *
+ * The structure Loop, its field offsets and the return codes are exported (loop_fields, loop_offsets,
+ * loop_codes) and checked by stepper.py when it loads this library: nothing is mirrored by hand.
  */
 #include <math.h>
+#include <stddef.h>
 #include <string.h>
 
 #include <mujoco/mujoco.h>
@@ -22,28 +26,85 @@ typedef void (*law_fn)(const double *, const double *, const double *, const dou
 typedef void (*engine_fn)(const mjModel *, mjData *);
 typedef void (*state_fn)(const mjModel *, const mjData *, mjtNum *, int);
 
-/* Mirrored by stepper.py's _Loop; keep the two in the same order. */
+/* X(type, name, kind): kind P a pointer, D a double, L a long long, I an int (for stepper.py). */
+#define LOOP_FIELDS(X)                                                                                   \
+    X(const mjModel *, m, P)                                                                              \
+    X(mjData *, d, P)                                                                                     \
+    X(engine_fn, do_step, P)                                                                              \
+    X(engine_fn, do_forward, P)                                                                           \
+    X(state_fn, do_get_state, P)                                                                          \
+    X(law_fn, law, P)              /* NULL: the command is held as set from Python */                     \
+    X(const double *, law_p, P)                                                                           \
+    X(const double *, law_cp, P)                                                                          \
+    X(double *, law_mem, P)                                                                               \
+    X(double *, law_out, P)                                                                               \
+    X(double *, log, P)            /* (rows, width) */                                                    \
+    X(double *, wanted, P)         /* (n_act,) the command as wanted */                                   \
+    X(double *, extra, P)          /* (n_extra,) the declared channels of the held sample */              \
+    X(const double *, joint_limit, P) /* (n_act - 3,) or NULL */                                          \
+    X(double *, ring, P)           /* (delay + 1, 2 nq): the last states, for the delay */                \
+    X(const double *, noise, P)    /* (samples, 2 nq): the noise of each control sample */                \
+    X(double *, measured, P)       /* (2 nq,) what the controller is given at the held sample */          \
+    X(double, base_force, D)       /* < 0: unlimited */                                                   \
+    X(double, base_torque, D)                                                                             \
+    X(double, max_penetration, D)                                                                         \
+    X(double, energy_limit, D)                                                                            \
+    X(long long, n_steps, L)                                                                              \
+    X(long long, step, L)                                                                                 \
+    X(long long, row, L)                                                                                  \
+    X(long long, bad, L)                                                                                  \
+    X(int, spec, I)                                                                                       \
+    X(int, n, I)                                                                                          \
+    X(int, n_act, I)                                                                                      \
+    X(int, nq, I)                                                                                         \
+    X(int, target, I)                                                                                     \
+    X(int, k_ctrl, I)                                                                                     \
+    X(int, k_log, I)                                                                                      \
+    X(int, check_every, I)                                                                                \
+    X(int, c_cmd, I)                                                                                      \
+    X(int, c_want, I)                                                                                     \
+    X(int, c_sens, I)                                                                                     \
+    X(int, c_meas, I)                                                                                     \
+    X(int, c_extra, I)                                                                                    \
+    X(int, width, I)                                                                                      \
+    X(int, n_extra, I)                                                                                    \
+    X(int, i_kin, I)                                                                                      \
+    X(int, i_pot, I)                                                                                      \
+    X(int, i_dist, I)                                                                                     \
+    X(int, sensing, I)             /* 1: the controller is given `measured`, not the state */             \
+    X(int, delay, I)               /* physics steps of age of the measurement */
+
+#define DECLARE(type, name, kind) type name;
 typedef struct {
-    const mjModel *m;
-    mjData *d;
-    engine_fn do_step, do_forward;
-    state_fn do_get_state;
-    law_fn law; /* NULL: the command is held as set from Python */
-    const double *law_p, *law_cp;
-    double *law_mem, *law_out;
-    double *log;    /* (rows, width) */
-    double *wanted; /* (n_act,) the command as wanted */
-    double *extra;  /* (n_extra,) the declared channels of the held sample */
-    const double *joint_limit; /* (n_act - 3,) or NULL */
-    double base_force, base_torque; /* < 0: unlimited */
-    double max_penetration, energy_limit;
-    long long n_steps, step, row, bad;
-    int spec, n, n_act, target, k_ctrl, k_log, check_every;
-    int c_cmd, c_want, c_sens, c_extra, width, n_extra;
-    int i_kin, i_pot, i_dist;
+    LOOP_FIELDS(DECLARE)
 } Loop;
 
-enum { RUNNING = 0, COMPLETED = 1, BAD_COMMAND = 2, BAD_ACCELERATION = 3, BAD_ROW = 4, MONITOR = 5 };
+#define CODES(X) X(RUNNING) X(COMPLETED) X(BAD_COMMAND) X(BAD_ACCELERATION) X(BAD_ROW) X(MONITOR)
+#define ENUM(name) name,
+enum { CODES(ENUM) N_CODES };
+
+/* "name:kind,..." of the fields of Loop, in order. */
+const char *loop_fields(void) {
+#define NAME(type, name, kind) #name ":" #kind ","
+    return LOOP_FIELDS(NAME);
+#undef NAME
+}
+
+/* The offset of each field of Loop in out (in order); returns sizeof(Loop). */
+long long loop_offsets(long long *out) {
+    int i = 0;
+#define OFFSET(type, name, kind) out[i++] = (long long)offsetof(Loop, name);
+    LOOP_FIELDS(OFFSET)
+#undef OFFSET
+    return (long long)sizeof(Loop);
+}
+
+/* "NAME,..." of the return codes of advance, in the order of their values. */
+const char *loop_codes(void) {
+#define CODE(name) #name ","
+    return CODES(CODE);
+#undef CODE
+}
 
 static int finite_all(const double *x, long long count) {
     for (long long i = 0; i < count; ++i)
@@ -51,12 +112,41 @@ static int finite_all(const double *x, long long count) {
     return 1;
 }
 
+/* The state of this step into the ring of the last delay + 1 states. */
+static void store(Loop *L) {
+    double *slot = L->ring + (L->step % (L->delay + 1)) * 2 * L->nq;
+    memcpy(slot, L->d->qpos, sizeof(double) * L->nq);
+    memcpy(slot + L->nq, L->d->qvel, sizeof(double) * L->nq);
+}
+
+/* What the controller is given at this step: the state delay steps old plus this sample's noise. */
+static void measure(Loop *L) {
+    const int size = 2 * L->nq;
+    const long long s = L->step, back = s > L->delay ? s - L->delay : 0;
+    const double *noise = L->noise + (s / L->k_ctrl) * size;
+    if (L->delay) {
+        const double *slot = L->ring + (back % (L->delay + 1)) * size;
+        for (int i = 0; i < size; ++i) L->measured[i] = slot[i] + noise[i];
+    } else {
+        for (int i = 0; i < L->nq; ++i) L->measured[i] = L->d->qpos[i] + noise[i];
+        for (int i = 0; i < L->nq; ++i) L->measured[L->nq + i] = L->d->qvel[i] + noise[L->nq + i];
+    }
+}
+
+/* For a controller in Python: what it is given at the current step (a sample). */
+void sense(Loop *L) {
+    if (L->delay) store(L);
+    measure(L);
+}
+
 /* The control law's command at this sample, within the actuator limits (ActuatorLimits.saturate). */
 static int sample(Loop *L) {
     const mjData *d = L->d;
+    if (L->sensing) measure(L);
+    const double *pos = L->sensing ? L->measured : d->qpos, *vel = L->sensing ? L->measured + L->nq : d->qvel;
     double rel[3];
-    for (int i = 0; i < 3; ++i) rel[i] = d->qvel[L->target + i] - d->qvel[i];
-    L->law(d->qpos, d->qvel, rel, L->law_p, L->law_cp, L->law_mem, L->law_out);
+    for (int i = 0; i < 3; ++i) rel[i] = vel[L->target + i] - vel[i];
+    L->law(pos, vel, rel, L->law_p, L->law_cp, L->law_mem, L->law_out);
     memcpy(L->wanted, L->law_out, sizeof(double) * L->n_act);
     if (!finite_all(L->wanted, L->n_act)) return BAD_COMMAND;
     double *applied = L->d->qfrc_applied;
@@ -94,11 +184,19 @@ static int check(Loop *L) {
     return RUNNING;
 }
 
+/* The rest of a logged row, after the step: command applied and wanted, sensors, measured, channels. */
+static void finish_row(Loop *L, double *rec) {
+    memcpy(rec + L->c_cmd, L->d->qfrc_applied, sizeof(double) * L->n_act);
+    memcpy(rec + L->c_want, L->wanted, sizeof(double) * L->n_act);
+    memcpy(rec + L->c_sens, L->d->sensordata, sizeof(double) * L->m->nsensordata);
+    if (L->sensing) memcpy(rec + L->c_meas, L->measured, sizeof(double) * 2 * L->nq);
+    memcpy(rec + L->c_extra, L->extra, sizeof(double) * L->n_extra);
+}
+
 /* Advance the loop through the steps before `stop` (at most the final state, step n_steps). */
 int advance(Loop *L, long long stop) {
     const mjModel *m = L->m;
     mjData *d = L->d;
-    const int nsens = m->nsensordata;
     if (stop > L->n_steps + 1) stop = L->n_steps + 1;
     while (L->step < stop) {
         const long long s = L->step;
@@ -106,6 +204,7 @@ int advance(Loop *L, long long stop) {
         double *rec = L->log + L->row * L->width;
         if (logging) L->do_get_state(m, d, rec, L->spec);
         if (s < L->n_steps) {
+            if (L->delay) store(L);
             if (s % L->k_ctrl == 0) {
                 /* the law's command, or the one set from Python: either ends the run if not finite */
                 const int code = L->law ? sample(L) : finite_all(L->wanted, L->n_act) ? RUNNING : BAD_COMMAND;
@@ -121,25 +220,11 @@ int advance(Loop *L, long long stop) {
         }
         L->step = s + 1;
         if (!logging) continue;
-        memcpy(rec + L->c_cmd, d->qfrc_applied, sizeof(double) * L->n_act);
-        memcpy(rec + L->c_want, L->wanted, sizeof(double) * L->n_act);
-        memcpy(rec + L->c_sens, d->sensordata, sizeof(double) * nsens);
-        memcpy(rec + L->c_extra, L->extra, sizeof(double) * L->n_extra);
+        finish_row(L, rec);
         L->row += 1;
         if (L->row % L->check_every && s < L->n_steps) continue;
         const int code = check(L);
         if (code != RUNNING) return code;
     }
     return L->step > L->n_steps ? COMPLETED : RUNNING;
-}
-
-/* A law that replays a table of commands, one row of n_act = p[0] values per control sample (cp; mem[0]:
- * the next row): the loop's own cost on a given trajectory, for the benchmark and the tests. */
-void replay_commands(const double *q, const double *qd, const double *rel, const double *p, const double *cp,
-                     double *mem, double *out) {
-    (void)q, (void)qd, (void)rel;
-    const int n_act = (int)p[0];
-    const long long row = (long long)mem[0];
-    memcpy(out, cp + row * n_act, sizeof(double) * n_act);
-    mem[0] = (double)(row + 1);
 }

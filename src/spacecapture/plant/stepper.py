@@ -1,65 +1,77 @@
 """The co-simulation loop in C (``stepper.c``): the same step, sample, hold, log and checks as the Python
 loop of :mod:`spacecapture.simulate`, without Python per physics step.
 
-The C file is compiled once per MuJoCo version against the headers the ``mujoco`` wheel ships and cached
-beside the generated chain code; MuJoCo itself is called through the addresses of ``mj_step``,
-``mj_forward`` and ``mj_getState`` in the library the Python bindings loaded, so nothing is linked. Where
-no compiler, header or library is found (or with ``SPACECAPTURE_LOOP=python``) :func:`c_loop_available`
-is False and the Python loop runs, with the same results (``tests/test_stepper.py``).
+The C file is compiled (:mod:`spacecapture.native`) against the headers the ``mujoco`` wheel ships and
+cached; MuJoCo itself is called through the addresses of ``mj_step``, ``mj_forward`` and ``mj_getState``
+in the library the Python bindings loaded, so nothing is linked. The bindings document no C-level entry
+(their own ``rollout`` is compiled into them), so the library is found beside the bindings and checked to
+be the one they run (its ``mj_version`` is theirs); the model and data are reached through the bindings'
+``_address``. The structure, its field offsets and the return codes are read from the compiled library
+and checked when it is loaded: nothing is mirrored by hand. Where no compiler, header or library is
+found, :func:`c_loop_available` is False and the Python loop runs, with the same results
+(``tests/test_stepper.py``).
 """
 
 from __future__ import annotations
 
 import ctypes
 import functools
-import hashlib
-import os
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from ..errors import CommandError
-from ..model.codegen import cache_dir, compile_shared, find_compiler, symbol_address
+from ..native import build_key, cache_dir, compile_shared, find_compiler, load_library, symbol_address
 
-__all__ = ["CLoop", "Code", "c_loop_available", "function_address"]
+__all__ = ["CLoop", "Code", "c_loop_available"]
 
 _SOURCE = Path(__file__).with_name("stepper.c")
-_P, _D, _I, _L = ctypes.c_void_p, ctypes.c_double, ctypes.c_int, ctypes.c_longlong
-
-
-class _Loop(ctypes.Structure):
-    """``Loop`` of stepper.c, field for field."""
-
-    _fields_ = [
-        *((name, _P) for name in ("m", "d", "do_step", "do_forward", "do_get_state", "law", "law_p",
-                                  "law_cp", "law_mem", "law_out", "log", "wanted", "extra", "joint_limit")),
-        *((name, _D) for name in ("base_force", "base_torque", "max_penetration", "energy_limit")),
-        *((name, _L) for name in ("n_steps", "step", "row", "bad")),
-        *((name, _I) for name in ("spec", "n", "n_act", "target", "k_ctrl", "k_log", "check_every",
-                                  "c_cmd", "c_want", "c_sens", "c_extra", "width", "n_extra", "i_kin",
-                                  "i_pot", "i_dist")),
-    ]  # fmt: skip
+_KINDS = {"P": ctypes.c_void_p, "D": ctypes.c_double, "L": ctypes.c_longlong, "I": ctypes.c_int}
 
 
 class Code:
-    """What :meth:`CLoop.advance` returns (``enum`` of stepper.c)."""
+    """What :meth:`CLoop.advance` returns (the ``CODES`` of stepper.c, checked at load)."""
 
     RUNNING, COMPLETED, BAD_COMMAND, BAD_ACCELERATION, BAD_ROW, MONITOR = range(6)
+    NAMES = ("RUNNING", "COMPLETED", "BAD_COMMAND", "BAD_ACCELERATION", "BAD_ROW", "MONITOR")
 
 
 def _mujoco_library(mujoco: Any) -> ctypes.CDLL | None:
+    """The MuJoCo library the bindings loaded (the one beside them whose version is theirs), or None."""
     folder = Path(mujoco.__file__).parent
     for pattern in ("libmujoco.so.*", "libmujoco*.dylib", "mujoco.dll"):
-        found = sorted(folder.glob(pattern))
-        if found:
-            return ctypes.CDLL(str(found[0]))
+        for found in sorted(folder.glob(pattern)):
+            lib = ctypes.CDLL(str(found))
+            lib.mj_version.restype = ctypes.c_int
+            if lib.mj_version() == mujoco.mj_version():
+                return lib
     return None
 
 
+def _structure(code: ctypes.CDLL) -> type[ctypes.Structure]:
+    """``Loop`` of stepper.c as a ctypes structure, from the fields the library declares, its size and
+    every offset checked against the library's own."""
+    code.loop_fields.restype = code.loop_codes.restype = ctypes.c_char_p
+    fields = [item.split(":") for item in code.loop_fields().decode().strip(",").split(",")]
+    loop = type("Loop", (ctypes.Structure,), {"_fields_": [(name, _KINDS[kind]) for name, kind in fields]})
+    offsets = (ctypes.c_longlong * len(fields))()
+    code.loop_offsets.restype = ctypes.c_longlong
+    size = code.loop_offsets(offsets)
+    mine = [getattr(loop, name).offset for name, _ in fields]
+    if size != ctypes.sizeof(loop) or list(offsets) != mine:
+        raise RuntimeError(f"stepper.c's Loop ({size} bytes, offsets {list(offsets)}) is not the structure "
+                           f"ctypes lays out ({ctypes.sizeof(loop)} bytes, {mine})")  # fmt: skip
+    codes = tuple(code.loop_codes().decode().strip(",").split(","))
+    if codes != Code.NAMES:
+        raise RuntimeError(f"stepper.c's return codes {codes} are not {Code.NAMES}")
+    return loop
+
+
 @functools.cache
-def _compiled() -> tuple[ctypes.CDLL, tuple[int, int, int]] | None:
-    """The compiled loop and the addresses of mj_step, mj_forward, mj_getState; None where unavailable."""
+def _compiled() -> tuple[ctypes.CDLL, type[ctypes.Structure], tuple[int, int, int]] | None:
+    """The compiled loop, its structure and the addresses of mj_step, mj_forward, mj_getState; None where
+    unavailable."""
     import mujoco
 
     engine = _mujoco_library(mujoco)
@@ -67,29 +79,27 @@ def _compiled() -> tuple[ctypes.CDLL, tuple[int, int, int]] | None:
     cc = find_compiler()
     if engine is None or cc is None or not (include / "mujoco" / "mujoco.h").exists():
         return None
-    digest = hashlib.sha256(_SOURCE.read_bytes() + f"mujoco={mujoco.__version__};cc={cc}".encode())
-    lib = cache_dir() / f"stepper-{digest.hexdigest()[:12]}" / "stepper.so"
-    if not lib.exists():
-        lib.parent.mkdir(parents=True, exist_ok=True)
+    key = build_key(cc, _SOURCE.read_bytes(), f"mujoco={mujoco.__version__}")
+    lib = cache_dir() / f"stepper-{key}" / "stepper.so"
+    code = load_library(lib)
+    if code is None:
         if compile_shared(_SOURCE, lib, cc, (str(include),)) is None:
             return None
-    code = ctypes.CDLL(str(lib))
-    code.advance.argtypes = [ctypes.POINTER(_Loop), _L]
-    code.advance.restype = _I
-    return code, (symbol_address(engine, "mj_step"), symbol_address(engine, "mj_forward"),
-                  symbol_address(engine, "mj_getState"))  # fmt: skip
+        code = load_library(lib)
+        if code is None:
+            return None
+    loop = _structure(code)
+    code.advance.argtypes = [ctypes.POINTER(loop), ctypes.c_longlong]
+    code.advance.restype = ctypes.c_int
+    code.sense.argtypes = [ctypes.POINTER(loop)]
+    code.sense.restype = None
+    return code, loop, (symbol_address(engine, "mj_step"), symbol_address(engine, "mj_forward"),
+                        symbol_address(engine, "mj_getState"))  # fmt: skip
 
 
 def c_loop_available() -> bool:
-    """Whether the loop runs in C (False with ``SPACECAPTURE_LOOP=python``)."""
-    return os.environ.get("SPACECAPTURE_LOOP", "c") != "python" and _compiled() is not None
-
-
-def function_address(name: str) -> int:
-    """The address of a function of stepper.c (``replay_commands``: a law that replays a table)."""
-    compiled = _compiled()
-    assert compiled is not None, "check c_loop_available() first"
-    return symbol_address(compiled[0], name)
+    """Whether the loop in C can run here (a compiler, MuJoCo's headers and its library)."""
+    return _compiled() is not None
 
 
 def _address(array: np.ndarray) -> int:
@@ -106,31 +116,41 @@ class CLoop:
     ``row`` (rows logged) and ``bad`` (the row a failure refers to) are read back after it.
     """
 
-    def __init__(self, plant: Any, layout: Any, log: np.ndarray, monitor: Any, n_steps: int, k_ctrl: int,
-                 k_log: int, check_every: int, law: Any = None) -> None:  # fmt: skip
+    def __init__(self, run: Any, check_every: int, law: Any = None) -> None:
+        """``run``: a :class:`spacecapture.simulate.Run` (plant, layout, log, monitor, sensing, timing)."""
+        plant, layout, log, monitor, sensing = run.plant, run.layout, run.log, run.monitor, run.sensing
+        n_steps, k_ctrl, k_log = run.n_steps, run.k_ctrl, run.k_log
         compiled = _compiled()
         assert compiled is not None, "check c_loop_available() first"
-        self._code, (step, forward, get_state) = compiled
+        self._code, structure, (step, forward, get_state) = compiled
         lay, limits = plant.layout, plant.limits
         if lay.actuated != slice(0, lay.n_actuated) or lay.base != slice(0, 3):
             raise ValueError("the loop in C needs the base and joint dofs first")
         self._keep: list[np.ndarray] = [log, plant.wanted]  # the buffers C points into stay alive
-        extra = np.zeros(max(layout.width - layout.sensors.stop, 1))  # the held sample's channels
+        extra = np.zeros(max(layout.width - layout.measured.stop, 1))  # the held sample's channels
         joint_limit = None if limits.joint_torque is None else self._buffer(
             np.broadcast_to(limits.joint_torque, (lay.n_links,)))  # fmt: skip
-        L = _Loop(
+        nq = plant.model.nq
+        self.measured = np.zeros(2 * nq)
+        ring = np.zeros(((sensing.delay + 1) if sensing else 1, 2 * nq))
+        noise = sensing.noise if sensing is not None else np.zeros((1, 2 * nq))
+        L = structure(
             m=plant.model._address, d=plant.data._address, do_step=step, do_forward=forward,
             do_get_state=get_state, log=_address(log), wanted=_address(plant.wanted),
             joint_limit=joint_limit,
             base_force=-1.0 if limits.base_force is None else limits.base_force,
             base_torque=-1.0 if limits.base_torque is None else limits.base_torque,
             max_penetration=monitor.max_penetration, energy_limit=monitor.energy_limit,
-            n_steps=n_steps, step=0, row=0, bad=-1, spec=plant.state_spec, n=lay.n,
-            n_act=lay.n_actuated, target=lay.target.start, k_ctrl=k_ctrl, k_log=k_log,
+            ring=self._buffer(ring, copy=False), noise=self._buffer(noise),
+            measured=self._buffer(self.measured, copy=False), n_steps=n_steps, step=0, row=0, bad=-1,
+            spec=plant.state_spec, n=lay.n,
+            n_act=lay.n_actuated, nq=nq, target=lay.target.start, k_ctrl=k_ctrl, k_log=k_log,
             check_every=check_every, c_cmd=layout.command.start, c_want=layout.wanted.start,
-            c_sens=layout.sensors.start, c_extra=layout.sensors.stop, width=layout.width,
-            n_extra=layout.width - layout.sensors.stop, i_kin=layout.sensor["kinetic_energy"].start,
-            i_pot=layout.sensor["potential_energy"].start, i_dist=layout.sensor["distance"].start,
+            c_sens=layout.sensors.start, c_meas=layout.measured.start, c_extra=layout.measured.stop,
+            width=layout.width, n_extra=layout.width - layout.measured.stop,
+            i_kin=layout.sensor["kinetic_energy"].start, i_pot=layout.sensor["potential_energy"].start,
+            i_dist=layout.sensor["distance"].start, sensing=int(sensing is not None),
+            delay=sensing.delay if sensing is not None else 0,
         )  # fmt: skip
         if law is not None and law.function is not None:
             if len(law.out) != lay.n_actuated + L.n_extra:
@@ -149,10 +169,18 @@ class CLoop:
         self._ref = ctypes.byref(L)
         self._advance = self._code.advance
 
-    def _buffer(self, array: np.ndarray) -> int:
-        array = np.ascontiguousarray(array, dtype=float)
+    def _buffer(self, array: np.ndarray, copy: bool = True) -> int:
+        """The address of ``array`` (a contiguous copy unless ``copy`` is False: C then writes into it),
+        kept alive as long as the loop."""
+        if copy:
+            array = np.ascontiguousarray(array, dtype=float)
         self._keep.append(array)
         return _address(array) if array.size else 0
+
+    def sense(self) -> np.ndarray:
+        """What a controller in Python is given at the current step (delay, noise): ``[qpos, qvel]``."""
+        self._code.sense(self._ref)
+        return self.measured
 
     def advance(self, stop: int) -> int:
         """Run the steps before ``stop`` (at most through the final state); a :class:`Code`."""

@@ -29,8 +29,8 @@ def _shade_stable(ax, evaluation: Evaluation, t_end: float, color: str) -> None:
         ax.axvspan(evaluation.stable_since, t_end, color=color, alpha=0.08, lw=0)
 
 
-def _single(runs, scenario, key: str, scale: float, ylabel: str, title: str, threshold=None, symmetric=False,
-            log: bool = False, smooth: bool = False):  # fmt: skip
+def _single(runs, scenario, key: str, scale: float, ylabel: str, title: str,  # noqa: PLR0913 (a figure's options)
+            threshold=None, symmetric=False, log: bool = False, smooth: bool = False):  # fmt: skip
     fig, ax = plt.subplots(figsize=(7, 3))
     for name, result, evaluation, metrics in runs:
         color = strategy_color(name)

@@ -34,11 +34,13 @@ _DERIVED_DEFAULTS = (
 
 
 def _format_loc(loc: tuple[Any, ...]) -> str:
+    """A pydantic location as the key a user wrote: the members of a union ("tuple[...]",
+    "function-before[...]") are not keys and are left out."""
     out = ""
     for part in loc:
         if isinstance(part, int):
             out += f"[{part}]"
-        else:
+        elif str(part).isidentifier():
             out += ("." if out else "") + str(part)
     return out
 
@@ -66,10 +68,14 @@ def _allowed_keys(model: type[BaseModel], loc: tuple[Any, ...]) -> list[str] | N
 
 def format_validation_error(exc: ValidationError, source: str = "scenario") -> str:
     """One line per problem: field, value, what is allowed."""
-    lines = []
+    lines: list[str] = []
+    seen: set[str] = set()
     for err in exc.errors():
         loc = tuple(err.get("loc", ()))
         where = _format_loc(loc)
+        if where and where in seen:  # the other members of a union, about the same key
+            continue
+        seen.add(where)
         value = err.get("input")
         kind = err.get("type", "")
         msg = err.get("msg", "")

@@ -7,22 +7,33 @@ import json
 import math
 from dataclasses import dataclass
 from functools import partial
-from typing import TYPE_CHECKING, Annotated, Any, Literal
+from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, model_validator
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Field,
+    GetCoreSchemaHandler,
+    ValidationInfo,
+    field_validator,
+    model_validator,
+)
+from pydantic_core import core_schema
 
 from ..errors import ScenarioError
 from ..units import SI_UNITS, to_si
 
 __all__ = [
     "Actuators", "Base", "Chaser", "Contact", "Control", "EndEffector", "Initial", "InitialTarget", "Link",
-    "Part", "Plate", "Requirements", "Scenario", "Simulation", "Target", "Validation", "default_arm_angles",
+    "ModelError", "NOISE_DIMENSIONS", "Noise", "Part", "Plate", "Requirements", "Scenario", "Sensing",
+    "Simulation", "Target", "Validation", "default_arm_angles",
 ]  # fmt: skip
 
 
 @dataclass(frozen=True)
 class Dim:
-    """Marks a float field with its physical dimension (a key of ``SI_UNITS``)."""
+    """Marks a float field with its physical dimension (a key of ``SI_UNITS``) and converts a value given
+    with a unit to SI before the field's own validation (its bounds)."""
 
     dimension: str
 
@@ -30,91 +41,44 @@ class Dim:
     def unit(self) -> str:
         return SI_UNITS[self.dimension]
 
-
-def _quantity(dimension: str, **bounds: Any) -> Any:
-    return Annotated[
-        float,
-        BeforeValidator(partial(to_si, dimension=dimension)),
-        Field(allow_inf_nan=False, **bounds),
-        Dim(dimension),
-    ]
+    def __get_pydantic_core_schema__(self, source: Any, handler: GetCoreSchemaHandler) -> Any:
+        return core_schema.no_info_before_validator_function(partial(to_si, dimension=self.dimension),
+                                                             handler(source))  # fmt: skip
 
 
-def _vec3(dimension: str, **bounds: Any) -> Any:
-    item = _quantity(dimension, **bounds)
-    return tuple[item, item, item]  # type: ignore[valid-type]
+# Physical quantities, each declared once: floats in SI, converted from unit strings on load and bounded.
+Mass = Annotated[float, Field(gt=0, allow_inf_nan=False), Dim("mass")]
+Length = Annotated[float, Field(gt=0, allow_inf_nan=False), Dim("length")]
+Inertia = Annotated[float, Field(gt=0, allow_inf_nan=False), Dim("inertia")]
+Position = Annotated[float, Field(allow_inf_nan=False), Dim("length")]
+Angle = Annotated[float, Field(allow_inf_nan=False), Dim("angle")]
+Time = Annotated[float, Field(gt=0, allow_inf_nan=False), Dim("time")]
+NonNegTime = Annotated[float, Field(ge=0, allow_inf_nan=False), Dim("time")]
+Speed = Annotated[float, Field(allow_inf_nan=False), Dim("speed")]
+NonNegSpeed = Annotated[float, Field(ge=0, allow_inf_nan=False), Dim("speed")]
+AngularSpeed = Annotated[float, Field(allow_inf_nan=False), Dim("angular_speed")]
+Torque = Annotated[float, Field(allow_inf_nan=False), Dim("torque")]
+NonNegStiffness = Annotated[float, Field(ge=0, allow_inf_nan=False), Dim("stiffness")]
+NonNegDamping = Annotated[float, Field(ge=0, allow_inf_nan=False), Dim("damping")]
+NonNegAngStiffness = Annotated[float, Field(ge=0, allow_inf_nan=False), Dim("angular_stiffness")]
+NonNegAngDamping = Annotated[float, Field(ge=0, allow_inf_nan=False), Dim("angular_damping")]
+Gap = Annotated[float, Field(ge=0, allow_inf_nan=False), Dim("length")]
+Stiffness = Annotated[float, Field(gt=0, allow_inf_nan=False), Dim("stiffness")]
+NonNegNumber = Annotated[float, Field(ge=0, allow_inf_nan=False), Dim("dimensionless")]
+GrowthFactor = Annotated[float, Field(gt=1, allow_inf_nan=False), Dim("dimensionless")]
+Fraction = Annotated[float, Field(ge=0, le=1, allow_inf_nan=False), Dim("dimensionless")]
+RelativeError = Annotated[float, Field(gt=-1, lt=1, allow_inf_nan=False), Dim("dimensionless")]
+PosSpeed = Annotated[float, Field(gt=0, allow_inf_nan=False), Dim("speed")]
+PosAngularSpeed = Annotated[float, Field(gt=0, allow_inf_nan=False), Dim("angular_speed")]
+PosAngularAcceleration = Annotated[float, Field(gt=0, allow_inf_nan=False), Dim("angular_acceleration")]
+PosAngle = Annotated[float, Field(gt=0, allow_inf_nan=False), Dim("angle")]
+PosForce = Annotated[float, Field(gt=0, allow_inf_nan=False), Dim("force")]
+PosTorque = Annotated[float, Field(gt=0, allow_inf_nan=False), Dim("torque")]
+Gain = Annotated[float, Field(ge=0, allow_inf_nan=False), Dim("per_second")]
+Gain2 = Annotated[float, Field(ge=0, allow_inf_nan=False), Dim("per_second_squared")]
+GainVec = tuple[Gain, Gain, Gain]
+Gain2Vec = tuple[Gain2, Gain2, Gain2]
 
-
-# Physical quantities: floats in SI, converted from unit strings on load and bounded. To a type checker
-# each is a float (a vector of three, a tuple of floats).
-if TYPE_CHECKING:
-    Mass = float
-    Length = float
-    Inertia = float
-    Position = float
-    Angle = float
-    Time = float
-    Speed = float
-    NonNegSpeed = float
-    AngularSpeed = float
-    Torque = float
-    NonNegStiffness = float
-    NonNegDamping = float
-    NonNegAngStiffness = float
-    NonNegAngDamping = float
-    Gap = float
-    Stiffness = float
-    NonNegNumber = float
-    GrowthFactor = float
-    Fraction = float
-    PosSpeed = float
-    PosAngularSpeed = float
-    PosAngularAcceleration = float
-    PosAngle = float
-    PosForce = float
-    PosTorque = float
-    Gain = float
-    Gain2 = float
-    GainVec = tuple[float, float, float]
-    Gain2Vec = tuple[float, float, float]
-else:  # name: (dimension, bounds); the *Vec ones are tuples of three
-    _QUANTITIES: dict[str, tuple[str, dict[str, float]]] = {
-        "Mass": ("mass", {"gt": 0}),
-        "Length": ("length", {"gt": 0}),
-        "Inertia": ("inertia", {"gt": 0}),
-        "Position": ("length", {}),
-        "Angle": ("angle", {}),
-        "Time": ("time", {"gt": 0}),
-        "Speed": ("speed", {}),
-        "NonNegSpeed": ("speed", {"ge": 0}),
-        "AngularSpeed": ("angular_speed", {}),
-        "Torque": ("torque", {}),
-        "NonNegStiffness": ("stiffness", {"ge": 0}),
-        "NonNegDamping": ("damping", {"ge": 0}),
-        "NonNegAngStiffness": ("angular_stiffness", {"ge": 0}),
-        "NonNegAngDamping": ("angular_damping", {"ge": 0}),
-        "Gap": ("length", {"ge": 0}),
-        "Stiffness": ("stiffness", {"gt": 0}),
-        "NonNegNumber": ("dimensionless", {"ge": 0}),
-        "GrowthFactor": ("dimensionless", {"gt": 1}),
-        "Fraction": ("dimensionless", {"ge": 0, "le": 1}),
-        "PosSpeed": ("speed", {"gt": 0}),
-        "PosAngularSpeed": ("angular_speed", {"gt": 0}),
-        "PosAngularAcceleration": ("angular_acceleration", {"gt": 0}),
-        "PosAngle": ("angle", {"gt": 0}),
-        "PosForce": ("force", {"gt": 0}),
-        "PosTorque": ("torque", {"gt": 0}),
-        "Gain": ("per_second", {"ge": 0}),
-        "Gain2": ("per_second_squared", {"ge": 0}),
-        "GainVec": ("per_second", {"ge": 0}),
-        "Gain2Vec": ("per_second_squared", {"ge": 0}),
-    }
-    globals().update(
-        {
-            name: (_vec3 if name.endswith("Vec") else _quantity)(dimension, **bounds)
-            for name, (dimension, bounds) in _QUANTITIES.items()
-        }
-    )
 
 DEG = math.pi / 180.0
 
@@ -198,8 +162,14 @@ PAPER_LINKS = (
 
 
 class Actuators(_Section):
-    """What the chaser's actuators can give; a limit left out is unlimited (as in the paper). The plant
-    applies at most these; the log keeps what the controller wanted beside what was applied."""
+    """What the chaser's actuators can give; a limit left out (or ``"unlimited"``) is unlimited (as in the
+    paper). The plant applies at most these; the log keeps what the controller wanted beside what was
+    applied."""
+
+    @field_validator("base_force", "base_torque", "joint_torque", mode="before")
+    @classmethod
+    def _unlimited(cls, value: Any) -> Any:
+        return None if isinstance(value, str) and value.strip().lower() == "unlimited" else value
 
     base_force: PosForce | None = Field(
         None, description="bound on the magnitude of the in-plane base force (thrusters); unlimited if unset"
@@ -317,6 +287,102 @@ class Validation(_Section):
     duration: Time = Field(5.0, description="simulated time of the model validation")
 
 
+#: The dimension of each component of each ``Measurement`` field ("N": one per joint, all of one dimension).
+NOISE_DIMENSIONS: dict[str, tuple[str, ...]] = {
+    "joint_angles": ("angle", "N"),
+    "joint_rates": ("angular_speed", "N"),
+    "spring_offsets": ("length", "angle"),
+    "spring_rates": ("speed", "angular_speed"),
+    "base_pose": ("length", "length", "angle"),
+    "base_twist": ("speed", "speed", "angular_speed"),
+    "target_pose": ("length", "length", "angle"),
+    "target_twist": ("speed", "speed", "angular_speed"),
+}
+
+
+def _sigmas(value: Any, field: str) -> tuple[float, ...]:
+    """One 1-sigma value for every component of ``field`` or one per component, each in its own unit."""
+    dims = NOISE_DIMENSIONS[field]
+    per_joint = dims[-1] == "N"
+    items = list(value) if isinstance(value, list | tuple) else [value]
+    if not items:
+        raise ValueError("give one value for every component or one per component")
+    out = []
+    for i, item in enumerate(items):
+        # one value for all: it must read in every component's unit (a plain number is SI in each)
+        wanted = dims[:1] if per_joint else ([dims[i]] if len(items) > 1 and i < len(dims) else dims)
+        if not per_joint and len(items) > 1 and len(items) != len(dims):
+            raise ValueError(f"{len(items)} values; give one for every component or {len(dims)} (one per "
+                             "component)")  # fmt: skip
+        converted = {to_si(item, dim) for dim in wanted}
+        out.append(converted.pop())
+    if any(x < 0 for x in out):
+        raise ValueError("a standard deviation is >= 0")
+    return tuple(out)
+
+
+def _noise_field(field: str, what: str) -> Any:
+    return Field(
+        (0.0,),
+        description=f"1-sigma white noise on Measurement.{field} ({what}); one value or "
+        "one per component, units accepted",
+    )
+
+
+class Noise(_Section):
+    """White Gaussian noise added to what the controller is given, 1 sigma per ``Measurement`` field."""
+
+    joint_angles: tuple[float, ...] = _noise_field("joint_angles", "encoders")
+    joint_rates: tuple[float, ...] = _noise_field("joint_rates", "encoder rates")
+    spring_offsets: tuple[float, ...] = _noise_field("spring_offsets", "the spring sensors: m, rad")
+    spring_rates: tuple[float, ...] = _noise_field("spring_rates", "m/s, rad/s")
+    base_pose: tuple[float, ...] = _noise_field("base_pose", "navigation: m, m, rad")
+    base_twist: tuple[float, ...] = _noise_field("base_twist", "m/s, m/s, rad/s")
+    target_pose: tuple[float, ...] = _noise_field("target_pose", "relative navigation: m, m, rad")
+    target_twist: tuple[float, ...] = _noise_field("target_twist", "m/s, m/s, rad/s")
+
+    @field_validator(*NOISE_DIMENSIONS, mode="before")
+    @classmethod
+    def _convert(cls, value: Any, info: ValidationInfo) -> tuple[float, ...]:
+        assert info.field_name is not None
+        return _sigmas(value, info.field_name)
+
+    @property
+    def any(self) -> bool:
+        return any(any(getattr(self, key)) for key in NOISE_DIMENSIONS)
+
+
+class Sensing(_Section):
+    """What the controller is given: the state ``delay`` old, with white noise (default: the truth)."""
+
+    delay: NonNegTime = Field(
+        0.0, description="age of the measurement at the controller (a multiple of the physics step)"
+    )
+    seed: int = Field(0, ge=0, description="seed of the noise; the same seed gives the same run bit for bit")
+    noise: Noise = Field(Noise(), description="1-sigma noise per Measurement field")
+
+    @property
+    def active(self) -> bool:
+        return self.delay > 0 or self.noise.any
+
+
+class ModelError(_Section):
+    """Relative errors of the chaser's mass properties as the controllers' model believes them (the plant
+    keeps the true values): one value for every body, or one per body (base, links, housing, slider,
+    plate)."""
+
+    mass: RelativeError | tuple[RelativeError, ...] = Field(0.0, description="relative mass error")
+    inertia: RelativeError | tuple[RelativeError, ...] = Field(0.0, description="relative inertia error")
+
+    def per_body(self, key: str, n_bodies: int) -> tuple[float, ...]:
+        value = getattr(self, key)
+        return tuple(value) if isinstance(value, tuple) else (value,) * n_bodies
+
+    @property
+    def any(self) -> bool:
+        return any(self.per_body("mass", 1)) or any(self.per_body("inertia", 1))
+
+
 class Control(_Section):
     """Gains and coefficients of Section 4.3 (paper values as defaults) and the choices the paper leaves
     open (docs/paper-mapping.md)."""
@@ -360,6 +426,22 @@ class Control(_Section):
     joint_rate_limit: PosAngularSpeed = Field(60 * DEG, description="|thd| limit of Eq. 26 (60 deg/s)")
     joint_acceleration_limit: PosAngularAcceleration = Field(
         80 * DEG, description="|thdd| limit of Eq. 26 (80 deg/s^2)"
+    )
+    allocation_weights: tuple[NonNegNumber, NonNegNumber, NonNegNumber] = Field(
+        (100.0, 100.0, 100.0),
+        description="allocated: weights of the base's x, y and attitude accelerations against the joints' "
+        "(1) in the allocation (base stillness above joint tracking)",
+    )
+    allocation_effort: NonNegNumber = Field(
+        0.0, description="allocated: weight of the squared command |u|^2 in the allocation (0: none)"
+    )
+    relative_twist_filter: NonNegTime = Field(
+        0.0,
+        description="time constant of a first-order low-pass filter on the target's measured relative "
+        "twist before the reference of Eq. 23-25 uses it (an estimator for noisy navigation; 0: none)",
+    )
+    model_error: ModelError = Field(
+        ModelError(), description="errors of the controllers' model of the chaser (default: none)"
     )
 
 
@@ -506,6 +588,7 @@ class Scenario(_Section):
     control: Control = Field(Control(), description="the controllers of Section 3 and 4.3")
     requirements: Requirements = Field(Requirements(), description="the requirements of Section 4.1")
     validation: Validation = Field(Validation(), description="the model validation of Section 4.2")
+    sensing: Sensing = Field(Sensing(), description="what the controller is given: delay and noise")
 
     @model_validator(mode="before")
     @classmethod
@@ -551,12 +634,60 @@ class Scenario(_Section):
             raise ValueError(
                 f"control.joint_angle_limits: give one [min, max] pair with min < max per link ({n} links)"
             )
+        self._check_realism(n)
         torques = self.validation.joint_torques
         if torques is not None and len(torques) != n:
             raise ValueError(
                 f"validation.joint_torques: {len(torques)} torques given for {n} links; give one per link"
             )
         return self
+
+    def _check_realism(self, n: int) -> None:
+        """The lengths of the noise and model-error tuples, and the delay in whole physics steps."""
+        for key, dims in NOISE_DIMENSIONS.items():
+            given = len(getattr(self.sensing.noise, key))
+            size = n if dims[-1] == "N" else len(dims)
+            if given not in (1, size):
+                raise ValueError(
+                    f"sensing.noise.{key}: {given} values; give one, or {size} (one per component)"
+                )
+        if self.sensing.delay > 0:
+            try:
+                self.simulation.steps_per(self.sensing.delay, "delay")
+            except ScenarioError:
+                raise ValueError(
+                    f"sensing.delay = {self.sensing.delay!r}: must be a whole number of "
+                    f"simulation.physics_step = {self.simulation.physics_step!r}"
+                ) from None
+        bodies = 1 + n + 3
+        for key in ("mass", "inertia"):
+            value = getattr(self.control.model_error, key)
+            if isinstance(value, tuple) and len(value) != bodies:
+                raise ValueError(
+                    f"control.model_error.{key}: {len(value)} values; give one for every body, or "
+                    f"{bodies} (base, {n} links, housing, slider, plate)"
+                )
+
+    def believed(self) -> Scenario:
+        """The scenario as the controllers' model believes it: the chaser's masses and inertias times
+        (1 + control.model_error), the error itself then zero. The scenario itself when there is none."""
+        error = self.control.model_error
+        if not error.any:
+            return self
+        n = self.chaser.n_links
+        mass, inertia = error.per_body("mass", n + 4), error.per_body("inertia", n + 4)
+
+        def scaled(body: Any, i: int) -> Any:
+            return body.model_copy(update={"mass": body.mass * (1 + mass[i]),
+                                           "inertia": body.inertia * (1 + inertia[i])})  # fmt: skip
+
+        ch, ee = self.chaser, self.chaser.end_effector
+        parts = {k: scaled(getattr(ee, k), n + 1 + i) for i, k in enumerate(("housing", "slider", "plate"))}
+        links = tuple(scaled(link, 1 + i) for i, link in enumerate(ch.links))
+        update = {"base": scaled(ch.base, 0), "links": links, "end_effector": ee.model_copy(update=parts)}
+        chaser = ch.model_copy(update=update)
+        control = self.control.model_copy(update={"model_error": ModelError()})
+        return self.model_copy(update={"chaser": chaser, "control": control})
 
     def digest(self) -> str:
         """A short hash of the resolved scenario, for provenance."""

@@ -206,7 +206,8 @@ def test_a_variant_runs_its_strategy_on_its_own_scenario_paired_with_the_others(
     seeds = {s.scenario: s.values["sensing.seed"] for s in specs}
     assert all(s.values["sensing.seed"] == seeds[s.scenario] for s in specs) and len(set(seeds.values())) == 2
     table = run_campaign(campaign, tmp_path / "out", workers=1, progress=False)
-    assert set(table["strategy"]) == {"allocated", "ideal"} and table["feasible"].all()
+    # 0.4 s leaves no time before a 10 s stable window: no capture is possible, and every row says so
+    assert set(table["strategy"]) == {"allocated", "ideal"} and not table["feasible"].any()
     assert (table["status"] == "completed").all()
     from spacecapture.campaign.execute import run_one
     from spacecapture.campaign.spec import apply_values
@@ -219,7 +220,8 @@ def test_a_variant_runs_its_strategy_on_its_own_scenario_paired_with_the_others(
     again = run_one(ideal, campaign.base, 0.4)
     assert again["all_passed"] == table.set_index("index").loc[ideal.index, "all_passed"]
     summary = summarize(table, campaign, tmp_path / "out")
-    assert summary["feasible"]["scenarios"] == 2 and summary["feasible"]["passed_although_infeasible"] == 0
+    assert summary["feasible"]["infeasible_scenarios"] == 2
+    assert summary["feasible"]["passed_although_infeasible"] == 0
 
 
 def test_a_strategy_named_twice_is_refused(tmp_path):
@@ -227,7 +229,9 @@ def test_a_strategy_named_twice_is_refused(tmp_path):
         load_campaign(_write(tmp_path, CAMPAIGN.replace('["combined", "none"]', '["combined", "combined"]')))
 
 
-@pytest.mark.parametrize("name", ["envelope.toml", "robustness.toml", "strategies.toml", "realistic.toml"])
+@pytest.mark.parametrize(
+    "name", ["envelope.toml", "robustness.toml", "strategies.toml", "realistic.toml", "realism-costs.toml"]
+)
 def test_the_example_campaigns_load(name):
     from pathlib import Path
 

@@ -81,23 +81,36 @@ def test_resume_sets_aside_garbled_truncated_and_foreign_rows(tmp_path):
     assert table[cols].equals(first[cols])
 
 
-def test_a_second_process_is_kept_off_a_folder_and_a_stale_lock_is_taken_over(tmp_path):
+def test_a_second_process_is_kept_off_a_folder_and_a_dead_ones_lock_is_no_lock(tmp_path):
     (tmp_path / "c.toml").write_text(CAMPAIGN)
     campaign = load_campaign(tmp_path / "c.toml")
     out = tmp_path / "out"
     out.mkdir()
-    sleeper = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(60)"])
+    holder = (f"import fcntl, os, sys, time; fd = os.open({str(out / LOCK_FILE)!r}, os.O_CREAT | os.O_RDWR);"
+              "fcntl.flock(fd, fcntl.LOCK_EX); os.pwrite(fd, b'host 4242', 0); print('held', flush=True);"
+              "time.sleep(60)")  # fmt: skip
+    other = subprocess.Popen([sys.executable, "-c", holder], stdout=subprocess.PIPE, text=True)
     try:
-        import socket
-
-        (out / LOCK_FILE).write_text(f"{socket.gethostname()} {sleeper.pid}")
-        with pytest.raises(ScenarioError, match=f"in use by process {sleeper.pid}"):
+        assert other.stdout is not None and other.stdout.readline().strip() == "held"
+        with pytest.raises(ScenarioError, match="in use by host 4242"):
             run_campaign(campaign, out, workers=1, progress=False)
     finally:
-        sleeper.kill()
-        sleeper.wait()
-    table = run_campaign(campaign, out, workers=1, progress=False)  # the lock's process is gone
-    assert len(table) == 3 and not (out / LOCK_FILE).exists()
+        other.kill()
+        other.wait()
+    # the process is gone and so is its lock, whatever its file says: no stale lock to take over
+    assert (out / LOCK_FILE).read_text().startswith("host 4242")
+    table = run_campaign(campaign, out, workers=1, progress=False)
+    assert len(table) == 3
+
+
+def test_the_folder_lock_cannot_be_held_twice():
+    import tempfile
+
+    from spacecapture.campaign.folder import FolderLock
+
+    with tempfile.TemporaryDirectory() as folder, FolderLock(Path(folder)):
+        with pytest.raises(ScenarioError, match="in use"):
+            FolderLock(Path(folder)).__enter__()
 
 
 FAULTY = '''
@@ -216,9 +229,11 @@ def test_run_check_exits_1_when_a_requirement_fails_and_a_reused_out_is_cleared(
     out.mkdir()
     (out / "fig12_distance.png").write_text("an older run's figure")
     (out / "notes.txt").write_text("mine")
+    (out / "fig_holiday.png").write_text("mine too")  # a name like a figure's is not a figure's
     proc = _cli("run", "--duration", "1", "--check", "--no-figures", "--quiet", "--out", str(out))
     assert proc.returncode == 1 and "Traceback" not in proc.stderr  # 1 s: never stable for 10 s
     assert not (out / "fig12_distance.png").exists() and (out / "notes.txt").exists()
+    assert (out / "fig_holiday.png").exists()
     evaluation = json.loads((out / "evaluation.json").read_text())
     assert evaluation["requirements"]["e_stable_time"]["unit"] == "s"
     assert evaluation["requirements"]["b_velocity"]["paper_text"] == "< 0.1 cm/s"
@@ -251,3 +266,103 @@ def test_an_early_diverged_run_still_gets_its_figures_and_exit_1(tmp_path):
     proc = _cli("run", "--scenario", str(scenario), "--out", str(tmp_path / "o"), "--quiet")
     assert proc.returncode == 1 and "Traceback" not in proc.stderr, proc.stderr
     assert (tmp_path / "o" / "report.html").exists() and (tmp_path / "o" / "capture.gif").exists()
+
+
+# --- controller faults are the controller's; the engine's warnings; bounded input; a private cache ---
+
+FAULTS_MODULE = """
+import numpy as np
+from spacecapture import Command
+
+
+class RaisesFirst:
+    def reset(self, scenario, first):
+        pass
+
+    def __call__(self, t, m):
+        raise ValueError("no navigation at t = %.3f" % t)
+
+
+class Exits:
+    def reset(self, scenario, first):
+        pass
+
+    def __call__(self, t, m):
+        raise SystemExit(0)
+
+
+class WrongShape:
+    def reset(self, scenario, first):
+        pass
+
+    def __call__(self, t, m):
+        return Command(np.zeros(2), np.zeros(3))
+"""
+
+
+@pytest.fixture
+def faults_module(tmp_path, monkeypatch):
+    (tmp_path / "faults_mod.py").write_text(FAULTS_MODULE)
+    monkeypatch.syspath_prepend(str(tmp_path))
+    monkeypatch.chdir(tmp_path)
+    return tmp_path
+
+
+@pytest.mark.parametrize("name", ["RaisesFirst", "Exits"])
+def test_a_controller_that_fails_at_its_first_sample_ends_the_run_as_error(faults_module, name):
+    import importlib
+
+    from spacecapture import evaluate
+    from spacecapture.errors import ControllerError
+
+    controller = getattr(importlib.import_module("faults_mod"), name)()
+    result = simulate(load_scenario(), controller, duration=0.2, progress=False)
+    assert result.status is Status.ERROR and len(result.t) == 0
+    assert "faults_mod.py" in result.metadata["traceback"]
+    assert not evaluate(result, load_scenario()).all_passed  # nothing logged: nothing passes, no error
+    with pytest.raises(ControllerError) as caught:
+        result.raise_for_status()
+    assert isinstance(caught.value.__cause__, ValueError | SystemExit)
+    proc = _cli("run", "--strategy", f"faults_mod:{name}", "--duration", "0.2", "--quiet", "--out",
+                str(faults_module / "o"))  # fmt: skip
+    assert proc.returncode == 1 and "Traceback" not in proc.stderr
+    saved = json.loads((faults_module / "o" / "metadata.json").read_text())
+    assert "faults_mod.py" in saved["metadata"]["traceback"]
+    assert "Controller fault" in (faults_module / "o" / "report.html").read_text()
+
+
+def test_a_wrong_command_is_the_controllers_fault_too(faults_module):
+    proc = _cli("run", "--strategy", "faults_mod:WrongShape", "--duration", "0.2", "--quiet", "--out",
+                str(faults_module / "o"))  # fmt: skip
+    assert "base_wrench has shape (2,)" in _one_line(proc, 1)
+
+
+def test_a_warning_that_resets_the_state_ends_the_run_and_writes_no_log_file(tmp_path, monkeypatch):
+    from spacecapture.scenario import scenario_from_dict
+
+    monkeypatch.chdir(tmp_path)
+    huge = scenario_from_dict({"initial": {"target": {"speed": 1e300}}})
+    for loop in ("c", "python"):
+        result = simulate(huge, "none", duration=0.2, progress=False, implementation=loop)
+        assert result.status is Status.DIVERGED and "huge velocity" in result.message, result.message
+        assert "MuJoCo: Nan, Inf or huge value in QVEL" in result.message
+    assert not (tmp_path / "MUJOCO_LOG.TXT").exists()
+
+
+def test_a_unit_string_with_powers_of_numbers_is_refused_at_once(tmp_path):
+    (tmp_path / "s.toml").write_text('[target]\nmass = "9**9**9 kg"\n')
+    started = time.monotonic()
+    line = _one_line(_cli("scenario", "show", str(tmp_path / "s.toml"), timeout=30), 2)
+    assert "powers" in line and time.monotonic() - started < 30
+
+
+def test_the_working_folder_is_no_out_and_a_shared_cache_is_refused(tmp_path):
+    assert "a folder of its own" in _one_line(_cli("run", "--duration", "0.1", "--out", ""), 2)
+    shared = tmp_path / "cache"
+    shared.mkdir()
+    shared.chmod(0o777)
+    env = {**__import__("os").environ, "SPACECAPTURE_CACHE": str(shared)}
+    proc = subprocess.run([sys.executable, "-m", "spacecapture.cli", "run", "--duration", "0.1", "--quiet",
+                           "--out", str(tmp_path / "o")], capture_output=True, text=True, env=env,
+                          timeout=120)  # fmt: skip
+    assert "can be written by others" in _one_line(proc, 2)

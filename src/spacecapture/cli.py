@@ -49,8 +49,11 @@ def _user_errors(fn: Callable[..., Any]) -> Callable[..., Any]:
     def wrapper(*args: Any, **kwargs: Any) -> Any:
         try:
             return fn(*args, **kwargs)
-        except (ScenarioError, CommandError) as exc:
+        except ScenarioError as exc:
             _fail(str(exc).replace("\n", "\n       "))
+        except CommandError as exc:  # the controller's fault, as a controller that raises: exit 1
+            typer.echo(f"error: {str(exc).splitlines()[0]}", err=True)
+            raise typer.Exit(EXIT_FAILED_RUN) from None
         except KeyboardInterrupt:
             typer.echo("interrupted", err=True)
             raise typer.Exit(EXIT_INTERRUPTED) from None
@@ -97,16 +100,17 @@ def validate(
     as_json: Annotated[bool, typer.Option("--json", help="Print the summary as JSON only.")] = False,
 ) -> None:
     """Section 4.2: the Lagrangian model against MuJoCo under constant joint torques."""
-    from .outputs import prepare_folder, write_validation
+    from .outputs import prepare_folder, record_outputs, write_validation
     from .report import VALIDATION_COLUMNS, validation_rows
     from .scenario import load_scenario
     from .validation import validate_model
 
     scn = load_scenario(scenario)
-    prepare_folder(out)
+    started = prepare_folder(out)
     tau = _parse_floats(torques, "torques", "N*m") if torques is not None else None
     result = validate_model(scn, tau, duration)
     summary = write_validation(out, scn, result)
+    record_outputs(out, started)
     if as_json:
         typer.echo(json.dumps(summary, indent=2))
         return
@@ -189,18 +193,19 @@ def run(
     the energy budget, an animation and report.html. Exit 1 when the run did not complete (and, with
     --check, when a requirement fails)."""
     from .control import resolve_strategy
-    from .outputs import prepare_folder, write_run
+    from .outputs import prepare_folder, record_outputs, write_run
     from .requirements import evaluate
     from .scenario import load_scenario
     from .simulate import simulate
 
     scn = load_scenario(scenario)
     resolve_strategy(strategy)
-    prepare_folder(out)  # before the run: a bad --out must not cost the simulation
+    started = prepare_folder(out)  # before the run: a bad --out must not cost the simulation
     result = simulate(scn, strategy, duration=duration, progress=not (quiet or as_json),
                       allow_large=allow_large)  # fmt: skip
     evaluation = evaluate(result, scn)
     write_run(out, scn, strategy, result, evaluation, figures=figures, animation=animation)
+    record_outputs(out, started)
     if as_json:
         from .feasibility import feasibility
 
@@ -245,14 +250,15 @@ def compare(
     for name in names:
         resolve_strategy(name)  # every name checked before any run
     scn = load_scenario(scenario)
-    from .outputs import folder_name, prepare_folder
+    from .outputs import folder_name, prepare_folder, record_outputs
 
-    prepare_folder(out, subfolders=tuple(folder_name(n) for n in names))
+    started = prepare_folder(out, subfolders=tuple(folder_name(n) for n in names))
     runs = []
     for name in names:
         result = simulate(scn, name, duration=duration, progress=not as_json)
         runs.append((name, result, evaluate(result, scn)))
     write_comparison(out, scn, runs, animation=animation)
+    record_outputs(out, started)
     evaluations = {name: evaluation for name, _r, evaluation in runs}
     if as_json:
         typer.echo(json.dumps({name: e.to_dict() for name, e in evaluations.items()}, indent=2))
@@ -283,11 +289,11 @@ def converge(
     """The capture on a ladder of physics steps for each integrator: requirement values, stable-since, peak
     contact force, impulse-balance error and wall time; the cheapest setting that agrees with the finest."""
     from .convergence import converge as run_study
-    from .outputs import prepare_folder
+    from .outputs import prepare_folder, record_outputs
     from .plotting.convergence import convergence_figure
     from .scenario import load_scenario
 
-    prepare_folder(out)
+    started = prepare_folder(out)
     step_list = _parse_floats(steps, "steps", "s")
     names = tuple(name.strip() for name in integrators.split(",") if name.strip())
     study = run_study(load_scenario(scenario), strategy, steps=step_list, integrators=names,
@@ -295,6 +301,7 @@ def converge(
     data = study.to_dict()
     (out / "convergence.json").write_text(json.dumps(data, indent=2))
     data["figure"] = str(convergence_figure(study, out / "convergence.png"))
+    record_outputs(out, started)
     if as_json:
         typer.echo(json.dumps(data, indent=2))
         return
@@ -302,18 +309,21 @@ def converge(
     from rich.table import Table
 
     table = Table(title=f"convergence ({strategy}); reference: {data['reference']}")
-    for column in ("integrator", "step [ms]", "all five", "stable since [s]", "peak force [N]",
-                   "impulse err", "wall [s]", "agrees"):  # fmt: skip
+    for column in ("integrator", "step [s]", "all five", "stable since [s]", "peak force [N]",
+                   "impulse err [-]", "wall [s]", "agrees"):  # fmt: skip
         table.add_column(column, justify="right")
     for run in data["runs"]:
         since = "never" if run["stable_since"] is None else f"{run['stable_since']:.2f}"
         verdict = "yes" if run["all_passed"] else "no"
-        table.add_row(run["integrator"], f"{run['step'] * 1e3:g}", verdict, since,
+        table.add_row(run["integrator"], f"{run['step']:g}", verdict, since,
                       f"{run['peak_contact_force']:.3g}", f"{run['impulse_balance_error']:.2g}",
                       f"{run['wall_time']:.2f}", "yes" if run["agrees"] else "no")  # fmt: skip
     console = Console()
     console.print(table)
-    console.print(f"cheapest agreeing setting: {data['choice']}; convergence.json and the figure in {out}/")
+    choice = data["choice"]
+    said = (f"{choice['integrator']} at {choice['step']:g} s" if isinstance(choice, dict)
+            and {"integrator", "step"} <= set(choice) else str(choice))  # fmt: skip
+    console.print(f"cheapest agreeing setting: {said}; convergence.json and the figure in {out}/")
 
 
 @app.command()
@@ -373,6 +383,11 @@ def campaign(
         raise typer.Exit(EXIT_INTERRUPTED) from None
     for line in table.attrs.get("set_aside", []):
         typer.echo(f"set aside and run again: {line}", err=True)
+    kept, total = rows_kept(out)
+    if kept < total:  # the cluster went away: no summary that looks complete
+        typer.echo(f"incomplete: {kept} of {total} rows kept (the cluster stopped answering); continue with "
+                   "--resume", err=True)  # fmt: skip
+        raise typer.Exit(EXIT_FAILED_RUN)
     summary = summarize(table, spec, out)
     if as_json:
         typer.echo(json.dumps(summary, indent=2, default=str))
@@ -483,7 +498,14 @@ def scenario_init(
     typer.echo(f"wrote {file}")
 
 
+def _terminated(signum: int, frame: Any) -> None:
+    raise KeyboardInterrupt  # SIGTERM is handled as Ctrl-C: the command says what it kept, exit 130
+
+
 def main() -> None:
+    import signal
+
+    signal.signal(signal.SIGTERM, _terminated)
     app(prog_name="spacecapture")
 
 

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-__all__ = ["CommandError", "ScenarioError"]
+__all__ = ["CommandError", "ControllerError", "ScenarioError"]
 
 
 class ScenarioError(ValueError):
@@ -17,3 +17,13 @@ class CommandError(TypeError, ValueError):
 
     The message names the strategy, what it returned and what is expected.
     """
+
+
+class ControllerError(RuntimeError):
+    """A controller raised during a run (:meth:`spacecapture.Result.raise_for_status`). The message is the
+    run's; ``traceback`` is the controller's traceback as text, and ``__cause__`` the exception itself when
+    the run was in this process."""
+
+    def __init__(self, message: str, traceback: str = "") -> None:
+        super().__init__(message + (f"\n{traceback}" if traceback else ""))
+        self.traceback = traceback

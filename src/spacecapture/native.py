@@ -29,12 +29,45 @@ FLAGS = ("-O2", "-ffp-contract=off", "-Wall", "-Werror", "-shared", "-fPIC")
 
 
 def cache_dir() -> Path:
-    """Where generated code lives: ``$SPACECAPTURE_CACHE``, else the user's cache folder."""
+    """Where generated code lives: ``$SPACECAPTURE_CACHE``, else the user's cache folder; created private
+    to the user. Code found there is executed, so a folder another user owns or others can write to is
+    refused (:class:`~spacecapture.errors.ScenarioError`); one that cannot be written is replaced by a
+    private temporary folder for this process, with a one-line warning."""
     env = os.environ.get("SPACECAPTURE_CACHE")
     if env:
-        return Path(env)
+        return _private(Path(env))
     base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
-    return Path(base) / "spacecapture"
+    return _private(Path(base) / "spacecapture")
+
+
+@functools.cache
+def _private(folder: Path) -> Path:
+    from .errors import ScenarioError
+
+    try:
+        folder.mkdir(parents=True, exist_ok=True, mode=0o700)
+        info = folder.stat()
+    except OSError as exc:
+        return _temporary(folder, exc.strerror or str(exc))
+    if info.st_uid != os.getuid():
+        raise ScenarioError(f"cache folder {str(folder)!r} belongs to another user; its code would run as "
+                            "yours: set SPACECAPTURE_CACHE to a folder of your own")  # fmt: skip
+    if info.st_mode & 0o022:
+        raise ScenarioError(f"cache folder {str(folder)!r} can be written by others (mode "
+                            f"{info.st_mode & 0o777:o}); its code would run as yours: chmod go-w it, or set "
+                            "SPACECAPTURE_CACHE to a private folder")  # fmt: skip
+    if not os.access(folder, os.W_OK | os.X_OK):
+        return _temporary(folder, "not writable")
+    return folder
+
+
+def _temporary(folder: Path, why: str) -> Path:
+    import sys
+
+    temporary = Path(tempfile.mkdtemp(prefix="spacecapture-cache-"))
+    print(f"warning: cache folder {str(folder)!r} cannot be used ({why}); using {temporary} for this process",
+          file=sys.stderr)  # fmt: skip
+    return temporary
 
 
 def find_compiler() -> str | None:

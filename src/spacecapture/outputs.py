@@ -13,12 +13,17 @@ from .validation import ModelValidation
 
 __all__ = ["prepare_folder", "write_capture_outputs", "write_comparison", "write_run", "write_validation"]
 
-#: What the commands write into their folder; a reused folder is cleared of these first, so that nothing
-#: of an older run is left beside a new one.
-OUTPUT_PATTERNS = ("channels.parquet", "metadata.json", "evaluation.json", "comparison.json",
-                   "validation.json", "convergence.json", "convergence.png", "fig*.png", "energy_*.png",
-                   "energy_*.json", "capture.gif", "capture.mp4",
-                   "report.html")  # fmt: skip
+#: The list of the files a command wrote into its folder, by exact name: a reused folder is cleared of
+#: these (and of ``OUTPUT_NAMES``) first, so that nothing of an older run is left beside a new one, and
+#: nothing else of a user's is touched.
+MANIFEST = ".spacecapture-outputs"
+#: Files of these exact names are the commands' own (a folder written before the manifest existed).
+OUTPUT_NAMES = ("channels.parquet", "metadata.json", "evaluation.json", "comparison.json",
+                "validation.json", "convergence.json", "convergence.png", "capture.gif", "capture.mp4",
+                "report.html", "fig12_distance.png", "fig13_relative_attitude.png",
+                "fig14_target_velocity.png", "fig15_target_angular_velocity.png", "fig16_base_pose.png",
+                "fig17_contact_force.png", "fig18_joint_angles.png", "fig19_joint_rates.png",
+                "fig20_joint_accelerations.png")  # fmt: skip
 
 
 def write_capture_outputs(
@@ -37,12 +42,14 @@ def write_capture_outputs(
     from .report import capture_report
 
     folder.mkdir(parents=True, exist_ok=True)
-    figures = capture_figures(runs, scenario, folder)
+    logged = [run for run in runs if len(run[1].t) > 0]  # a run that ended at its first sample has no figure
+    figures = capture_figures(logged, scenario, folder) if logged else {}
     budgets = {}
-    for name, result, _evaluation in runs:
+    for name, result, _evaluation in logged:
         budget = energy_budget(result, scenario)
-        figure = energy_figure(budget, folder / f"energy_{name}.png", f"Energy budget ({name})")
-        (folder / f"energy_{name}.json").write_text(json.dumps({
+        stem = f"energy_{folder_name(name)}"  # a file name valid on every system, as the folder's
+        figure = energy_figure(budget, folder / f"{stem}.png", f"Energy budget ({name})")
+        (folder / f"{stem}.json").write_text(json.dumps({
             "closure": budget.closure,
             "contact_check": budget.contact_check,
             "terms": {k: {"initial": float(v[0]), "final": float(v[-1]), "max": float(v.max())}
@@ -51,28 +58,36 @@ def write_capture_outputs(
         budgets[name] = (budget, figure)
     paths = {**figures, **{f"energy_{name}": fig for name, (_b, fig) in budgets.items()}}
     movie = None
-    if animation:
-        movie = animate(runs[0][1], folder / animation_name, scenario=scenario, fps=10, speed=5.0)
+    if animation and logged:
+        movie = animate(logged[0][1], folder / animation_name, scenario=scenario, fps=10, speed=5.0)
         paths["animation"] = movie
     extra = {
         "strategies": ", ".join(name for name, _r, _e in runs),
         "mujoco": runs[0][1].metadata.get("mujoco_version", "?"),
-        "duration": f"{runs[0][1].t[-1]:g} s",
+        "duration": f"{runs[0][1].t[-1]:g} s" if len(runs[0][1].t) else "0 s (nothing logged)",
     }
     evaluations = {name: evaluation for name, _r, evaluation in runs}
+    faults = {name: str(r.metadata["traceback"]) for name, r, _e in runs if "traceback" in r.metadata}
     paths["report"] = capture_report(folder / "report.html", scenario, evaluations, figures, budgets,
-                                     animation=movie, extra=extra)  # fmt: skip
+                                     animation=movie, extra=extra, faults=faults)  # fmt: skip
     return paths
 
 
-def prepare_folder(folder: Path, *, subfolders: tuple[str, ...] = ()) -> Path:
-    """Make ``folder`` ready for a command's outputs before anything is computed: a folder (not a file)
-    that can be written, cleared of the outputs an earlier command left there (``OUTPUT_PATTERNS``, also
-    in ``subfolders``). Raises :class:`ScenarioError` naming the folder and what is wrong."""
+def prepare_folder(folder: Path, *, subfolders: tuple[str, ...] = ()) -> float:
+    """Make ``folder`` ready for a command's outputs before anything is computed: a folder of its own (not
+    the working folder, not a file) that can be written, cleared of what an earlier command wrote there
+    (the files its manifest names, and ``OUTPUT_NAMES``, also in ``subfolders``, which are removed when
+    left empty). Returns the time to give :func:`record_outputs` once the command has written its files.
+    Raises :class:`ScenarioError` naming the folder and what is wrong."""
     import os
+    import time
 
     from .errors import ScenarioError
 
+    started = time.time()
+    if str(folder) in ("", ".") or folder.resolve() == Path.cwd().resolve():
+        raise ScenarioError(f"--out = {str(folder)!r}: give a folder of its own, not the working folder "
+                            "(its files would be mixed with the outputs)")  # fmt: skip
     if folder.exists() and not folder.is_dir():
         raise ScenarioError(f"--out = {str(folder)!r} is a file; give a folder")
     try:
@@ -81,12 +96,39 @@ def prepare_folder(folder: Path, *, subfolders: tuple[str, ...] = ()) -> Path:
         raise ScenarioError(f"--out = {str(folder)!r}: cannot create it ({exc.strerror or exc})") from None
     if not os.access(folder, os.W_OK | os.X_OK):
         raise ScenarioError(f"--out = {str(folder)!r}: not writable")
+    _clear_outputs(folder, subfolders)
+    return started
+
+
+def _clear_outputs(folder: Path, subfolders: tuple[str, ...]) -> None:
+    """Remove what earlier commands wrote into ``folder``: the files its manifest lists (inside it
+    only), the fixed output names, and the strategy folders they leave empty."""
+    manifest = folder / MANIFEST
+    listed = manifest.read_text().splitlines() if manifest.is_file() else []
+    root = folder.resolve()
+    for name in listed:
+        path = (folder / name).resolve()
+        if path.is_file() and root in path.parents:
+            path.unlink()
     for place in (folder, *(folder / name for name in subfolders)):
-        for pattern in OUTPUT_PATTERNS:
-            for old in place.glob(pattern):
-                if old.is_file():
-                    old.unlink()
-    return folder
+        for name in OUTPUT_NAMES:
+            if (place / name).is_file():
+                (place / name).unlink()
+    for name in {Path(n).parts[0] for n in listed if len(Path(n).parts) > 1}:
+        sub = folder / name
+        if sub.is_dir() and not any(sub.iterdir()):
+            sub.rmdir()
+    manifest.unlink(missing_ok=True)
+
+
+def record_outputs(folder: Path, started: float) -> None:
+    """Write the manifest of the files written into ``folder`` (and its subfolders) since ``started``:
+    what the next command that reuses the folder clears, and nothing else."""
+    written = sorted(
+        str(path.relative_to(folder)) for path in folder.rglob("*")
+        if path.is_file() and path.name != MANIFEST and path.stat().st_mtime >= started - 1.0
+    )  # fmt: skip
+    (folder / MANIFEST).write_text("\n".join(written) + "\n")
 
 
 def write_run(folder: Path, scenario: Scenario, name: str, result: Result, evaluation: Evaluation, *,
@@ -116,8 +158,9 @@ def write_comparison(folder: Path, scenario: Scenario, runs: list[tuple[str, Res
 
 
 def folder_name(strategy: str) -> str:
-    """A folder name for a strategy (a ``module:Class`` spec has a colon)."""
-    return strategy.replace(":", "--").replace("/", "_")
+    """A file or folder name for a strategy, valid on every system (a ``module:Class`` spec has a colon,
+    which Windows does not allow): the same in files and folders."""
+    return "".join(c if c.isalnum() or c in "._-" else "_" for c in strategy.replace(":", "--"))
 
 
 def write_validation(folder: Path, scenario: Scenario, validation: ModelValidation) -> dict:

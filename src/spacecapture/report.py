@@ -210,10 +210,14 @@ def capture_report(
     *,
     animation: Path | None = None,
     extra: dict | None = None,
+    faults: dict[str, str] | None = None,
 ) -> Path:
-    """The report of ``spacecapture run`` (one strategy) or ``compare`` (several)."""
+    """The report of ``spacecapture run`` (one strategy) or ``compare`` (several); ``faults``: the
+    traceback of each strategy whose controller raised."""
     names = ", ".join(evaluations)
     sections = ["<h2>Requirements of Section 4.1</h2>", _requirements_table(evaluations)]
+    for name, text in (faults or {}).items():
+        sections += [f"<h2>Controller fault ({html.escape(name)})</h2>", f"<pre>{html.escape(text)}</pre>"]
     if animation is not None:
         sections += [
             "<h2>Animation</h2>",

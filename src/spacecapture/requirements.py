@@ -3,6 +3,7 @@ evaluation on a result."""
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Any, Literal
 
@@ -144,6 +145,20 @@ class Evaluation:
     def all_passed(self) -> bool:
         return self.status == Status.COMPLETED.value and all(r.passed for r in self.requirements.values())
 
+    def _repr_html_(self) -> str:
+        """The requirements as a table, in a notebook."""
+        import html
+
+        rows = "".join(
+            f"<tr><td>{html.escape(k)}</td><td>{c.value:.4g}</td><td>{c.threshold:.4g}</td>"
+            f"<td>{html.escape(c.unit)}</td><td>{'pass' if c.passed else 'FAIL'}</td></tr>"
+            for k, c in self.requirements.items()
+        )  # fmt: skip
+        verdict = "all five met" if self.all_passed else "not all met"
+        return (f"<p><b>{html.escape(self.strategy)}</b>: {html.escape(self.status)}, {verdict}</p><table>"
+                "<tr><th>requirement</th><th>value</th><th>threshold</th><th>unit</th><th></th></tr>"
+                f"{rows}</table>")  # fmt: skip
+
     def to_dict(self) -> dict:
         return {
             "strategy": self.strategy,
@@ -192,6 +207,15 @@ def capture_metrics(result: Result, scenario: Scenario) -> dict[str, np.ndarray]
     }
 
 
+def _nothing_logged(result: Result, scenario: Scenario) -> Evaluation:
+    """The evaluation of a run that logged nothing: every requirement failed, its value not a number."""
+    req = scenario.requirements
+    checks = {r.key: RequirementCheck(r.key, math.nan, float(getattr(req, r.field)), False, r.unit)
+              for r in REQUIREMENTS}  # fmt: skip
+    return Evaluation(strategy=str(result.metadata.get("strategy", "")), status=result.status.value,
+                      requirements=checks, stable_since=None, window=(0.0, 0.0), metrics={})  # fmt: skip
+
+
 def evaluate(result: Result, scenario: Scenario | None = None, *, metrics: bool = True) -> Evaluation:
     """Evaluate the five requirements of Section 4.1.
 
@@ -206,6 +230,8 @@ def evaluate(result: Result, scenario: Scenario | None = None, *, metrics: bool 
         scenario = Scenario.model_validate(result.metadata["scenario"])
     req = scenario.requirements
     t = result.t
+    if len(t) == 0:  # a run that ended at its first sample (its controller failed there): nothing to judge
+        return _nothing_logged(result, scenario)
     m = capture_metrics(result, scenario)
     force = result["contact_force"]
     distance = np.maximum(m["distance"], 0.0)

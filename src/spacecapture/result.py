@@ -66,6 +66,29 @@ class Result:
     def success(self) -> bool:
         return self.status is Status.COMPLETED
 
+    def _repr_html_(self) -> str:
+        """Status, message, duration and channels, in a notebook."""
+        import html
+
+        span = f"{self.t[-1]:g} s" if len(self.t) else "nothing logged"
+        rows = "".join(f"<tr><td>{html.escape(k)}</td><td>{v.shape}</td>"
+                       f"<td>{html.escape(', '.join(self.units[k]))}</td></tr>"
+                       for k, v in self.channels.items())  # fmt: skip
+        return (f"<p><b>{html.escape(str(self.metadata.get('strategy', '')))}</b>: {self.status.value} "
+                f"({html.escape(self.message)}), {span}</p><table><tr><th>channel</th><th>shape</th>"
+                f"<th>units</th></tr>{rows}</table>")  # fmt: skip
+
+    def raise_for_status(self) -> None:
+        """Raise :class:`~spacecapture.errors.ControllerError` if the controller raised during the run
+        (status ``error``), with its traceback (and, in the process that ran it, the exception itself as
+        the cause); nothing for a run that completed or diverged."""
+        if self.status is not Status.ERROR:
+            return
+        from .errors import ControllerError
+
+        error = ControllerError(self.message, str(self.metadata.get("traceback", "")))
+        raise error from self.metadata.get("exception")
+
     def column(self, channel: str, label: str) -> np.ndarray:
         """One column of a 2-D channel by its label, e.g. ``result.column("q", "th1")``."""
         labels = self.labels.get(channel)
@@ -111,7 +134,7 @@ class Result:
                 }
                 for name, values in self.channels.items()
             },
-            "metadata": self.metadata,
+            "metadata": {k: v for k, v in self.metadata.items() if k != "exception"},  # a live object
         }
         (folder / METADATA_FILE).write_text(json.dumps(meta, indent=2, default=_json_default))
         return folder

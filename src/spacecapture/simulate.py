@@ -10,11 +10,15 @@ layout and the derived channels are :mod:`spacecapture.runlog`, what the control
 
 from __future__ import annotations
 
+import contextlib
+import functools
 import math
 import os
 import sys
 import time
-from dataclasses import dataclass
+import traceback
+from collections.abc import Iterator
+from dataclasses import dataclass, field
 from datetime import UTC, datetime
 from typing import Any, Literal
 
@@ -39,6 +43,22 @@ __all__ = [
 #: Divergence is checked every this many log samples (and at the end): the run stops within that many
 #: samples of the first bad one, and keeps everything logged up to there.
 _CHECK_EVERY = 10
+
+#: The warnings after which MuJoCo resets the state (the run then ends as diverged), in words.
+_RESET_WARNINGS = {
+    "mjWARN_BADQPOS": "non-finite or huge position",
+    "mjWARN_BADQVEL": "non-finite or huge velocity",
+    "mjWARN_BADQACC": "non-finite acceleration",
+}
+
+
+@functools.cache
+def _resets() -> dict[int, str]:
+    """:data:`_RESET_WARNINGS` by their index in ``MjData.warning``."""
+    import mujoco
+
+    return {int(getattr(mujoco.mjtWarning, name)): text for name, text in _RESET_WARNINGS.items()}
+
 
 #: How a run is computed: the loop and the built-in laws in C where a compiler is found ("auto"), in C
 #: or an error ("c"), or the readable Python references ("python"). The results are the same.
@@ -152,6 +172,10 @@ class Run:
     n_steps: int
     k_ctrl: int
     k_log: int
+    #: What the controller raised, if it did.
+    fault: BaseException | None = None
+    #: MuJoCo's warnings during the run, in its words.
+    warnings: list[str] = field(default_factory=list)
 
     def sample(self, snap: np.ndarray) -> str | None:
         """Call the controller on the state ``snap`` ``[t, qpos, qvel]`` and hold its command
@@ -162,7 +186,8 @@ class Run:
             command = self.controller(t, Measurement(snap, self.plant.layout))
         except CommandError:
             raise
-        except Exception as exc:  # the controller's own failure: a status, the data kept
+        except (Exception, SystemExit) as exc:  # the controller's own failure: a status, the data kept
+            self.fault = exc
             return f"strategy {self.name!r} raised at t = {t:.4f} s: {type(exc).__name__}: {exc}"
         self.plant.apply(check_command(command, self.plant.layout.n_links, self.name))
         return None
@@ -173,15 +198,32 @@ class Run:
         energy = record[sensor["kinetic_energy"].start] + record[sensor["potential_energy"].start]
         return self.monitor.check(record[0], energy, record[sensor["distance"].start])
 
-    def bad_acceleration(self, row: int, t: float) -> tuple[int, Status, str]:
-        """MuJoCo's bad-acceleration warning in the step from ``t``: a non-finite row logged since the last
-        check is named first."""
+    def engine_warning(self, row: int, t: float) -> tuple[int, Status, str]:
+        """A warning after which MuJoCo resets the state, in the step from ``t``: a non-finite row logged
+        since the last check is named first, else the warning and MuJoCo's own words."""
         bad = _first_nonfinite(self.log, row, _CHECK_EVERY)
         if bad is not None:
             return bad, Status.DIVERGED, _nonfinite_row(self.layout, self.log[bad], self.name)
+        data = self.plant.data
+        what = next((text for w, text in _resets().items() if data.warning[w].number), "a bad state")
+        said = f" (MuJoCo: {self.warnings[-1]})" if self.warnings else ""
         return row, Status.DIVERGED, (
-            f"non-finite acceleration in the step from t = {t:.4f} s (strategy {self.name!r}); nothing after "
-            "it is logged")  # fmt: skip
+            f"{what} in the step from t = {t:.4f} s (strategy {self.name!r}){said}; MuJoCo reset the state, "
+            "and nothing after it is logged")  # fmt: skip
+
+
+@contextlib.contextmanager
+def _engine_warnings(into: list[str]) -> Iterator[None]:
+    """MuJoCo's warnings during a run, kept in ``into`` (the loop names them) instead of MuJoCo's own
+    handler, which writes ``MUJOCO_LOG.TXT`` into the working folder."""
+    import mujoco
+
+    previous = mujoco.get_mju_user_warning()
+    mujoco.set_mju_user_warning(into.append)
+    try:
+        yield
+    finally:
+        mujoco.set_mju_user_warning(previous)
 
 
 def _implementation(implementation: str | None) -> str:
@@ -269,7 +311,7 @@ def simulate(
     run = Run(plant, controller, name, layout, log, sensing, monitor, bar, n_steps, k_ctrl, k_log)
     wall0 = time.perf_counter()
     try:  # a diverging run may overflow inside a controller: the loop reports it, numpy need not
-        with np.errstate(all="ignore"):
+        with np.errstate(all="ignore"), _engine_warnings(run.warnings):
             rows, status, message = (_python_loop if chosen == "python" else _c_loop)(run)
     finally:
         bar.close()
@@ -277,7 +319,11 @@ def simulate(
     if status is Status.COMPLETED:
         message = f"completed {duration:g} s"
     channels, labels, units = layout.channels(log[:rows])
-    return Result(channels, labels, units, status, message, run_metadata(scenario, name, duration, wall))
+    metadata = run_metadata(scenario, name, duration, wall)
+    if run.fault is not None:  # kept in the result: the text saved, the exception for raise_for_status
+        metadata["traceback"] = "".join(traceback.format_exception(run.fault))
+        metadata["exception"] = run.fault
+    return Result(channels, labels, units, status, message, metadata)
 
 
 #: Physics steps per call into the loop in C when no Python runs between samples (the progress bar and
@@ -357,8 +403,8 @@ def _c_failure(run: Run, code: int, loop: CLoop) -> tuple[int, Status, str]:
     """The rows kept, the status and the message of a run the loop in C stopped with ``code``."""
     if code == Code.BAD_COMMAND:
         return loop.bad, Status.DIVERGED, _nonfinite_command(run.name, run.plant.data.time, run.plant.wanted)
-    if code == Code.BAD_ACCELERATION:
-        return run.bad_acceleration(loop.row, loop.step * run.plant.dt)
+    if code == Code.ENGINE_WARNING:
+        return run.engine_warning(loop.row, loop.step * run.plant.dt)
     if code == Code.BAD_ROW:
         return loop.bad, Status.DIVERGED, _nonfinite_row(run.layout, run.log[loop.bad], run.name)
     reason = run.monitor_reason(run.log[loop.row - 1])
@@ -402,8 +448,7 @@ def _python_loop(run: Run) -> tuple[int, Status, str]:
 
     plant, layout, log = run.plant, run.layout, run.log
     model, data = plant.model, plant.data
-    warning = data.warning[int(mujoco.mjtWarning.mjWARN_BADQACC)]
-    width = layout.state.stop
+    width, resets = layout.state.stop, _resets()
     sensing = None if run.sensing is None else _PythonSensing(run.sensing, width)
     delayed = sensing is not None and sensing.plan.delay > 0
     extra = [(layout.extra[key], key) for key in layout.extra]
@@ -422,8 +467,8 @@ def _python_loop(run: Run) -> tuple[int, Status, str]:
                     return end
                 held = [(cols, getattr(run.controller, key)) for cols, key in extra]
             mujoco.mj_step(model, data)
-            if warning.number:
-                return run.bad_acceleration(row, step * plant.dt)
+            if any(data.warning[w].number for w in resets):
+                return run.engine_warning(row, step * plant.dt)
         else:
             mujoco.mj_forward(model, data)  # the sensors of the final state
         if not logging:

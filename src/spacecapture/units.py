@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import re
 from functools import cache
 from typing import Any
 
@@ -35,6 +36,24 @@ def _registry():
     return pint.UnitRegistry()
 
 
+#: A power in a unit string: its operator and its exponent.
+_POWER = re.compile(r"(\*\*|\^)\s*\(?\s*([-+]?[0-9.]+)")
+
+
+def _check_bounded(text: str, shown: str) -> None:
+    """Refuse a unit string whose arithmetic could be unbounded before pint evaluates it: powers apply to
+    units, with small exponents ("m/s**2"), never to numbers ("9**9**9 kg" would not finish)."""
+    if len(text) > 200:
+        raise ValueError(f"expected a number in {shown} or a string with a unit; {len(text)} characters "
+                         "is not one")  # fmt: skip
+    for match in _POWER.finditer(text):
+        before = text[: match.start()].rstrip().rstrip("(").rstrip()
+        exponent = match.group(2)
+        if (before[-1:].isdigit() or before[-1:] == ".") or abs(float(exponent or 0)) > 12:
+            raise ValueError(f"cannot read {text!r}: powers are read of units with exponents up to 12 "
+                             "('m/s**2'), not of numbers (write 1e3, not 10**3)")  # fmt: skip
+
+
 def to_si(value: Any, dimension: str) -> float:
     """Convert a scenario value to a float in the SI unit of ``dimension``.
 
@@ -59,6 +78,7 @@ def to_si(value: Any, dimension: str) -> float:
     elif isinstance(value, str):
         import pint
 
+        _check_bounded(value, shown)
         ureg = _registry()
         try:
             quantity = ureg.Quantity(value.strip())

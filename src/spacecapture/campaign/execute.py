@@ -32,11 +32,28 @@ TABLE_FILE = "campaign.parquet"
 _RESUBMISSIONS = 1
 
 
+#: The topic of the events by which a run tells the scheduler it has started executing (run_timeout
+#: counts from then: a run only queued behind a hung one is never its bystander).
+STARTED = "spacecapture-started"
+
+
+def _announce_start() -> None:
+    """Tell the scheduler that this worker started executing its current task (nothing outside Dask)."""
+    try:
+        from distributed import get_worker
+
+        worker = get_worker()
+    except (ImportError, ValueError):
+        return
+    worker.log_event(STARTED, {"key": worker.get_current_task()})
+
+
 def run_one(spec: RunSpec, base: dict, duration: float | None) -> dict:
     """One run, as a row. Never raises: a run that diverges or fails is a row with its status and message."""
     from ..requirements import evaluate
     from ..simulate import simulate
 
+    _announce_start()
     row: dict[str, Any] = {"index": spec.index, "scenario": spec.scenario, "strategy": spec.strategy}
     row.update({f"value:{k}": v for k, v in (spec.values | spec.options).items()})
     row["spec_digest"] = spec_digest(spec)
@@ -51,6 +68,8 @@ def run_one(spec: RunSpec, base: dict, duration: float | None) -> dict:
         result = simulate(scenario, spec.runs or spec.strategy, duration=duration, progress=False)
         evaluation = evaluate(result, scenario)
         row.update({"status": result.status.value, "message": result.message})
+        if "traceback" in result.metadata:  # the controller's own fault, with where it happened
+            row["traceback"] = result.metadata["traceback"]
         for name, check in evaluation.requirements.items():
             row[f"{name}:value"] = check.value
             row[f"{name}:margin"] = check.margin
@@ -185,7 +204,7 @@ def _execute(campaign: Campaign, folder: Path, todo: list[RunSpec], total: int, 
                 spec = futures.pop(future)
                 if future.status == "finished":
                     write_row(folder, future.result())
-                elif future.status == "cancelled":
+                elif future.status == "cancelled":  # by us (timeout) or by a cluster that went away
                     continue
                 elif attempts.get(spec.index, 0) < _RESUBMISSIONS:
                     # its worker died: a run that was only queued there when another run crashed it
@@ -236,15 +255,14 @@ class _Every:
 
 
 def _overdue(client: Any, pending: set, started: dict[str, float], timeout: float) -> list[tuple]:
-    """(future, worker) of the pending runs that have been on a worker for longer than ``timeout``."""
+    """(future, worker) of the pending runs that have been executing for longer than ``timeout``: counted
+    from when this process first saw the run's own start event, never from when it was queued."""
     now = time.monotonic()
+    for _stamp, message in client.get_events(STARTED):
+        started.setdefault(str(message.get("key")), now)
     running = {key: worker for worker, keys in client.processing().items() for key in keys}
-    for key in running:
-        started.setdefault(key, now)
-    for key in list(started):
-        if key not in running:
-            del started[key]
-    return [(f, running[f.key]) for f in pending if f.key in started and now - started[f.key] > timeout]
+    return [(f, running[f.key]) for f in pending
+            if f.key in started and f.key in running and now - started[f.key] > timeout]  # fmt: skip
 
 
 #: Worker settings for CPU-bound runs: the statistical profiler (every 10 ms) and the GIL monitor (every
@@ -270,9 +288,10 @@ def local_cluster(workers: int):
     previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
     try:
         with dask.config.set(QUIET_WORKERS):
-            # the scheduler serves HTTP (health, metrics) even without a dashboard: on a free port
-            return LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                                dashboard_address=":0")  # fmt: skip
+            # the scheduler serves HTTP (health, metrics) even without a dashboard: on a free port of the
+            # loopback interface only, as the scheduler itself listens (nothing is reachable from outside)
+            return LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1",
+                                dashboard_address="127.0.0.1:0")  # fmt: skip
     finally:
         signal.signal(signal.SIGINT, previous)
 

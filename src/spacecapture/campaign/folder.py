@@ -91,55 +91,36 @@ def _atomic_write(path: Path, data: bytes) -> None:
 
 
 class FolderLock:
-    """Keeps a second process off a campaign folder: ``.lock`` holds the owner's host and process id; a
-    lock whose process is gone (on this host) is stale and taken over."""
+    """Keeps a second process off a campaign folder: an OS lock (``fcntl.flock``) on ``.lock``, held as
+    long as its descriptor is open, so a process that dies releases it and no stale lock can be taken
+    twice; the file names the owner (host and process id) for the message."""
 
     def __init__(self, folder: Path) -> None:
         self.path = folder / LOCK_FILE
         self.mine = f"{socket.gethostname()} {os.getpid()}"
+        self._fd: int | None = None
 
     def __enter__(self) -> FolderLock:
-        self.path.parent.mkdir(parents=True, exist_ok=True)
-        for _ in range(3):
-            try:
-                fd = os.open(self.path, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)
-            except FileExistsError:
-                owner = self._owner()
-                if owner is not None:
-                    raise ScenarioError(
-                        f"{str(self.path.parent)!r} is in use by process {owner} (its {LOCK_FILE}); "
-                        "wait for it, or use another --out"
-                    ) from None
-                self.path.unlink(missing_ok=True)  # stale: its process is gone
-                continue
-            with os.fdopen(fd, "w") as handle:
-                handle.write(self.mine)
-            return self
-        raise ScenarioError(f"{self.path}: cannot take the campaign folder's lock")
+        import fcntl
 
-    def _owner(self) -> str | None:
-        """The owner of a live lock, or None if the lock is stale."""
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        fd = os.open(self.path, os.O_CREAT | os.O_RDWR, 0o644)
         try:
-            host, pid = self.path.read_text().split()
-            number = int(pid)
-        except (OSError, ValueError):
-            return None
-        if host != socket.gethostname():
-            return f"{pid} on {host}"  # another host's process cannot be checked: assume it lives
-        try:
-            os.kill(number, 0)
-        except ProcessLookupError:
-            return None
-        except PermissionError:
-            pass
-        return pid
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            owner = os.pread(fd, 200, 0).decode(errors="replace").strip() or "another process"
+            os.close(fd)
+            raise ScenarioError(f"{str(self.path.parent)!r} is in use by {owner} (it holds {LOCK_FILE}); "
+                                "wait for it, or use another --out") from None  # fmt: skip
+        os.ftruncate(fd, 0)
+        os.pwrite(fd, self.mine.encode(), 0)
+        self._fd = fd
+        return self
 
     def __exit__(self, *exc: object) -> None:
-        try:
-            if self.path.read_text() == self.mine:
-                self.path.unlink()
-        except OSError:
-            pass
+        if self._fd is not None:
+            os.close(self._fd)  # releases the lock; the file stays, free
+            self._fd = None
 
 
 def spec_digest(spec: RunSpec) -> str:

@@ -158,7 +158,13 @@ def _to_si(base: dict, key: str, value: Any, source: str) -> float:
     """A value of ``key`` in SI units, converted the way the scenario converts it (unit strings allowed)."""
     data = apply_values(base, {key: value})
     scenario = scenario_from_dict(data, source=f"{source}: vary {key}")
-    return float(get_key(scenario.model_dump(), key))
+    got = get_key(scenario.model_dump(), key)
+    if isinstance(got, list | tuple) and len(got) == 1:  # one value for every component (a noise key)
+        got = got[0]
+    if not isinstance(got, int | float):
+        raise ScenarioError(f"{source}: vary {key} = {value!r}: not one number (give one value, or vary "
+                            "a component by its index)")  # fmt: skip
+    return float(got)
 
 
 #: A campaign of more runs than this is refused unless asked for (``allow_large``).

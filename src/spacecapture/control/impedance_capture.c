@@ -15,8 +15,8 @@
 #define M_PI 3.14159265358979323846
 #endif
 
-/* x <- A^-1 x for a symmetric positive definite A (size x size, row-major, overwritten by its factor). */
-static void cholesky_solve(int size, double *A, double *x) {
+/* A <- its Cholesky factor L (lower triangle, row-major size x size), A symmetric positive definite. */
+static void cholesky_factor(int size, double *A) {
     for (int j = 0; j < size; ++j) {
         double d = A[j * size + j];
         for (int k = 0; k < j; ++k) d -= A[j * size + k] * A[j * size + k];
@@ -27,6 +27,10 @@ static void cholesky_solve(int size, double *A, double *x) {
             A[i * size + j] = s / A[j * size + j];
         }
     }
+}
+
+/* x <- (L L^T)^-1 x, L the factor cholesky_factor left in A. */
+static void cholesky_substitute(int size, const double *A, double *x) {
     for (int i = 0; i < size; ++i) {
         for (int k = 0; k < i; ++k) x[i] -= A[i * size + k] * x[k];
         x[i] /= A[i * size + i];
@@ -37,24 +41,19 @@ static void cholesky_solve(int size, double *A, double *x) {
     }
 }
 
-/* x <- A^-1 for a symmetric positive definite A (size x size): inv (size x size) from the Cholesky factor
- * (A is overwritten by it). */
+/* x <- A^-1 x for a symmetric positive definite A (overwritten by its factor). */
+static void cholesky_solve(int size, double *A, double *x) {
+    cholesky_factor(size, A);
+    cholesky_substitute(size, A, x);
+}
+
+/* inv <- A^-1 (size x size) for a symmetric positive definite A (overwritten by its factor). */
 static void cholesky_inverse(int size, double *A, double *inv) {
+    cholesky_factor(size, A);
     for (int c = 0; c < size; ++c) {
         double e[size];
         for (int i = 0; i < size; ++i) e[i] = i == c ? 1.0 : 0.0;
-        if (c == 0) {
-            cholesky_solve(size, A, e);
-        } else { /* A already holds its factor: the two triangular solves only */
-            for (int i = 0; i < size; ++i) {
-                for (int k = 0; k < i; ++k) e[i] -= A[i * size + k] * e[k];
-                e[i] /= A[i * size + i];
-            }
-            for (int i = size - 1; i >= 0; --i) {
-                for (int k = i + 1; k < size; ++k) e[i] -= A[k * size + i] * e[k];
-                e[i] /= A[i * size + i];
-            }
-        }
+        cholesky_substitute(size, A, e);
         for (int i = 0; i < size; ++i) inv[i * size + c] = e[i];
     }
 }

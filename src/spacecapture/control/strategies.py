@@ -105,6 +105,7 @@ class ImpedanceCapture:
         self.allocation_weights = np.array(ctrl.allocation_weights)
         self.allocation_effort = ctrl.allocation_effort
         self.twist_filter = ctrl.relative_twist_filter
+        self.twist: np.ndarray = np.zeros(3)
         self.layout = self.dyn.layout
         self._joints = self.layout.joints
         names = self.layout.joint_names

@@ -79,7 +79,7 @@ typedef struct {
     LOOP_FIELDS(DECLARE)
 } Loop;
 
-#define CODES(X) X(RUNNING) X(COMPLETED) X(BAD_COMMAND) X(BAD_ACCELERATION) X(BAD_ROW) X(MONITOR)
+#define CODES(X) X(RUNNING) X(COMPLETED) X(BAD_COMMAND) X(ENGINE_WARNING) X(BAD_ROW) X(MONITOR)
 #define ENUM(name) name,
 enum { CODES(ENUM) N_CODES };
 
@@ -214,7 +214,10 @@ int advance(Loop *L, long long stop) {
                 }
             }
             L->do_step(m, d);
-            if (d->warning[mjWARN_BADQACC].number) return BAD_ACCELERATION;
+            /* the warnings after which MuJoCo resets the state: the run ends before it is logged */
+            if (d->warning[mjWARN_BADQACC].number || d->warning[mjWARN_BADQVEL].number ||
+                d->warning[mjWARN_BADQPOS].number)
+                return ENGINE_WARNING;
         } else {
             L->do_forward(m, d); /* the sensors of the final state */
         }

@@ -33,8 +33,8 @@ _KINDS = {"P": ctypes.c_void_p, "D": ctypes.c_double, "L": ctypes.c_longlong, "I
 class Code:
     """What :meth:`CLoop.advance` returns (the ``CODES`` of stepper.c, checked at load)."""
 
-    RUNNING, COMPLETED, BAD_COMMAND, BAD_ACCELERATION, BAD_ROW, MONITOR = range(6)
-    NAMES = ("RUNNING", "COMPLETED", "BAD_COMMAND", "BAD_ACCELERATION", "BAD_ROW", "MONITOR")
+    RUNNING, COMPLETED, BAD_COMMAND, ENGINE_WARNING, BAD_ROW, MONITOR = range(6)
+    NAMES = ("RUNNING", "COMPLETED", "BAD_COMMAND", "ENGINE_WARNING", "BAD_ROW", "MONITOR")
 
 
 def _mujoco_library(mujoco: Any) -> ctypes.CDLL | None:

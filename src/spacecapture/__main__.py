@@ -1,0 +1,5 @@
+"""``python -m spacecapture``: the command line."""
+
+from .cli import main
+
+main()

@@ -85,7 +85,11 @@ def prepare_folder(folder: Path, *, subfolders: tuple[str, ...] = ()) -> float:
     from .errors import ScenarioError
 
     started = time.time()
-    if str(folder) in ("", ".") or folder.resolve() == Path.cwd().resolve():
+    try:
+        here = folder.resolve() == Path.cwd().resolve()
+    except (OSError, RuntimeError) as exc:  # a symbolic link loop, an unreadable parent
+        raise ScenarioError(f"--out = {str(folder)!r}: cannot be resolved ({exc})") from None
+    if str(folder) in ("", ".") or here:
         raise ScenarioError(f"--out = {str(folder)!r}: give a folder of its own, not the working folder "
                             "(its files would be mixed with the outputs)")  # fmt: skip
     if folder.exists() and not folder.is_dir():

@@ -10,14 +10,12 @@ layout and the derived channels are :mod:`spacecapture.runlog`, what the control
 
 from __future__ import annotations
 
-import contextlib
 import functools
 import math
 import os
 import sys
 import time
 import traceback
-from collections.abc import Iterator
 from dataclasses import dataclass, field
 from datetime import UTC, datetime
 from typing import Any, Literal
@@ -28,7 +26,7 @@ from .control import make_controller
 from .control.registry import strategy_label
 from .errors import CommandError, ScenarioError
 from .interface import Channel, Controller, Measurement, check_command
-from .plant.plant import MujocoPlant
+from .plant.plant import MujocoPlant, engine_warnings
 from .plant.stepper import CLoop, Code, c_loop_available
 from .result import Result, Status
 from .runlog import MAX_LOG_BYTES, LogLayout, allocate_log, applied_contact_wrench
@@ -212,20 +210,6 @@ class Run:
             "and nothing after it is logged")  # fmt: skip
 
 
-@contextlib.contextmanager
-def _engine_warnings(into: list[str]) -> Iterator[None]:
-    """MuJoCo's warnings during a run, kept in ``into`` (the loop names them) instead of MuJoCo's own
-    handler, which writes ``MUJOCO_LOG.TXT`` into the working folder."""
-    import mujoco
-
-    previous = mujoco.get_mju_user_warning()
-    mujoco.set_mju_user_warning(into.append)
-    try:
-        yield
-    finally:
-        mujoco.set_mju_user_warning(previous)
-
-
 def _implementation(implementation: str | None) -> str:
     """The implementation asked for: the argument, else ``$SPACECAPTURE_IMPLEMENTATION``, else "auto"."""
     chosen = implementation or os.environ.get("SPACECAPTURE_IMPLEMENTATION") or "auto"
@@ -311,7 +295,7 @@ def simulate(
     run = Run(plant, controller, name, layout, log, sensing, monitor, bar, n_steps, k_ctrl, k_log)
     wall0 = time.perf_counter()
     try:  # a diverging run may overflow inside a controller: the loop reports it, numpy need not
-        with np.errstate(all="ignore"), _engine_warnings(run.warnings):
+        with np.errstate(all="ignore"), engine_warnings(run.warnings):
             rows, status, message = (_python_loop if chosen == "python" else _c_loop)(run)
     finally:
         bar.close()

@@ -98,6 +98,14 @@ class ModelValidation:
         }
 
 
+#: The model's integration stops past this many evaluations (the paper's case takes about 3000).
+MAX_MODEL_EVALUATIONS = 200_000
+
+
+class _TooStiff(Exception):
+    """The model's integration ran past ``MAX_MODEL_EVALUATIONS``."""
+
+
 def validate_model(
     scenario: Scenario,
     joint_torques: tuple[float, ...] | None = None,
@@ -122,6 +130,7 @@ def validate_model(
 
     from .plant.chain import chaser_mjcf
     from .plant.initial import initial_chaser_state
+    from .plant.plant import engine_warnings
 
     n_links = scenario.chaser.n_links
     given = joint_torques if joint_torques is not None else scenario.validation.joint_torques
@@ -151,24 +160,41 @@ def validate_model(
     n = dyn.n
     t = np.arange(steps + 1) * dt
     q_e, qd_e, qdd_e = (np.empty((steps + 1, n)) for _ in range(3))
-    for k in range(steps + 1):
-        mujoco.mj_forward(model, data)  # qacc of the current state, before the step moves it
-        q_e[k], qd_e[k], qdd_e[k] = data.qpos, data.qvel, data.qacc
-        if k < steps:
-            mujoco.mj_step(model, data)
+    with engine_warnings([]) as warned:
+        for k in range(steps + 1):
+            mujoco.mj_forward(model, data)  # qacc of the current state, before the step moves it
+            q_e[k], qd_e[k], qdd_e[k] = data.qpos, data.qvel, data.qacc
+            if warned:  # MuJoCo reset the state: nothing after is a trajectory to compare
+                raise ScenarioError(f"joint_torques = {list(torques)}: the engine's state is no longer "
+                                    f"physical at t = {k * dt:.4f} s (MuJoCo: {warned[0]}); give smaller "
+                                    "torques")  # fmt: skip
+            if k < steps:
+                mujoco.mj_step(model, data)
 
     wrench = np.zeros(3)
     tau = np.array(torques)
     qdd_m = np.array([dyn.forward_dynamics(q_e[k], qd_e[k], wrench, tau) for k in range(steps + 1)])
 
+    calls = [0]
+
     def rhs(_t: float, x: np.ndarray) -> np.ndarray:
+        calls[0] += 1
+        if calls[0] > MAX_MODEL_EVALUATIONS:  # bounded work whatever the torques: a clear error instead
+            raise _TooStiff
         return np.concatenate([x[n:], dyn.forward_dynamics(x[:n], x[n:], wrench, tau)])
 
-    sol = solve_ivp(
-        rhs, (0.0, t[-1]), np.concatenate([q0, qd0]), method="DOP853", t_eval=t, rtol=1e-11, atol=1e-12
-    )
+    try:
+        sol = solve_ivp(
+            rhs, (0.0, t[-1]), np.concatenate([q0, qd0]), method="DOP853", t_eval=t, rtol=1e-11, atol=1e-12
+        )
+    except _TooStiff:
+        raise ScenarioError(
+            f"joint_torques = {list(torques)}: integrating the model took more than {MAX_MODEL_EVALUATIONS} "
+            f"evaluations before {duration:g} s (the paper's torques take about 3000): the motion they drive "
+            "is too fast to validate; give smaller torques or a shorter duration"
+        ) from None
     if not sol.success:
-        raise RuntimeError(f"integrating the model failed: {sol.message}")
+        raise ScenarioError(f"joint_torques = {list(torques)}: integrating the model failed: {sol.message}")
     return ModelValidation(
         coordinate_names=dyn.coordinate_names,
         joint_torques=torques,

@@ -303,10 +303,19 @@ def connect(address: str, timeout: float = 10.0):
 
     if "://" not in address or not address.split("://", 1)[1]:
         raise ScenarioError(f"--scheduler = {address!r}: give an address like tcp://host:8786")
+    scheme = address.split("://", 1)[0]
+    if scheme not in ("tcp", "tls", "inproc", "ws", "wss"):
+        raise ScenarioError(f"--scheduler = {address!r}: scheme {scheme!r} is not one this installation can "
+                            "use (tcp://, or tls:// with Dask's TLS configuration)")  # fmt: skip
     try:
         return Client(address, timeout=timeout)
     except (OSError, TimeoutError, ValueError) as exc:
         raise ScenarioError(f"--scheduler = {address!r}: no Dask scheduler answered ({exc})") from None
+    except TypeError as exc:  # tls:// without a security configuration, among others
+        raise ScenarioError(
+            f"--scheduler = {address!r}: cannot connect ({exc}); for tls:// set Dask's "
+            "distributed.comm.tls configuration (certificates)"
+        ) from None
 
 
 def _bar(enabled: bool, total: int, completed: int):

@@ -61,10 +61,19 @@ def _import_class(spec: str) -> Factory:
     cwd = os.getcwd()
     if cwd not in sys.path:  # a user's module beside the command, as `python -m` would find it
         sys.path.append(cwd)
+    if not all(part.isidentifier() for part in module_name.split(".")):
+        raise ScenarioError(
+            f"strategy = {spec!r}: {module_name!r} is not a module name (a file path is not one: "
+            "put the module on PYTHONPATH or in the working folder and name it 'module:Class')"
+        )
     try:
         module = importlib.import_module(module_name)
     except ImportError as exc:
         raise ScenarioError(f"strategy = {spec!r}: cannot import module {module_name!r} ({exc})") from None
+    except (Exception, SystemExit) as exc:  # the module itself failed at import: its fault, in one line
+        raise ScenarioError(
+            f"strategy = {spec!r}: module {module_name!r} failed at import: {type(exc).__name__}: {exc}"
+        ) from None
     factory: Any = module
     for part in attr.split("."):
         factory = getattr(factory, part, None)

@@ -270,7 +270,10 @@ def load_chain(n_links: int, *, backend: str | None = None, folder: Path | None 
         raise ValueError(f"n_links = {n_links}: a chain needs at least one link")
     backend = backend or os.environ.get("SPACECAPTURE_BACKEND") or "auto"
     if backend not in ("auto", "c", "python"):
-        raise ValueError(f"backend = {backend!r}: allowed are 'c', 'python' (or unset for automatic)")
+        from ..errors import ScenarioError
+
+        where = "SPACECAPTURE_BACKEND" if os.environ.get("SPACECAPTURE_BACKEND") == backend else "backend"
+        raise ScenarioError(f"{where} = {backend!r}: allowed are 'c', 'python' (or unset for automatic)")
     cc = find_compiler() if backend in ("auto", "c") else None
     if backend == "c" and cc is None:
         raise RuntimeError("backend 'c' asked for, but no C compiler was found (set CC)")

@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import contextlib
 import math
+from collections.abc import Iterator
 
 import numpy as np
 
@@ -12,7 +14,21 @@ from ..layout import ChainLayout
 from ..scenario import Scenario
 from .mjcf import SENSORS, scene_mjcf
 
-__all__ = ["ActuatorLimits", "MujocoPlant", "compressive_force"]
+__all__ = ["ActuatorLimits", "MujocoPlant", "compressive_force", "engine_warnings"]
+
+
+@contextlib.contextmanager
+def engine_warnings(into: list[str]) -> Iterator[list[str]]:
+    """MuJoCo's warnings while the block runs, kept in ``into`` (the caller names them) instead of going
+    to MuJoCo's own handler, which prints them and writes ``MUJOCO_LOG.TXT`` into the working folder."""
+    import mujoco
+
+    previous = mujoco.get_mju_user_warning()
+    mujoco.set_mju_user_warning(into.append)
+    try:
+        yield into
+    finally:
+        mujoco.set_mju_user_warning(previous)
 
 
 def compressive_force(force_on_target: np.ndarray, tool_axis: np.ndarray) -> np.ndarray | float:

@@ -1,0 +1,90 @@
+"""Every command of the command line, walked with bad inputs and bad environments: one line on stderr,
+no traceback, the documented exit code (README, "Exit codes and faults")."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+BAD_FILES = {
+    "unknown_key.toml": "[target]\nmas = 3\n",
+    "bad_unit.toml": '[target]\nmass = "3 m"\n',
+    "nested.toml": "[target]\nmass = [[[[1]]]]\n",
+    "powers.toml": '[target]\nmass = "9**9**9 kg"\n',
+    "not_toml.toml": "[target\nmass = 3\n",
+    "bad_noise.toml": '[sensing.noise]\nbase_pose = ["1 mm", "1 mm"]\n',
+    "bad_delay.toml": '[sensing]\ndelay = "0.5 ms"\n',
+}
+CAMPAIGNS = {
+    "twice.toml": '[campaign]\nstrategies = ["combined", "combined"]\n',
+    "string_key.toml": '[campaign]\nstrategies = ["combined"]\n[[vary]]\nkey = "simulation.integrator"\n'
+                       'values = ["RK4", "Euler"]\n',
+    "bad_variant.toml": '[campaign]\nstrategies = ["x"]\n[campaign.variants.x]\nstrategy = "nope"\n',
+}  # fmt: skip
+
+
+@pytest.fixture(scope="module")
+def folder(tmp_path_factory):
+    where = tmp_path_factory.mktemp("cli")
+    for name, text in {**BAD_FILES, **CAMPAIGNS}.items():
+        (where / name).write_text(text)
+    (where / "a_file").write_text("not a folder")
+    (where / "good.toml").write_text('[campaign]\nstrategies = ["combined"]\nduration = 0.1\n')
+    shared = where / "shared-cache"
+    shared.mkdir()
+    shared.chmod(0o777)
+    return where
+
+
+def _cases(where: Path) -> list[tuple[str, list[str], dict[str, str], int]]:
+    out = str(where / "o")
+    cases = []
+    for command in (["run", "--duration", "0.1", "--quiet", "--out", out], ["compare", "--duration", "0.1",
+                    "--out", out], ["validate", "--duration", "0.1", "--out", out], ["converge", "--duration",
+                    "0.1", "--steps", "0.001", "--integrators", "RK4", "--out", out], ["mjcf"]):  # fmt: skip
+        for name in BAD_FILES:
+            cases.append((f"{command[0]} {name}", [*command, "--scenario", str(where / name)], {}, 2))
+    for name in BAD_FILES:
+        cases.append((f"scenario show {name}", ["scenario", "show", str(where / name)], {}, 2))
+    for command in ("run", "compare", "validate", "converge"):
+        a_file = str(where / "a_file")
+        cases.append((f"{command} --out a file", [command, "--duration", "0.1", "--out", a_file], {}, 2))
+        cases.append((f"{command} --out ''", [command, "--duration", "0.1", "--out", ""], {}, 2))
+    for name in CAMPAIGNS:
+        cases.append((f"campaign {name}", ["campaign", str(where / name), "--out", out + "-c"], {}, 2))
+    good = str(where / "good.toml")
+    cases += [
+        ("campaign ucx://", ["campaign", good, "--scheduler", "ucx://127.0.0.1:1", "--out", out], {}, 2),
+        ("campaign tls://", ["campaign", good, "--scheduler", "tls://127.0.0.1:1", "--out", out], {}, 2),
+        ("run unknown strategy", ["run", "--strategy", "nope", "--out", out], {}, 2),
+        ("run a path as strategy", ["run", "--strategy", "./x.py:X", "--out", out], {}, 2),
+        ("run a bad implementation", ["run", "--duration", "0.1", "--quiet", "--out", out],
+         {"SPACECAPTURE_IMPLEMENTATION": "fast"}, 2),
+        ("run a bad backend", ["run", "--duration", "0.1", "--quiet", "--out", out],
+         {"SPACECAPTURE_BACKEND": "fast"}, 2),
+        ("run a shared cache", ["run", "--duration", "0.1", "--quiet", "--out", out],
+         {"SPACECAPTURE_CACHE": str(where / "shared-cache")}, 2),
+        ("validate huge torques", ["validate", "--torques=1e8,1e8,1e8", "--duration", "0.5", "--out", out],
+         {}, 2),
+        ("animate no result", ["animate", str(where / "nothing-here")], {}, 2),
+        ("scenario init onto a folder", ["scenario", "init", str(where)], {}, 2),
+    ]  # fmt: skip
+    return cases
+
+
+@pytest.mark.slow
+def test_every_command_faults_in_one_line(folder):
+    failures = []
+    for name, args, env, code in _cases(folder):
+        proc = subprocess.run([sys.executable, "-m", "spacecapture", *args], capture_output=True, text=True,
+                              env={**os.environ, **env}, timeout=120, cwd=folder)  # fmt: skip
+        lines = [line for line in proc.stderr.splitlines() if line.strip()]
+        if proc.returncode != code or "Traceback" in proc.stderr or len(lines) != 1:
+            failures.append(
+                f"{name}: exit {proc.returncode} (expected {code}), stderr: {proc.stderr[-300:]!r}"
+            )
+    assert not failures, "\n".join(failures)

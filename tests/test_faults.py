@@ -366,3 +366,26 @@ def test_the_working_folder_is_no_out_and_a_shared_cache_is_refused(tmp_path):
                            "--out", str(tmp_path / "o")], capture_output=True, text=True, env=env,
                           timeout=120)  # fmt: skip
     assert "can be written by others" in _one_line(proc, 2)
+
+
+def test_a_scheduler_without_workers_is_an_error_within_its_timeout():
+    from dask.distributed import LocalCluster
+
+    from spacecapture.campaign.execute import connect
+
+    with LocalCluster(n_workers=0, processes=False, dashboard_address=None) as empty:
+        started = time.monotonic()
+        with pytest.raises(ScenarioError, match="has no workers"):
+            connect(empty.scheduler_address, timeout=2.0)
+        assert time.monotonic() - started < 10
+
+
+def test_a_chain_too_long_to_derive_and_a_number_beyond_a_float_are_refused():
+    from spacecapture.scenario import scenario_from_dict
+    from spacecapture.scenario.schema import MAX_LINKS
+
+    link = {"mass": 1.0, "length": 0.1, "inertia": 0.01}
+    with pytest.raises(ScenarioError, match="chaser.links"):
+        scenario_from_dict({"chaser": {"links": [link] * (MAX_LINKS + 1)}})
+    with pytest.raises(ScenarioError, match="beyond a float"):
+        scenario_from_dict({"target": {"mass": 10**400}})

@@ -74,7 +74,12 @@ def to_si(value: Any, dimension: str) -> float:
     if isinstance(value, bool):
         raise ValueError(f"expected a number in {shown} or a string with a unit, got a boolean")
     if isinstance(value, int | float):
-        number = float(value)
+        try:
+            number = float(value)
+        except OverflowError:
+            raise ValueError(
+                f"expected a number in {shown}; an integer of {len(str(value))} digits is beyond a float"
+            ) from None
     elif isinstance(value, str):
         import pint
 

@@ -297,8 +297,8 @@ def local_cluster(workers: int):
 
 
 def connect(address: str, timeout: float = 10.0):
-    """A client of the Dask scheduler at ``address``; :class:`ScenarioError` within ``timeout`` seconds
-    if there is none there."""
+    """A client of the Dask scheduler at ``address`` with at least one worker; :class:`ScenarioError`
+    within ``timeout`` seconds if there is no scheduler there, or (within as long again) no worker."""
     from dask.distributed import Client
 
     if "://" not in address or not address.split("://", 1)[1]:
@@ -308,7 +308,7 @@ def connect(address: str, timeout: float = 10.0):
         raise ScenarioError(f"--scheduler = {address!r}: scheme {scheme!r} is not one this installation can "
                             "use (tcp://, or tls:// with Dask's TLS configuration)")  # fmt: skip
     try:
-        return Client(address, timeout=timeout)
+        client = Client(address, timeout=timeout)
     except (OSError, TimeoutError, ValueError) as exc:
         raise ScenarioError(f"--scheduler = {address!r}: no Dask scheduler answered ({exc})") from None
     except TypeError as exc:  # tls:// without a security configuration, among others
@@ -316,6 +316,15 @@ def connect(address: str, timeout: float = 10.0):
             f"--scheduler = {address!r}: cannot connect ({exc}); for tls:// set Dask's "
             "distributed.comm.tls configuration (certificates)"
         ) from None
+    try:
+        client.wait_for_workers(1, timeout=timeout)
+    except TimeoutError:
+        client.close()
+        raise ScenarioError(
+            f"--scheduler = {address!r}: the scheduler has no workers (none joined within "
+            f"{timeout:g} s); start dask workers for it"
+        ) from None
+    return client
 
 
 def _bar(enabled: bool, total: int, completed: int):

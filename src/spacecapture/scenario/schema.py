@@ -154,6 +154,9 @@ class EndEffector(_Section):
     torsional_spring: TorsionalSpring = Field(TorsionalSpring(), description="spring-damper of the plate")
 
 
+#: The longest chain a scenario may have (the first derivation of a 16-link chain takes minutes).
+MAX_LINKS = 16
+
 PAPER_LINKS = (
     Link(mass=17.10, length=1.0, inertia=1.52),
     Link(mass=17.10, length=1.0, inertia=1.52),
@@ -196,7 +199,13 @@ class Actuators(_Section):
 
 class Chaser(_Section):
     base: Base = Field(Base(), description="the free-floating base")
-    links: tuple[Link, ...] = Field(PAPER_LINKS, min_length=1, description="revolute links, base outward")
+    links: tuple[Link, ...] = Field(
+        PAPER_LINKS,
+        min_length=1,
+        max_length=MAX_LINKS,
+        description=f"revolute links, base outward (1 to {MAX_LINKS}: the symbolic derivation of a new chain "
+        "grows steeply with its length, about 15 s at 10 links and 50 s at 14, once per chain)",
+    )
     end_effector: EndEffector = Field(EndEffector(), description="the passive spring-damper end-effector")
     actuators: Actuators = Field(
         Actuators(), description="actuator limits (default: unlimited, as in the paper)"

@@ -101,3 +101,22 @@ def test_the_readme_controller_example_runs():
     namespace: dict = {"__name__": "__main__"}
     exec(compile(code.replace("duration=20.0", "duration=2.0"), "README.md", "exec"), namespace)
     assert namespace["result"].t[-1] == pytest.approx(2.0)
+
+
+@pytest.mark.slow
+def test_the_documentation_site_builds_without_a_warning_and_fetches_nothing(tmp_path):
+    import subprocess
+    import sys
+
+    pytest.importorskip("sphinx")
+    pytest.importorskip("myst_parser")
+    source = str(ROOT / "docs" / "site")
+    proc = subprocess.run([sys.executable, "-m", "sphinx", "-W", "-q", "-b", "html", source, str(tmp_path)],
+                          capture_output=True, text=True, timeout=600)  # fmt: skip
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    pages = list(tmp_path.rglob("*.html"))
+    assert {"index.html", "tutorial.html", "controllers.html", "api.html"} <= {p.name for p in pages}
+    assert "raise_for_status" in (tmp_path / "api.html").read_text()
+    assert "target_twist" in (tmp_path / "controllers.html").read_text()  # every Measurement field
+    remote = re.compile(r"""(?:src|href)=["']https?://|url\(\s*["']?https?://""")
+    assert not [p.name for p in pages if remote.search(p.read_text())]

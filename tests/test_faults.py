@@ -265,7 +265,7 @@ def test_an_early_diverged_run_still_gets_its_figures_and_exit_1(tmp_path):
                         '[chaser.actuators]\nbase_force = "22 N"\nbase_torque = "1 N*m"\n')  # fmt: skip
     proc = _cli("run", "--scenario", str(scenario), "--out", str(tmp_path / "o"), "--quiet")
     assert proc.returncode == 1 and "Traceback" not in proc.stderr, proc.stderr
-    assert (tmp_path / "o" / "report.html").exists() and (tmp_path / "o" / "capture.gif").exists()
+    assert (tmp_path / "o" / "report.html").exists() and (tmp_path / "o" / "capture.mp4").exists()
 
 
 # --- controller faults are the controller's; the engine's warnings; bounded input; a private cache ---

@@ -68,7 +68,10 @@ def test_run_report_is_one_self_contained_page(tmp_path):
     assert len(pngs) == 10  # Fig. 12-20 and the energy budget
     # every figure and the animation are embedded, and nothing is fetched from anywhere else
     assert sum(src.startswith("data:image/png;base64,") for src in page.images) == len(pngs)
-    assert sum(src.startswith("data:image/gif;base64,") for src in page.images) == 1
+    assert (
+        sum(src.startswith("data:video/mp4;base64,") for src in page.refs) == 1
+        or sum(src.startswith("data:image/gif;base64,") for src in page.images) == 1
+    )  # rendered, or drawn in 2-D
     assert all(ref.startswith("data:") for ref in page.refs), [
         r[:40] for r in page.refs if not r.startswith("data:")
     ]
@@ -81,7 +84,7 @@ def test_run_report_is_one_self_contained_page(tmp_path):
         "[target]",
     ):
         assert needle in text
-    assert (tmp_path / "capture.gif").stat().st_size > 10_000
+    assert (tmp_path / "capture.mp4").stat().st_size > 10_000
 
 
 def test_validate_and_compare_write_reports(tmp_path):

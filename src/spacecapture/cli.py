@@ -185,7 +185,7 @@ def run(
     figures: Annotated[
         bool, typer.Option(help="Write Fig. 12-20, the energy budget and report.html.")
     ] = True,
-    animation: Annotated[bool, typer.Option(help="Write capture.gif (with the figures).")] = True,
+    animation: Annotated[bool, typer.Option(help="Write capture.mp4 (with the figures).")] = True,
     check: Annotated[bool, typer.Option("--check", help="Exit 1 when a requirement fails.")] = False,
     allow_large: AllowLargeOption = False,
 ) -> None:
@@ -234,7 +234,7 @@ def compare(
     duration: DurationOption = None,
     out: Annotated[Path, typer.Option(help="Folder for the results and the figures.")] = Path("out/compare"),
     as_json: Annotated[bool, typer.Option("--json", help="Print the evaluations as JSON only.")] = False,
-    animation: Annotated[bool, typer.Option(help="Write capture.gif of the first strategy.")] = True,
+    animation: Annotated[bool, typer.Option(help="Write capture.mp4 of the first strategy.")] = True,
 ) -> None:
     """Run several strategies on one scenario (default: the two of Section 4.3) and compare them side by
     side; overlaid figures, energy budgets and report.html."""
@@ -433,23 +433,61 @@ def _print_campaign(summary: dict, file: Path, out: Path) -> None:
 def animate(
     result_dir: Annotated[Path, typer.Argument(help="A folder written by 'spacecapture run'.")],
     out: Annotated[
-        Path | None, typer.Option(help="capture.gif or capture.mp4 (default: RESULT_DIR/capture.gif).")
+        Path | None, typer.Option(help="capture.mp4 or capture.gif (default: RESULT_DIR/capture.mp4).")
     ] = None,
-    fps: Annotated[int, typer.Option(min=1, max=60, help="Frames per second.")] = 12,
+    fps: Annotated[int, typer.Option(min=1, max=60, help="Frames per second.")] = 30,
     speed: Annotated[float, typer.Option(min=0.01, help="Simulated seconds per second of video.")] = 4.0,
 ) -> None:
-    """Animate a saved run, to scale: chaser, target, contact force, clock."""
-    from .plotting.animation import animate as make_animation
-    from .result import Result
+    """Render a saved run with MuJoCo's renderer (headless; drawn in 2-D where no OpenGL context can be
+    made): the bodies, the contact and base forces as arrows, the clock and the status."""
+    from .plotting.render import make_video
 
     if not (result_dir / "channels.parquet").exists():
         raise ScenarioError(
             f"RESULT_DIR = {str(result_dir)!r}: no saved result there (channels.parquet missing)"
         )
-    target = out or result_dir / "capture.gif"
+    target = out or result_dir / "capture.mp4"
     if target.suffix.lower() not in (".gif", ".mp4"):
-        raise ScenarioError(f"--out = {str(target)!r}: the animation is written as .gif or .mp4")
-    typer.echo(f"wrote {make_animation(Result.load(result_dir), target, fps=fps, speed=speed)}")
+        raise ScenarioError(f"--out = {str(target)!r}: the video is written as .mp4 or .gif")
+    try:
+        target.parent.mkdir(parents=True, exist_ok=True)
+        with open(target, "ab"):
+            pass
+    except OSError as exc:
+        raise ScenarioError(f"--out = {str(target)!r}: cannot be written ({exc.strerror or exc})") from None
+    written, note = make_video(result_dir, target, fps=fps, speed=speed)
+    if note:
+        typer.echo(f"note: {note}", err=True)
+    typer.echo(f"wrote {written}")
+
+
+@app.command()
+@_user_errors
+def view(
+    path: Annotated[Path, typer.Argument(help="A folder written by 'spacecapture run', or a scenario file.")],
+) -> None:
+    """Replay a saved run in MuJoCo's interactive viewer (space: play/pause, left/right: scrub, up/down:
+    speed, Home: restart), or open a scenario's scene at its initial state."""
+    import os
+    import sys
+
+    from .scenario import load_scenario
+
+    if sys.platform.startswith("linux") and not (
+        os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")
+    ):
+        raise ScenarioError("the viewer needs a display (DISPLAY is unset here); 'spacecapture animate "
+                            "RESULT_DIR' renders a video without one")  # fmt: skip
+    if path.is_dir():
+        if not (path / "channels.parquet").exists():
+            raise ScenarioError(f"PATH = {str(path)!r}: no saved result there (channels.parquet missing)")
+        from .plotting.replay import view_result
+
+        view_result(path)
+    else:
+        from .plotting.replay import view_scenario
+
+        view_scenario(load_scenario(path))
 
 
 @app.command()

@@ -32,13 +32,15 @@ def write_capture_outputs(
     runs: list[tuple[str, Result, Evaluation]],
     *,
     animation: bool = True,
-    animation_name: str = "capture.gif",
+    animation_name: str = "capture.mp4",
+    saved: Path | None = None,
 ) -> dict[str, Path]:
-    """Fig. 12-20 (runs overlaid), an energy budget per run (figure + JSON), an animation of the first run
-    and ``report.html``. Each file is written as soon as it is ready."""
-    from .plotting.animation import animate
+    """Fig. 12-20 (runs overlaid), an energy budget per run (figure + JSON), a video of the first run (from
+    its result saved in ``saved``: rendered by MuJoCo, or drawn in 2-D where no GL context can be made, said
+    on stderr) and ``report.html``. Each file is written as soon as it is ready."""
     from .plotting.capture import capture_figures
     from .plotting.energy import energy_figure
+    from .plotting.render import make_video
     from .report import capture_report
 
     folder.mkdir(parents=True, exist_ok=True)
@@ -59,7 +61,13 @@ def write_capture_outputs(
     paths = {**figures, **{f"energy_{name}": fig for name, (_b, fig) in budgets.items()}}
     movie = None
     if animation and logged:
-        movie = animate(logged[0][1], folder / animation_name, scenario=scenario, fps=10, speed=5.0)
+        # the run's own video: smaller and shorter than `animate`'s default, so that it does not dominate
+        movie, note = make_video(saved or folder, folder / animation_name, fps=20, speed=5.0,
+                                 size=(1024, 576), result=logged[0][1])  # fmt: skip
+        if note:
+            import sys
+
+            print(f"note: {note}", file=sys.stderr)
         paths["animation"] = movie
     extra = {
         "strategies": ", ".join(name for name, _r, _e in runs),
@@ -156,8 +164,9 @@ def write_comparison(folder: Path, scenario: Scenario, runs: list[tuple[str, Res
         result.save(folder / folder_name(name))
     data = {name: evaluation.to_dict() for name, _r, evaluation in runs}
     (folder / "comparison.json").write_text(json.dumps(data, indent=2))
+    first = folder / folder_name(runs[0][0])
     return {"comparison": folder / "comparison.json"} | write_capture_outputs(
-        folder, scenario, runs, animation=animation
+        folder, scenario, runs, animation=animation, saved=first
     )
 
 

@@ -51,9 +51,11 @@ def requirement_rows(evaluations: dict[str, Evaluation]) -> list[dict]:
 
 
 def _embed(path: Path, caption: str = "") -> str:
-    mime = {".png": "image/png", ".gif": "image/gif"}[path.suffix.lower()]
+    mime = {".png": "image/png", ".gif": "image/gif", ".mp4": "video/mp4"}[path.suffix.lower()]
     data = base64.b64encode(path.read_bytes()).decode("ascii")
     cap = f"<figcaption>{html.escape(caption)}</figcaption>" if caption else ""
+    if mime == "video/mp4":
+        return f'<figure><video controls loop src="data:{mime};base64,{data}"></video>{cap}</figure>'
     return f'<figure><img alt="{html.escape(path.stem)}" src="data:{mime};base64,{data}">{cap}</figure>'
 
 
@@ -221,7 +223,12 @@ def capture_report(
     if animation is not None:
         sections += [
             "<h2>Animation</h2>",
-            _embed(animation, "The capture, to scale; the arrow is the contact force."),
+            _embed(
+                animation,
+                "The capture as MuJoCo renders it from the saved states (or drawn in 2-D where "
+                "no OpenGL context exists), to scale; red: the contact force on the target, blue: the base "
+                "force, each scaled to the run's largest.",
+            ),
         ]
     sections.append('<h2>Figures 12–20</h2><div class="grid">')
     sections += [_embed(p, name.replace("_", " ")) for name, p in figures.items()]

@@ -44,6 +44,9 @@ def scene_mjcf(scenario: Scenario) -> str:
     """
     init = initial_scene(scenario)
     root, world = mjcf_root(scenario, "spacecapture_scene")
+    # a light from above the plane, for MuJoCo's renderer and viewer (lights take no part in the dynamics)
+    ET.SubElement(world, "light", name="sun", directional="true", pos="0 0 10", dir="0 0 -1",
+                  diffuse="0.8 0.8 0.8", specular="0.2 0.2 0.2")  # fmt: skip
     chaser_to(world, scenario)
     target = scenario.target
     body = ET.SubElement(world, "body", name="target", pos="0 0 0")

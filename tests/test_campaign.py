@@ -240,3 +240,17 @@ def test_the_example_campaigns_load(name):
     assert len(specs) >= len(campaign.campaign.strategies)
     if name == "realistic.toml":  # the size: >= 500 scenarios, five strategies, the ceiling paired
         assert len({s.scenario for s in specs}) >= 500 and len(campaign.campaign.strategies) == 5
+
+
+def test_the_example_tune_file_loads():
+    from pathlib import Path
+
+    from spacecapture.tune import load_tune
+
+    tune = load_tune(Path(__file__).resolve().parents[1] / "examples" / "tune-allocated.toml")
+    assert tune.file.tune.strategy == "allocated" and len(tune.bounds) == 5
+    assert (
+        len(run_specs(tune.training)) == 8
+        and tune.held_out is not None
+        and len(run_specs(tune.held_out)) == 8
+    )

@@ -389,3 +389,23 @@ def test_a_chain_too_long_to_derive_and_a_number_beyond_a_float_are_refused():
         scenario_from_dict({"chaser": {"links": [link] * (MAX_LINKS + 1)}})
     with pytest.raises(ScenarioError, match="beyond a float"):
         scenario_from_dict({"target": {"mass": 10**400}})
+
+
+def test_a_truncated_compiled_artefact_is_rebuilt_not_loaded(tmp_path):
+    """A cached library cut short (a full disk, a killed build) once ended every later run with SIGBUS."""
+    import os
+
+    env = {**os.environ, "SPACECAPTURE_CACHE": str(tmp_path / "cache")}
+    first = subprocess.run([sys.executable, "-m", "spacecapture", "run", "--duration", "0.05", "--quiet",
+                            "--no-figures", "--out", str(tmp_path / "a")], env=env, capture_output=True,
+                           text=True, timeout=300)  # fmt: skip
+    assert first.returncode == 0, first.stderr
+    libraries = list((tmp_path / "cache").rglob("*.so"))
+    assert libraries
+    for lib in libraries:
+        lib.write_bytes(lib.read_bytes()[:1000])  # truncated
+    again = subprocess.run([sys.executable, "-m", "spacecapture", "run", "--duration", "0.05", "--quiet",
+                            "--no-figures", "--out", str(tmp_path / "b")], env=env, capture_output=True,
+                           text=True, timeout=300)  # fmt: skip
+    assert again.returncode == 0, again.stderr
+    assert all(lib.stat().st_size > 1000 for lib in libraries)  # rebuilt in place

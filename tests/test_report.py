@@ -117,3 +117,14 @@ def test_animate_writes_gif_and_mp4(tmp_path, name):
 def test_animate_bad_input(tmp_path):
     result = runner.invoke(app, ["animate", str(tmp_path)])
     assert result.exit_code == 2 and "no saved result there" in result.output
+
+
+def test_the_captions_say_what_each_figure_checks_with_the_scenarios_own_thresholds():
+    from spacecapture.report import figure_captions
+    from spacecapture.scenario import scenario_from_dict
+
+    captions = figure_captions(scenario_from_dict({"requirements": {"distance": "3 cm", "stable_time": 12}}))
+    assert "requirement (a), at most 3 cm over the last 12 s" in captions["fig12_distance"]
+    assert (
+        "requirement (d)" in captions["fig17_contact_force"] and "impact" in captions["fig17_contact_force"]
+    )

@@ -463,6 +463,54 @@ def animate(
 
 @app.command()
 @_user_errors
+def tune(
+    file: Annotated[
+        Path, typer.Argument(help="Tune TOML file ([tune], [[parameter]], [[vary]], [[validate]]).")
+    ],
+    out: Annotated[Path, typer.Option(help="Folder for the study, best.toml and the report.")] = Path(
+        "out/tune"
+    ),
+    workers: Annotated[
+        int | None, typer.Option(min=1, help="Local worker processes (default: one per core).")
+    ] = None,
+    scheduler: Annotated[
+        str | None, typer.Option(help="An existing Dask scheduler, tcp://host:port.")
+    ] = None,
+    storage: Annotated[
+        str | None, typer.Option(help="The study's database URL (default: sqlite:///OUT/study.db).")
+    ] = None,
+    resume: Annotated[bool, typer.Option(help="Continue the study in --out (or --storage).")] = False,
+    as_json: Annotated[bool, typer.Option("--json", help="Print the summary as JSON only.")] = False,
+) -> None:
+    """Tune scenario keys (gains) of a strategy with Optuna: the number of training scenarios meeting all
+    five requirements, ties broken by the margins; the best checked on held-out scenarios."""
+    import logging
+
+    from .tune import load_tune, run_tune
+
+    spec = load_tune(file)
+    logging.getLogger("distributed").setLevel(logging.ERROR)
+    try:
+        summary = run_tune(spec, out, workers=workers, scheduler=scheduler, storage=storage, resume=resume)
+    except KeyboardInterrupt:
+        typer.echo("interrupted: every finished trial is kept in the study; continue with --resume", err=True)
+        raise typer.Exit(EXIT_INTERRUPTED) from None
+    if as_json:
+        typer.echo(json.dumps(summary, indent=2, default=str))
+        return
+    best = summary["best"]
+    typer.echo(f"best: trial {best['number']}, score {best['score']:.4f}: " + ", ".join(
+        f"{k} = {v:.6g}" for k, v in best["params"].items()))  # fmt: skip
+    if "validation" in summary:
+        v = summary["validation"]
+        typer.echo(f"held out: best meets all five in {v['tuned']} of {v['scenarios']}, the start in "
+                   f"{v['start']} (only best {v['only_tuned']}, only start {v['only_start']}, p = "
+                   f"{v['p_value']:.3g})")  # fmt: skip
+    typer.echo(f"best.toml, study.json and report.html in {out}/")
+
+
+@app.command()
+@_user_errors
 def view(
     path: Annotated[Path, typer.Argument(help="A folder written by 'spacecapture run', or a scenario file.")],
 ) -> None:

@@ -8,12 +8,13 @@ import json
 import math
 from datetime import UTC, datetime
 from pathlib import Path
+from typing import Any
 
 from .energy import EnergyBudget
 from .requirements import REQUIREMENTS, Evaluation
 from .scenario import Scenario, scenario_to_toml
 
-__all__ = ["capture_report", "validation_report"]
+__all__ = ["capture_report", "tune_report", "validation_report"]
 
 _STYLE = """
 body { font-family: system-ui, -apple-system, "Segoe UI", sans-serif; margin: 2em auto; max-width: 1100px;
@@ -203,6 +204,33 @@ def _actuator_note(scenario: Scenario) -> str:
     )
 
 
+def figure_captions(scenario: Scenario) -> dict[str, str]:
+    """What each figure of a run shows and which requirement of Section 4.1 it checks, with the scenario's
+    own thresholds (the shaded interval: the final stable state; right of Fig. 12-15 and 17: the impact)."""
+    req = scenario.requirements
+    window = f"over the last {req.stable_time:g} s (dotted)"
+    return {
+        "fig12_distance": f"Fig. 12: distance from the contact face to the target; requirement (a), at most "
+        f"{req.distance * 100:g} cm {window}. Right: the impact.",
+        "fig13_relative_attitude": "Fig. 13: attitude of the plate relative to the target's face (no "
+        "requirement; the paper's figure). Right: the impact.",
+        "fig14_target_velocity": "Fig. 14: the target's speed relative to the base; requirement (b), at "
+        f"most {req.velocity * 100:g} cm/s {window}. Right: the impact.",
+        "fig15_target_angular_velocity": "Fig. 15: the target's angular velocity relative to the base; "
+        f"requirement (b), at most {math.degrees(req.angular_velocity):g} deg/s {window}. Right: the impact.",
+        "fig16_base_pose": "Fig. 16: the base's displacement and rotation from where it started; requirement "
+        f"(c), at most {req.base_position * 100:g} cm and {math.degrees(req.base_attitude):g} deg over the "
+        "whole run.",
+        "fig17_contact_force": "Fig. 17: the contact force the engine applied (compressive, along the tool "
+        "axis; light: raw samples, dark: 50 ms mean); requirement (d), at most "
+        f"{req.contact_force:g} N {window}. Right: the impact.",
+        "fig18_joint_angles": "Fig. 18: joint angles with the limits of Eq. 26 (dotted).",
+        "fig19_joint_rates": "Fig. 19: joint rates with the limits of Eq. 26 (dotted).",
+        "fig20_joint_accelerations": "Fig. 20: joint accelerations, what was asked of the plant, with the "
+        "limit of Eq. 26 (dotted).",
+    }
+
+
 def capture_report(
     path: Path,
     scenario: Scenario,
@@ -231,7 +259,8 @@ def capture_report(
             ),
         ]
     sections.append('<h2>Figures 12–20</h2><div class="grid">')
-    sections += [_embed(p, name.replace("_", " ")) for name, p in figures.items()]
+    captions = figure_captions(scenario)
+    sections += [_embed(p, captions.get(name, name.replace("_", " "))) for name, p in figures.items()]
     sections.append("</div>")
     sections += [
         "<h2>Metrics beside the requirements</h2>",
@@ -284,7 +313,8 @@ def validation_report(path: Path, scenario: Scenario, summary: dict, figures: di
         f"{summary['model_backend']}. Relative error: largest |model − engine| over the largest |engine|.</p>"
     )
     sections = ["<h2>Model against engine (Section 4.2)</h2>", table, note, '<div class="grid">']
-    sections += [_embed(p, name.replace("_", " ")) for name, p in figures.items()]
+    captions = figure_captions(scenario)
+    sections += [_embed(p, captions.get(name, name.replace("_", " "))) for name, p in figures.items()]
     sections += [
         "</div><h2>Scenario</h2>",
         f"<pre>{html.escape(scenario_to_toml(scenario, header=False))}</pre>",
@@ -365,4 +395,65 @@ def campaign_report(path: Path, campaign, summary: dict) -> Path:
 
     page = _page("spacecapture — campaign", _provenance(scenario_from_dict(campaign.base), extra), sections)
     path.write_text(page, encoding="utf-8")
+    return path
+
+
+def tune_report(path: Path, study: Any, summary: dict[str, Any]) -> Path:
+    """The page of ``spacecapture tune``: the optimization history, the parameters' importances and the
+    validation of the best parameters against the starting ones on the held-out scenarios."""
+    import optuna
+
+    from .plotting._common import plt, save
+
+    scores = [(t.number, t.value) for t in study.trials if t.value is not None]
+    fig, ax = plt.subplots(figsize=(7, 3))
+    if scores:
+        numbers, values = zip(*scores, strict=True)
+        ax.plot(numbers, values, "o", ms=3, label="trial")
+        ax.plot(numbers, [max(values[: i + 1]) for i in range(len(values))], "-", label="best so far")
+    ax.set_xlabel("trial")
+    ax.set_ylabel("score [training scenarios met + margin]")
+    ax.set_title("Optimization history")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    history = save(fig, path.with_name("history.png"))
+    sections = [
+        "<h2>Optimization history</h2>",
+        _embed(
+            history,
+            "Each trial's score (the number of training "
+            "scenarios that met all five requirements, ties broken by the margins) and the best so far.",
+        ),
+    ]
+    complete = [t for t in study.trials if t.value is not None]
+    if len(complete) >= 2 and len(complete[0].params) >= 1:
+        try:
+            shown = {k: f"{v:.3f}" for k, v in optuna.importance.get_param_importances(study).items()}
+        except (RuntimeError, ValueError) as exc:
+            shown = {"(not computed)": str(exc)}
+        rows = "".join(
+            f"<tr><td>{html.escape(k)}</td><td>{html.escape(v)}</td></tr>" for k, v in shown.items()
+        )
+        sections += ["<h2>Parameter importances</h2>",
+                     f"<table><tr><th>parameter</th><th>importance</th></tr>{rows}</table>"]  # fmt: skip
+    best = summary["best"]
+    params = "".join(f"<tr><td>{html.escape(k)}</td><td>{v:.6g}</td></tr>" for k, v in best["params"].items())
+    sections += [f"<h2>Best: trial {best['number']}, score {best['score']:.4f}</h2>",
+                 f"<table><tr><th>parameter [SI]</th><th>value</th></tr>{params}</table>"]  # fmt: skip
+    if "validation" in summary:
+        v = summary["validation"]
+        head = ("scenarios", "best meets all five", "start meets all five", "only best", "only start",
+                "p (exact McNemar)")  # fmt: skip
+        cells = (
+            v["scenarios"],
+            v["tuned"],
+            v["start"],
+            v["only_tuned"],
+            v["only_start"],
+            f"{v['p_value']:.3g}",
+        )
+        sections += ["<h2>Held-out scenarios (never seen by the optimizer)</h2>",
+                     "<table><tr>" + "".join(f"<th>{h}</th>" for h in head) + "</tr><tr>"
+                     + "".join(f"<td>{c}</td>" for c in cells) + "</tr></table>"]  # fmt: skip
+    path.write_text(_page("spacecapture tune", {"trials": len(study.trials)}, sections), encoding="utf-8")
     return path

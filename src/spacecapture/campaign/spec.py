@@ -198,6 +198,12 @@ def load_campaign(path: str | Path, *, allow_large: bool = False) -> Campaign:
         raw = tomllib.loads(read_small_file(path, "campaign file"))
     except tomllib.TOMLDecodeError as exc:
         raise ScenarioError(f"{path}: not valid TOML: {exc}") from None
+    return campaign_from_data(raw, path, allow_large=allow_large)
+
+
+def campaign_from_data(raw: dict[str, Any], path: Path, *, allow_large: bool = False) -> Campaign:
+    """A campaign from the data of a file at ``path`` (its base scenario is relative to it), validated
+    as :func:`load_campaign` validates a file."""
     try:
         campaign = Campaign.model_validate({**raw, "source": str(path)})
     except ValidationError as exc:

@@ -29,31 +29,49 @@ def _shade_stable(ax, evaluation: Evaluation, t_end: float, color: str) -> None:
         ax.axvspan(evaluation.stable_since, t_end, color=color, alpha=0.08, lw=0)
 
 
+#: The window of the impact drawn beside each whole-run figure [s].
+IMPACT_WINDOW = 3.0
+
+
 def _single(runs, scenario, key: str, scale: float, ylabel: str, title: str,  # noqa: PLR0913 (a figure's options)
             threshold=None, symmetric=False, log: bool = False, smooth: bool = False):  # fmt: skip
-    fig, ax = plt.subplots(figsize=(7, 3))
+    """The whole run, and beside it the impact (the first ``IMPACT_WINDOW`` seconds) on the same scale."""
+    fig, (ax, zoom) = plt.subplots(1, 2, figsize=(10, 3), width_ratios=[2, 1], sharey=True)
     for name, result, evaluation, metrics in runs:
         color = strategy_color(name)
         values = metrics[key] if key in metrics else result[key]
         values = np.abs(values) if log else values
-        if smooth:
-            # the contact rattles (brief touches of a few ms): the raw samples, and their mean over 50 ms
-            ax.plot(result.t, values * scale, lw=0.5, color=color, alpha=0.35)
-            width = max(1, int(round(0.05 / np.median(np.diff(result.t))))) if len(result.t) > 1 else 1
-            width = min(width, len(values))  # a run that ended early may be shorter than 50 ms
-            mean = np.convolve(values, np.ones(width) / width, mode="same")
-            ax.plot(result.t, mean * scale, lw=1.4, color=color, label=f"{name} (50 ms mean; light: raw)")
-        else:
-            ax.plot(result.t, values * scale, lw=1.2, color=color, label=name)
-        _shade_stable(ax, evaluation, result.t[-1], color)
-    _finish(ax, ylabel, None if threshold is None else threshold * scale, symmetric)
+        for axis in (ax, zoom):
+            _series(axis, result.t, values * scale, color, name, smooth)
+            _shade_stable(axis, evaluation, result.t[-1], color)
+    for axis in (ax, zoom):
+        _finish(
+            axis, ylabel if axis is ax else "", None if threshold is None else threshold * scale, symmetric
+        )
+        axis.set_xlabel("time [s]")
     if log:
         ax.set_yscale("symlog", linthresh=threshold * scale / 10 if threshold else 1e-3)
         ax.set_ylim(bottom=0)
-    ax.set_xlabel("time [s]")
+    start = min(float(result.t[0]) for _n, result, _e, _m in runs)
+    zoom.set_xlim(start, start + IMPACT_WINDOW)
+    zoom.set_title(f"the impact: first {IMPACT_WINDOW:g} s", fontsize=9)
     ax.set_title(title)
     ax.legend(fontsize=8, loc="best")
+    fig.tight_layout()
     return fig
+
+
+def _series(ax, t: np.ndarray, values: np.ndarray, color: str, name: str, smooth: bool) -> None:
+    """One run's curve; ``smooth``: the raw samples light, and their mean over 50 ms (the contact rattles:
+    brief touches of a few ms)."""
+    if not smooth:
+        ax.plot(t, values, lw=1.2, color=color, label=name)
+        return
+    ax.plot(t, values, lw=0.5, color=color, alpha=0.35)
+    width = max(1, int(round(0.05 / np.median(np.diff(t))))) if len(t) > 1 else 1
+    width = min(width, len(values))  # a run that ended early may be shorter than 50 ms
+    mean = np.convolve(values, np.ones(width) / width, mode="same")
+    ax.plot(t, mean, lw=1.4, color=color, label=f"{name} (50 ms mean; light: raw)")
 
 
 def _base(runs, scenario):

@@ -242,15 +242,16 @@ def test_the_example_campaigns_load(name):
         assert len({s.scenario for s in specs}) >= 500 and len(campaign.campaign.strategies) == 5
 
 
-def test_the_example_tune_file_loads():
+@pytest.mark.parametrize(
+    ("name", "strategy"), [("tune-allocated.toml", "allocated"), ("tune-combined.toml", "combined")]
+)
+def test_the_example_tune_files_load(name, strategy):
     from pathlib import Path
 
-    from spacecapture.tune import load_tune
+    from spacecapture.tune import _start, load_tune
 
-    tune = load_tune(Path(__file__).resolve().parents[1] / "examples" / "tune-allocated.toml")
-    assert tune.file.tune.strategy == "allocated" and len(tune.bounds) == 5
-    assert (
-        len(run_specs(tune.training)) == 8
-        and tune.held_out is not None
-        and len(run_specs(tune.held_out)) == 8
-    )
+    tune = load_tune(Path(__file__).resolve().parents[1] / "examples" / name)
+    assert tune.file.tune.strategy == strategy and len(tune.bounds) == 5
+    assert len(run_specs(tune.training)) == 8
+    assert tune.held_out is not None and len(run_specs(tune.held_out)) == 16
+    assert _start(tune) is not None  # the hand-set values lie within the bounds: they are the first trial

@@ -427,8 +427,12 @@ def tune_report(path: Path, study: Any, summary: dict[str, Any]) -> Path:
     ]
     complete = [t for t in study.trials if t.value is not None]
     if len(complete) >= 2 and len(complete[0].params) >= 1:
+        import warnings
+
         try:
-            shown = {k: f"{v:.3f}" for k, v in optuna.importance.get_param_importances(study).items()}
+            with warnings.catch_warnings():  # equal importances (all trials alike) are shown, not warned of
+                warnings.simplefilter("ignore")
+                shown = {k: f"{v:.3f}" for k, v in optuna.importance.get_param_importances(study).items()}
         except (RuntimeError, ValueError) as exc:
             shown = {"(not computed)": str(exc)}
         rows = "".join(

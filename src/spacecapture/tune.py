@@ -191,7 +191,27 @@ def _open_study(optuna: Any, tune: Tune, storage: str, resume: bool) -> Any:
         raise ScenarioError("--resume: the tune file differs from the study's (in more than trials); use "
                             "another --out")  # fmt: skip
     study.set_user_attr("digest", tune.digest)
+    if not resume:  # the first trial: the starting parameters, where they lie within the bounds
+        start = _start(tune)
+        if start is not None:
+            study.enqueue_trial(start)
     return study
+
+
+def _start(tune: Tune) -> dict[str, float] | None:
+    """The parameters as the base scenario sets them, or None if one lies outside its bounds."""
+    from .scenario import scenario_from_dict
+    from .scenario.keys import get_key
+
+    scenario = scenario_from_dict(tune.training.base).model_dump()
+    values = {}
+    for key, (low, high, _log) in tune.bounds.items():
+        value = get_key(scenario, key)
+        value = value[0] if isinstance(value, list | tuple) and len(value) == 1 else value
+        if value is None or not low <= float(value) <= high:
+            return None
+        values[key] = float(value)
+    return values
 
 
 def _optimize(study: Any, tune: Tune, client: Any) -> None:
@@ -265,7 +285,7 @@ def _summarize(study: Any, tune: Tune, client: Any, out: Path) -> dict[str, Any]
     trials = [{"number": t.number, "params": t.params, "score": t.value, "state": t.state.name}
               for t in study.trials]  # fmt: skip
     summary: dict[str, Any] = {"best": {"number": best.number, "params": best.params, "score": best.value},
-                               "trials": trials}  # fmt: skip
+                               "start": _start(tune), "trials": trials}  # fmt: skip
     if tune.held_out is not None:
         specs = run_specs(tune.held_out)
         base, duration = tune.held_out.base, tune.held_out.campaign.duration

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import base64
 import html
-import json
 import math
 from datetime import UTC, datetime
 from pathlib import Path
@@ -29,6 +28,7 @@ th { background: #f3f3f3; }
 figcaption { color: #555; font-size: 0.85em; } pre { background: #f7f7f7; padding: 0.8em; overflow-x: auto;
        font-size: 0.8em; max-height: 30em; }
 .grid { display: grid; grid-template-columns: repeat(auto-fill, minmax(480px, 1fr)); gap: 0.5em 1.5em; }
+.wide { overflow-x: auto; } .rate { white-space: nowrap; } .ci { display: block; white-space: nowrap; }
 """
 
 
@@ -334,19 +334,19 @@ def _success_table(summary: dict) -> str:
 
         def cell(entry: dict) -> str:
             low, high = entry["ci95"]
-            interval = f"<span class='meta'>[{100 * low:.0f}, {100 * high:.0f}]</span>"
-            return f"<td>{100 * entry['rate']:.0f} % {interval}</td>"
+            interval = f"<span class='meta ci'>[{100 * low:.0f}, {100 * high:.0f}] %</span>"
+            return f"<td class='rate'>{100 * entry['rate']:.0f} % {interval}</td>"
 
         cells = "".join(cell(success["requirements"][r.key]) for r in REQUIREMENTS)
         rows.append(
             f"<tr><td>{html.escape(strategy)}</td><td>{overall['runs']}</td>{cell(overall)}{cells}</tr>"
         )
     return (
-        "<table><tr><th>strategy</th><th>runs</th><th>all five</th>"
+        "<div class='wide'><table><tr><th>strategy</th><th>runs</th><th>all five</th>"
         + head
         + "</tr>"
         + "".join(rows)
-        + "</table><p class='meta'>Rates with their Wilson 95 % intervals.</p>"
+        + "</table></div><p class='meta'>Rates with their Wilson 95 % intervals.</p>"
     )
 
 
@@ -367,9 +367,14 @@ def _paired_table(summary: dict) -> str:
 
 
 def _worst_runs(summary: dict) -> str:
+    """The worst failed runs of each strategy, with the command that reproduces each (passed runs are not
+    worst runs)."""
     items = []
     for strategy, entry in summary["strategies"].items():
-        for case in entry["worst"]:
+        failed_cases = [case for case in entry["worst"] if not case.get("all_passed")]
+        if not failed_cases:
+            items.append(f"<li>{html.escape(strategy)}: every run met all five</li>")
+        for case in failed_cases:
             failed = ", ".join(case["failed"]) or "none failed"
             items.append(
                 f"<li>{html.escape(strategy)}, run {case['index']} ({html.escape(case['status'])}; "
@@ -387,7 +392,9 @@ def campaign_report(path: Path, campaign, summary: dict) -> Path:
         sections += ["<h2>Success maps</h2>", _embed(Path(summary["success_map"]))]
     if summary.get("margins"):
         sections += ["<h2>Margins</h2>", _embed(Path(summary["margins"]))]
-    described = json.dumps(campaign.model_dump(mode="json"), indent=2)
+    import tomlkit
+
+    described = tomlkit.dumps(campaign.model_dump(mode="json", exclude_none=True, exclude_defaults=True))
     sections += ["<h2>Worst runs</h2>", _worst_runs(summary), "<h2>Campaign</h2>",
                  f"<pre>{html.escape(described)}</pre>"]  # fmt: skip
     extra = {"runs": summary["runs"], "source": campaign.source}

@@ -35,7 +35,8 @@ def _success(group: Any) -> dict[str, Any]:
 def _worst(campaign: Campaign, group: Any, strategy: str, out: Path, count: int) -> list[dict[str, Any]]:
     """The ``count`` worst runs: failed ones first, then the shortest stable time."""
     key = group["e_stable_time:value"] if "e_stable_time:value" in group else 0.0
-    ranked = group.assign(_key=key).sort_values(["all_passed", "_key"], ascending=[True, True])
+    failed = group[~group["all_passed"].astype(bool)]  # a run that met all five is no worst run
+    ranked = failed.assign(_key=key).sort_values(["all_passed", "_key"], ascending=[True, True])
     cases = []
     for _, series in ranked.head(count).iterrows():
         row = {k: (v.item() if hasattr(v, "item") else v) for k, v in series.items()}

@@ -68,8 +68,9 @@ def success_maps(table, keys: list[str], path: Path, title: str = "") -> Path | 
 
 
 def margin_histograms(table, path: Path) -> Path:
-    """Per requirement, the distribution of value / threshold over the completed runs of each strategy
-    (log scale; left of 1 passes an upper bound, right of 1 a lower one)."""
+    """Per requirement, the distribution of its margin over the completed runs of each strategy, on one
+    side for all: log10(value / threshold) for an upper bound and log10(threshold / value) for the lower
+    one (the stable time), so that left of 0 always passes."""
     from ..requirements import REQUIREMENTS
 
     strategies = list(dict.fromkeys(table["strategy"]))
@@ -84,15 +85,21 @@ def margin_histograms(table, path: Path) -> Path:
             group = done[done["strategy"] == strategy]
             value, margin = group[value_col].to_numpy(float), group[margin_col].to_numpy(float)
             threshold = value + margin if req.sense == "max" else value - margin
-            ratio = np.log10(np.maximum(value / threshold, 1e-12))
+            with np.errstate(divide="ignore"):
+                share = value / threshold if req.sense == "max" else threshold / value
+                # the ends of the range hold what lies beyond them (a stable time of 0 is at the failing end)
+                ratio = np.clip(np.log10(np.maximum(share, 1e-12)), -12, 2)
             ax.hist(ratio, bins=40, range=(-12, 2), histtype="step", lw=1.4, color=strategy_color(strategy),
                     label=strategy)  # fmt: skip
         ax.axvline(0.0, color="k", ls=":", lw=1)
-        ax.set_title(req.text, fontsize=9)
-        ax.set_xlabel("log10(value / threshold)")
+        ax.set_title(req.text, fontsize=12)
+        ax.set_xlabel("log10(value / threshold)" if req.sense == "max" else "log10(threshold / value)",
+                      fontsize=11)  # fmt: skip
+        ax.set_ylabel("runs", fontsize=11)
+        ax.tick_params(labelsize=10)
     axes.flat[-1].axis("off")
-    axes.flat[0].legend(fontsize=8)
-    fig.suptitle("Margins of the completed runs (a diverged run has none)")
+    axes.flat[0].legend(fontsize=10)
+    fig.suptitle("Margins of the completed runs (left of 0 passes; a diverged run has none)", fontsize=14)
     fig.tight_layout()
     return save(fig, path)
 

@@ -75,7 +75,10 @@ def test_run_report_is_one_self_contained_page(tmp_path):
     assert all(ref.startswith("data:") for ref in page.refs), [
         r[:40] for r in page.refs if not r.startswith("data:")
     ]
-    assert not re.search(r"url\((?!data:)", text) and "@import" not in text
+    # nothing fetched: no remote URL in a style (data URIs and the SVG's own #fragments are local)
+    assert not re.search(r"""url\(\s*["']?(?:https?:|//)""", text) and "@import" not in text
+    # the interactive figure: its plotting library embedded once, inline, and the plot made from it
+    assert "Zoom and read off" in text and text.count("plotly.js v") == 1 and "Plotly.newPlot" in text
     for needle in (
         "Requirements of Section 4.1",
         "Energy budget",

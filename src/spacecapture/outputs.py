@@ -76,8 +76,11 @@ def write_capture_outputs(
     }
     evaluations = {name: evaluation for name, _r, evaluation in runs}
     faults = {name: str(r.metadata["traceback"]) for name, r, _e in runs if "traceback" in r.metadata}
+    from .plotting.interactive import interactive_figure
+
     paths["report"] = capture_report(folder / "report.html", scenario, evaluations, figures, budgets,
-                                     animation=movie, extra=extra, faults=faults)  # fmt: skip
+                                     animation=movie, extra=extra, faults=faults,
+                                     interactive=interactive_figure(runs, scenario))  # fmt: skip
     return paths
 
 

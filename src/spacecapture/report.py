@@ -231,7 +231,7 @@ def figure_captions(scenario: Scenario) -> dict[str, str]:
     }
 
 
-def capture_report(
+def capture_report(  # noqa: PLR0913 (the parts of a page, each optional but the first five)
     path: Path,
     scenario: Scenario,
     evaluations: dict[str, Evaluation],
@@ -241,6 +241,7 @@ def capture_report(
     animation: Path | None = None,
     extra: dict | None = None,
     faults: dict[str, str] | None = None,
+    interactive: str = "",
 ) -> Path:
     """The report of ``spacecapture run`` (one strategy) or ``compare`` (several); ``faults``: the
     traceback of each strategy whose controller raised."""
@@ -258,6 +259,10 @@ def capture_report(
                 "force, each scaled to the run's largest.",
             ),
         ]
+    if interactive:
+        sections += ["<h2>Zoom and read off</h2>", "<p class='meta'>The requirements' time series: drag to "
+                     "zoom (the impact is in the first seconds), double-click to reset, hover to read a "
+                     "value; the thresholds dotted.</p>", interactive]  # fmt: skip
     sections.append('<h2>Figures 12–20</h2><div class="grid">')
     captions = figure_captions(scenario)
     sections += [_embed(p, captions.get(name, name.replace("_", " "))) for name, p in figures.items()]

@@ -42,22 +42,13 @@ def replay_commands_address() -> int:
     law in C that replays a table of commands."""
     from pathlib import Path
 
-    from spacecapture.native import (
-        build_key,
-        cache_dir,
-        compile_shared,
-        find_compiler,
-        load_library,
-        symbol_address,
-    )
+    from spacecapture.native import build_key, built_library, cache_dir, find_compiler, symbol_address
 
     source = Path(__file__).with_name("replay_commands.c")
     cc = find_compiler()
     assert cc is not None, "a C compiler is needed"
-    lib_path = cache_dir() / f"replay-{build_key(cc, source.read_bytes())}" / "replay.so"
-    lib = load_library(lib_path)
-    if lib is None:
-        assert compile_shared(source, lib_path, cc) is not None, "compiling tests/replay_commands.c failed"
-        lib = load_library(lib_path)
-    assert lib is not None
+    lib = built_library(
+        source, cache_dir() / f"replay-{build_key(cc, source.read_bytes())}" / "replay.so", cc
+    )
+    assert lib is not None, "compiling tests/replay_commands.c failed"
     return symbol_address(lib, "replay_commands")

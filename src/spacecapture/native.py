@@ -19,8 +19,8 @@ import tempfile
 from pathlib import Path
 
 __all__ = [
-    "FLAGS", "build_key", "cache_dir", "compile_shared", "find_compiler", "load_library", "symbol_address",
-    "write_atomic",
+    "FLAGS", "build_key", "built_library", "cache_dir", "compile_shared", "find_compiler", "load_library",
+    "symbol_address", "write_atomic",
 ]  # fmt: skip
 
 #: Flags of every compiled artefact: no fused multiply-add (the compiled laws must round as their
@@ -144,6 +144,16 @@ def load_library(lib: Path) -> ctypes.CDLL | None:
     if recorded != _fingerprint(data):
         return None
     return ctypes.CDLL(str(lib))
+
+
+def built_library(source: Path, lib: Path, cc: str, include: tuple[str, ...] = ()) -> ctypes.CDLL | None:
+    """The library ``lib`` of the C file ``source``: the one cached if its bytes are the ones recorded
+    (:func:`load_library`), else compiled anew (:func:`compile_shared`) and loaded; None when the compiler
+    fails."""
+    loaded = load_library(lib)
+    if loaded is None and compile_shared(source, lib, cc, include) is not None:
+        loaded = load_library(lib)
+    return loaded
 
 
 def symbol_address(lib: ctypes.CDLL, name: str) -> int:

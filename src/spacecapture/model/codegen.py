@@ -23,15 +23,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from ..buffers import LAW_BUFFERS, c_header
-from ..native import (
-    build_key,
-    cache_dir,
-    compile_shared,
-    find_compiler,
-    load_library,
-    symbol_address,
-    write_atomic,
-)
+from ..native import build_key, built_library, cache_dir, find_compiler, symbol_address, write_atomic
 
 if TYPE_CHECKING:  # sympy is imported only to generate code, never on a warm start
     import sympy as sp
@@ -300,9 +292,7 @@ def _load(n_links: int, backend: str, cc: str | None, target: Path) -> CompiledC
         _generate(n_links, target, want_c)
     module = _load_python(target / "chain.py", n_links)
     if cc is not None:
-        lib = load_library(target / "chain.so")
-        if lib is None and compile_shared(target / "chain.c", target / "chain.so", cc) is not None:
-            lib = load_library(target / "chain.so")
+        lib = built_library(target / "chain.c", target / "chain.so", cc)
         if lib is not None:
             return CompiledChain(n_links, "c", target, module, _declare(lib))
         if backend == "c":

@@ -22,7 +22,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import CommandError
-from ..native import build_key, cache_dir, compile_shared, find_compiler, load_library, symbol_address
+from ..native import build_key, built_library, cache_dir, find_compiler, symbol_address
 
 __all__ = ["CLoop", "Code", "c_loop_available"]
 
@@ -81,13 +81,9 @@ def _compiled() -> tuple[ctypes.CDLL, type[ctypes.Structure], tuple[int, int, in
         return None
     key = build_key(cc, _SOURCE.read_bytes(), f"mujoco={mujoco.__version__}")
     lib = cache_dir() / f"stepper-{key}" / "stepper.so"
-    code = load_library(lib)
+    code = built_library(_SOURCE, lib, cc, (str(include),))
     if code is None:
-        if compile_shared(_SOURCE, lib, cc, (str(include),)) is None:
-            return None
-        code = load_library(lib)
-        if code is None:
-            return None
+        return None
     loop = _structure(code)
     code.advance.argtypes = [ctypes.POINTER(loop), ctypes.c_longlong]
     code.advance.restype = ctypes.c_int

@@ -27,6 +27,10 @@ ScenarioOption = Annotated[
     Path | None, typer.Option("--scenario", "-s", help="Scenario TOML file (default: the paper's scenario).")
 ]
 DurationOption = Annotated[float | None, typer.Option(help="Simulated time, s (default: the scenario's).")]
+WorkersOption = Annotated[
+    int | None, typer.Option(min=1, help="Local worker processes (default: one per core).")
+]
+SchedulerOption = Annotated[str | None, typer.Option(help="An existing Dask scheduler, tcp://host:port.")]
 AllowLargeOption = Annotated[
     bool, typer.Option("--allow-large", help="Allow a log or a campaign beyond the size limits.")
 ]
@@ -357,12 +361,8 @@ def _campaign_help() -> str:
 def campaign(
     file: Annotated[Path, typer.Argument(help="Campaign TOML file.")],
     out: Annotated[Path, typer.Option(help="Folder for rows, summary and maps.")] = Path("out/campaign"),
-    workers: Annotated[
-        int | None, typer.Option(min=1, help="Local worker processes (default: one per core).")
-    ] = None,
-    scheduler: Annotated[
-        str | None, typer.Option(help="An existing Dask scheduler, tcp://host:port.")
-    ] = None,
+    workers: WorkersOption = None,
+    scheduler: SchedulerOption = None,
     resume: Annotated[bool, typer.Option(help="Continue an interrupted campaign in --out.")] = False,
     as_json: Annotated[bool, typer.Option("--json", help="Print the summary as JSON only.")] = False,
     allow_large: AllowLargeOption = False,
@@ -470,12 +470,8 @@ def tune(
     out: Annotated[Path, typer.Option(help="Folder for the study, best.toml and the report.")] = Path(
         "out/tune"
     ),
-    workers: Annotated[
-        int | None, typer.Option(min=1, help="Local worker processes (default: one per core).")
-    ] = None,
-    scheduler: Annotated[
-        str | None, typer.Option(help="An existing Dask scheduler, tcp://host:port.")
-    ] = None,
+    workers: WorkersOption = None,
+    scheduler: SchedulerOption = None,
     storage: Annotated[
         str | None, typer.Option(help="The study's database URL (default: sqlite:///OUT/study.db).")
     ] = None,

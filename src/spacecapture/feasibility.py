@@ -38,9 +38,11 @@ __all__ = ["feasibility"]
 
 def _system(plant: MujocoPlant) -> dict[str, float]:
     """Mass, inertia about the centre of mass, momentum and the target's share, at the initial state."""
-    mj, model, data = plant._mj, plant.model, plant.data
-    mj.mj_forward(model, data)
-    mj.mj_subtreeVel(model, data)
+    import mujoco
+
+    model, data = plant.model, plant.data
+    mujoco.mj_forward(model, data)
+    mujoco.mj_subtreeVel(model, data)
     com = data.subtree_com[0]
     mass = float(model.body_subtreemass[0])
     inertia = 0.0

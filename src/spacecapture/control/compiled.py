@@ -81,18 +81,20 @@ class CompiledLaw:
         """The strategy as the last sample in C left it: its channels and the state of its parts (the
         reference, the admittance, the joint command, the base PD), as the Python reference would."""
         _set_state(strategy, IMPEDANCE_STATE.views(self.state, self.n_links))
-        strategy.ee_ref = self._out["ee_ref"].copy()
-        strategy.joint_acceleration = self._out["joint_acceleration"].copy()
+        self._channels(strategy)
 
     def __call__(self, strategy: Any, m: Measurement) -> Command:
         self.q[:] = m.q
         self.qd[:] = m.qd
         self.rel[:] = m.target_twist
         self._run()
-        out = self._out
-        strategy.ee_ref = out["ee_ref"].copy()
-        strategy.joint_acceleration = out["joint_acceleration"].copy()
-        return Command(out["base_wrench"].copy(), out["joint_torques"].copy())
+        self._channels(strategy)
+        return Command(self._out["base_wrench"].copy(), self._out["joint_torques"].copy())
+
+    def _channels(self, strategy: Any) -> None:
+        """The strategy's declared channels as the last sample left them (copies)."""
+        strategy.ee_ref = self._out["ee_ref"].copy()
+        strategy.joint_acceleration = self._out["joint_acceleration"].copy()
 
 
 #: The code of each base law in the parameter buffer.

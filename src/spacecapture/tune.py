@@ -19,7 +19,7 @@ from typing import Any
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
-from .campaign.spec import Campaign, RunSpec, _to_si, campaign_from_data, run_specs
+from .campaign.spec import Campaign, RunSpec, _to_si, campaign_from_data, one_number, run_specs
 from .errors import ScenarioError
 from .requirements import REQUIREMENTS
 from .scenario.files import format_validation_error, read_small_file
@@ -154,14 +154,14 @@ def run_tune(tune: Tune, out: str | Path, *, workers: int | None = None, schedul
     held-out scenarios; writes ``best.toml``, ``study.json`` and ``report.html`` into ``out``."""
     import optuna
 
-    from .campaign.execute import _client
+    from .campaign.execute import cluster_client
 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     storage = storage or f"sqlite:///{(out / 'study.db').resolve()}"
     optuna.logging.set_verbosity(optuna.logging.WARNING)
     study = _open_study(optuna, tune, storage, resume)
-    client, cluster = _client(workers, scheduler)
+    client, cluster = cluster_client(workers, scheduler)
     try:
         _optimize(study, tune, client)
         summary = _summarize(study, tune, client, out)
@@ -174,17 +174,15 @@ def run_tune(tune: Tune, out: str | Path, *, workers: int | None = None, schedul
 
 def _open_study(optuna: Any, tune: Tune, storage: str, resume: bool) -> Any:
     sampler = optuna.samplers.TPESampler(seed=tune.file.tune.seed, constant_liar=True)
-    names = optuna.study.get_all_study_names(storage) if resume else []
-    if resume and "spacecapture" not in names:
+    try:
+        held = "spacecapture" in optuna.study.get_all_study_names(storage)
+    except Exception:  # noqa: BLE001 (a new database holds no study)
+        held = False
+    if resume and not held:
         raise ScenarioError(f"--resume: no study in {storage!r}")
-    if not resume:
-        try:
-            existing = optuna.study.get_all_study_names(storage)
-        except Exception:  # noqa: BLE001 (a new database)
-            existing = []
-        if "spacecapture" in existing:
-            raise ScenarioError(f"{storage!r} holds a study already: continue it with --resume, or use "
-                                "another --out or --storage")  # fmt: skip
+    if not resume and held:
+        raise ScenarioError(f"{storage!r} holds a study already: continue it with --resume, or use "
+                            "another --out or --storage")  # fmt: skip
     study = optuna.create_study(study_name="spacecapture", storage=storage, direction="maximize",
                                 sampler=sampler, load_if_exists=resume)  # fmt: skip
     if resume and study.user_attrs.get("digest") != tune.digest:
@@ -206,11 +204,10 @@ def _start(tune: Tune) -> dict[str, float] | None:
     scenario = scenario_from_dict(tune.training.base).model_dump()
     values = {}
     for key, (low, high, _log) in tune.bounds.items():
-        value = get_key(scenario, key)
-        value = value[0] if isinstance(value, list | tuple) and len(value) == 1 else value
-        if value is None or not low <= float(value) <= high:
+        value = one_number(get_key(scenario, key))
+        if value is None or not low <= value <= high:
             return None
-        values[key] = float(value)
+        values[key] = value
     return values
 
 
@@ -226,7 +223,9 @@ def _optimize(study: Any, tune: Tune, client: Any) -> None:
     specs = run_specs(tune.training)
     done = sum(t.state.is_finished() for t in study.trials)
     width = max(1, len(client.scheduler_info().get("workers", {})))
-    flying: dict[Any, tuple[Any, int]] = {}
+    total = len(specs)
+    flying: dict[Any, Any] = {}  # a run's future -> its trial
+    futures: dict[int, list[Any]] = {}  # a trial's number -> its runs' futures
     rows: dict[int, list[dict[str, Any]]] = {}
     trials: dict[int, Any] = {}
     pool = as_completed()
@@ -237,28 +236,30 @@ def _optimize(study: Any, tune: Tune, client: Any) -> None:
         for key, (low, high, log) in tune.bounds.items():
             params[key] = trial.suggest_float(key, low, high, log=log)
         trials[trial.number], rows[trial.number] = trial, []
-        for spec in _with(specs, params):
-            future = client.submit(run_one, spec, base, duration, pure=False)
-            flying[future] = (trial, len(specs))
+        futures[trial.number] = [client.submit(run_one, spec, base, duration, pure=False)
+                                 for spec in _with(specs, params)]  # fmt: skip
+        for future in futures[trial.number]:
+            flying[future] = trial
             pool.add(future)
 
     while done + len(trials) < tune.file.tune.trials and len(trials) < width:
         launch()
     for future in pool:
-        trial, total = flying.pop(future)
+        trial = flying.pop(future)
         if trial.number not in trials:
-            continue  # pruned: its late runs are dropped
+            continue  # pruned: its runs were cancelled
         rows[trial.number].append(future.result())
         got = rows[trial.number]
         best = _best(study)
         if len(got) < total and best is not None and sum(bool(r.get("all_passed")) for r in got) + (
             total - len(got)) + 1 <= best:  # fmt: skip
             study.tell(trial, state=optuna.trial.TrialState.PRUNED)
+            client.cancel([f for f in futures[trial.number] if not f.done()])  # no work for a lost trial
         elif len(got) == total:
             study.tell(trial, score(got))
         else:
             continue
-        del trials[trial.number]
+        del futures[trial.number], rows[trial.number], trials[trial.number]
         done += 1
         if done + len(trials) < tune.file.tune.trials:
             launch()

@@ -173,7 +173,8 @@ def run_campaign(
     return table
 
 
-def _client(workers: int | None, scheduler: str | None):
+def cluster_client(workers: int | None, scheduler: str | None):
+    """A client of the scheduler at ``scheduler``, else of a new local cluster (returned too, to close)."""
     from dask.distributed import Client
 
     if scheduler:
@@ -185,7 +186,7 @@ def _client(workers: int | None, scheduler: str | None):
 def _execute(campaign: Campaign, folder: Path, todo: list[RunSpec], total: int, done: int,
              workers: int | None, scheduler: str | None, progress: bool) -> None:  # fmt: skip
     """Submit the runs, write each row as it finishes, turn hung and crashed runs into rows."""
-    client, cluster = _client(workers, scheduler)
+    client, cluster = cluster_client(workers, scheduler)
     try:
         duration, timeout = campaign.campaign.duration, campaign.campaign.run_timeout
         futures = {client.submit(run_one, s, campaign.base, duration, pure=False, key=f"run-{s.index}"): s

@@ -158,13 +158,19 @@ def _to_si(base: dict, key: str, value: Any, source: str) -> float:
     """A value of ``key`` in SI units, converted the way the scenario converts it (unit strings allowed)."""
     data = apply_values(base, {key: value})
     scenario = scenario_from_dict(data, source=f"{source}: vary {key}")
-    got = get_key(scenario.model_dump(), key)
-    if isinstance(got, list | tuple) and len(got) == 1:  # one value for every component (a noise key)
-        got = got[0]
-    if not isinstance(got, int | float):
+    got = one_number(get_key(scenario.model_dump(), key))
+    if got is None:
         raise ScenarioError(f"{source}: vary {key} = {value!r}: not one number (give one value, or vary "
                             "a component by its index)")  # fmt: skip
-    return float(got)
+    return got
+
+
+def one_number(value: Any) -> float | None:
+    """A scenario value as one number: a number, or the one value of a tuple that holds one for every
+    component (a noise key); None for anything else."""
+    if isinstance(value, list | tuple) and len(value) == 1:
+        value = value[0]
+    return float(value) if isinstance(value, int | float) else None
 
 
 #: A campaign of more runs than this is refused unless asked for (``allow_large``).
@@ -324,11 +330,13 @@ def run_specs(campaign: Campaign) -> list[RunSpec]:
 
 
 def _senses(campaign: Campaign) -> bool:
-    """Whether any run of the campaign may have sensing noise (its seed is then drawn per scenario)."""
-    import json
-
-    text = json.dumps([campaign.base, [v.model_dump(mode="json") for v in campaign.vary]])
-    return "sensing" in text
+    """Whether any run of the campaign may have sensing noise (its seed is then drawn per scenario): the
+    base scenario, an option table or a variant sets ``[sensing]``, or a varied key lies in it."""
+    tables = [campaign.base, *(v.scenario for v in campaign.campaign.variants.values())]
+    tables += [table for v in campaign.vary if v.options is not None for table in v.options.values()]
+    return any("sensing" in table for table in tables) or any(
+        v.key.startswith("sensing.") for v in campaign.vary
+    )
 
 
 def option_keys(campaign: Campaign) -> set[str]:

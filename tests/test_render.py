@@ -73,3 +73,49 @@ def test_view_without_a_display_is_one_line(saved, monkeypatch):
     monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
     out = CliRunner().invoke(app, ["view", str(saved)])
     assert out.exit_code == 2 and "needs a display" in out.output
+
+
+_MOVED = {
+    "initial": {
+        "target": {"attitude": 0.1, "gap": 0.1, "lateral_offset": 0.05},
+        "base_pose": [0.1, -0.2, 0.5],
+    }
+}
+
+
+@pytest.mark.parametrize("n_links", [3, 4])
+@pytest.mark.parametrize("moved", [False, True])
+def test_the_viewer_scene_opens_at_the_initial_state_and_moves_as_the_plants(n_links, moved):
+    """``mjcf`` writes a scene whose default pose is the keyframe ``initial``, and whose coordinates mean
+    what the plant's mean: the same world poses at the initial state and along free motion up to contact
+    (the placements' rounding, ~1e-16, is all that differs; contact would amplify it)."""
+    import mujoco
+
+    from spacecapture.plant import MujocoPlant, viewer_mjcf
+    from spacecapture.scenario import scenario_from_dict
+
+    from .helpers import LINK
+
+    links = [dict(LINK, length=1.0 - 0.1 * i) for i in range(n_links)]
+    scenario = scenario_from_dict({"chaser": {"links": links}, **(_MOVED if moved else {})})
+    plant = MujocoPlant(scenario).model
+    viewer = mujoco.MjModel.from_xml_string(viewer_mjcf(scenario))
+    np.testing.assert_allclose(viewer.qpos0, plant.key_qpos[0], rtol=0, atol=1e-15)
+    datas = []
+    for model in (plant, viewer):
+        data = mujoco.MjData(model)
+        mujoco.mj_resetDataKeyframe(model, data, 0)
+        mujoco.mj_forward(model, data)
+        datas.append(data)
+    np.testing.assert_allclose(datas[1].xpos, datas[0].xpos, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(datas[1].xmat, datas[0].xmat, rtol=0, atol=1e-12)
+    default = mujoco.MjData(viewer)
+    mujoco.mj_forward(viewer, default)
+    np.testing.assert_allclose(default.xpos, datas[0].xpos, rtol=0, atol=1e-12)
+    for _ in range(int(0.25 / plant.opt.timestep)):  # the target touches at about 0.3 s
+        for model, data in zip((plant, viewer), datas, strict=True):
+            data.qfrc_applied[:-3] = 0.5  # every chaser coordinate driven
+            mujoco.mj_step(model, data)
+    assert datas[0].ncon == 0 and np.ptp(datas[0].qvel[3:-3]) > 0
+    np.testing.assert_allclose(datas[1].qpos, datas[0].qpos, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(datas[1].xpos, datas[0].xpos, rtol=0, atol=1e-12)

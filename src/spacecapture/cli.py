@@ -537,11 +537,14 @@ def view(
 @app.command()
 @_user_errors
 def mjcf(scenario: ScenarioOption = None) -> None:
-    """Print the MuJoCo scene (MJCF) of a scenario, to open in MuJoCo's own viewer."""
-    from .plant import MujocoPlant
+    """Print the MuJoCo scene (MJCF) of a scenario, to open in MuJoCo's own viewer: it opens at the initial
+    state (the plant's scene with each joint's reference at its initial value), lit."""
+    from .plant import MujocoPlant, viewer_mjcf
     from .scenario import load_scenario
 
-    typer.echo(MujocoPlant(load_scenario(scenario)).xml)
+    scn = load_scenario(scenario)
+    MujocoPlant(scn)  # the scene's checks (the target outside the plate)
+    typer.echo(viewer_mjcf(scn))
 
 
 @scenario_app.command("show")

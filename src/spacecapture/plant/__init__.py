@@ -2,7 +2,7 @@
 
 from .chain import chaser_mjcf
 from .initial import InitialScene, initial_chaser_state, initial_scene
-from .mjcf import scene_mjcf
+from .mjcf import scene_mjcf, viewer_mjcf
 from .plant import MujocoPlant, compressive_force
 
 __all__ = [
@@ -13,4 +13,5 @@ __all__ = [
     "initial_chaser_state",
     "initial_scene",
     "scene_mjcf",
+    "viewer_mjcf",
 ]

@@ -4,13 +4,22 @@ sensors the loop logs and the keyframe of the initial state."""
 
 from __future__ import annotations
 
+import math
 import xml.etree.ElementTree as ET
 
 from ..scenario import Scenario
 from .chain import DEPTH, chaser_mjcf, chaser_to, fmt, inertial, mjcf_root
 from .initial import initial_scene
 
-__all__ = ["PLATE_GEOM", "SENSORS", "TARGET_GEOM", "chaser_mjcf", "contact_solref", "scene_mjcf"]
+__all__ = [
+    "PLATE_GEOM",
+    "SENSORS",
+    "TARGET_GEOM",
+    "chaser_mjcf",
+    "contact_solref",
+    "scene_mjcf",
+    "viewer_mjcf",
+]
 
 #: The geoms that collide: the plate's contact face and the target. Nothing else has contact.
 PLATE_GEOM = "plate_geom"
@@ -42,6 +51,55 @@ def scene_mjcf(scenario: Scenario) -> str:
     physical units. A keyframe ``initial`` holds the scenario's initial state (:class:`MujocoPlant` checks
     that the target does not start inside the plate).
     """
+    return _as_text(_scene(scenario))
+
+
+def viewer_mjcf(scenario: Scenario) -> str:
+    """The capture scene as :func:`scene_mjcf`, written so that its default pose (``qpos0``) is the initial
+    state: a viewer opens it there, not with the target inside the base. Each joint's ``ref`` is its initial
+    value and its body is placed at that value, so that every joint coordinate means what it means in the
+    plant's scene (the same world pose at the same ``qpos``; tests/test_render.py checks the two against
+    each other). The plant keeps :func:`scene_mjcf`, whose frames carry no rounding of these placements.
+    """
+    root = _scene(scenario)
+    _rest_at(root.find("worldbody"), initial_scene(scenario).qpos)
+    return _as_text(root)
+
+
+def _rest_at(world: ET.Element | None, qpos) -> None:
+    """Moves every body to the pose its joints give at ``qpos`` and sets those values as the joints'
+    ``ref``. The scene's bodies start unrotated, with their slide joints before their hinges (about z)."""
+    assert world is not None
+    values = iter(float(v) for v in qpos)
+    for body in world.iter("body"):
+        assert body.get("quat") is None, "a scene body is written unrotated"
+        pos = [float(v) for v in body.get("pos", "0 0 0").split()]
+        turn, slides = 0.0, []
+        for joint in body.findall("joint"):
+            value, axis = next(values), [float(v) for v in joint.get("axis", "0 0 1").split()]
+            joint.set("ref", repr(value))
+            if joint.get("type") == "slide":
+                assert turn == 0.0, "a slide after a hinge in one body"
+                pos = [p + value * a for p, a in zip(pos, axis, strict=True)]
+                slides.append((joint, axis))
+            else:
+                assert axis == [0.0, 0.0, 1.0], "hinges turn about z"
+                turn += value
+        body.set("pos", fmt(*pos))
+        if turn != 0.0:
+            body.set("quat", fmt(math.cos(turn / 2), 0, 0, math.sin(turn / 2)))
+            c, s = math.cos(turn), math.sin(turn)  # the slides keep their parent-frame axes
+            for joint, (ax, ay, az) in slides:
+                joint.set("axis", fmt(c * ax + s * ay, -s * ax + c * ay, az))
+    assert next(values, None) is None, "one value per joint"
+
+
+def _as_text(root: ET.Element) -> str:
+    ET.indent(root)
+    return ET.tostring(root, encoding="unicode")
+
+
+def _scene(scenario: Scenario) -> ET.Element:
     init = initial_scene(scenario)
     root, world = mjcf_root(scenario, "spacecapture_scene")
     # a light from above the plane, for MuJoCo's renderer and viewer (lights take no part in the dynamics)
@@ -79,5 +137,4 @@ def scene_mjcf(scenario: Scenario) -> str:
                   reduce="netforce", num="1")  # fmt: skip
     keyframe = ET.SubElement(root, "keyframe")
     ET.SubElement(keyframe, "key", name="initial", qpos=fmt(*init.qpos), qvel=fmt(*init.qvel))
-    ET.indent(root)
-    return ET.tostring(root, encoding="unicode")
+    return root

@@ -34,7 +34,22 @@ def test_a_pure_lateral_motion_brings_its_momentum_and_its_moment():
     f = feasibility(scenario)
     assert f["momentum"] == pytest.approx(scenario.target.mass * speed, rel=1e-9)
     assert f["linear_time"] == pytest.approx(scenario.target.mass * speed / 20.0, rel=1e-9)
-    assert f["angular_momentum"] > 0  # a lateral motion has a moment about the system's centre of mass
+    # about the base's centre of mass (where the thrusters act), the moment of the target's momentum
+    from spacecapture.plant import initial_scene
+
+    qpos = initial_scene(scenario).qpos
+    lever = qpos[-3] - qpos[0]  # the target's centre ahead of the base's, along the lateral motion's normal
+    assert f["angular_momentum"] == pytest.approx(scenario.target.mass * speed * lever, rel=1e-9)
+    assert f["friction_needed"] == pytest.approx((speed - 0.005) / 0.005, rel=1e-9)
+
+
+@pytest.mark.parametrize(("angle", "friction"), [(0.0, 0.0), (10.0, None), (90.0, None)])
+def test_the_friction_the_plate_needs_is_the_slope_of_the_approach(angle, friction):
+    scenario = scenario_from_dict({"initial": {"target": {"approach_angle": f"{angle} deg", "spin": 0.0}}})
+    v, allowed = scenario.initial.target.speed, scenario.requirements.velocity
+    across, along = v * math.sin(math.radians(angle)), v * math.cos(math.radians(angle))
+    expected = max(0.0, across - allowed) / (along + allowed) if friction is None else friction
+    assert feasibility(scenario)["friction_needed"] == pytest.approx(expected, rel=1e-9, abs=1e-12)
 
 
 def test_unlimited_actuators_make_no_time_and_weak_ones_make_it_infeasible():

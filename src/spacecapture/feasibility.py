@@ -4,15 +4,18 @@ actuator limits, whatever the controller.
 Only the base's thrusters and wheels change the momentum of chaser and target together; the contact and
 the joints exchange it inside. To meet requirement (b) with the base still (requirement (c)) by the last
 ``stable_time`` seconds, the thrusters must remove the linear momentum ``P`` the target brings and the
-wheels the angular momentum ``L`` about the system's centre of mass:
+wheels the angular momentum ``L`` about the base's centre of mass: the thrusters act there, so about that
+point they give no moment (about the system's centre of mass they would, but removing ``P`` through them
+then adds exactly the moment of ``P`` about the base, which the wheels must remove as well):
 
 - the least time: ``max(|P| / F_max, |L| / tau_max)``, which must end before the stable window does;
 - meanwhile the system's centre of mass travels at least ``D = |P|^2 / (2 m F_max)`` (decelerated at
   most at ``F_max / m``). With the base within ``b`` of where it started, the target then travels at
   least ``(m / m_t) (D - b)`` relative to the base: the arm must give way that far, at most the distance
   from the contact face to the arm's root (joint 1);
-- likewise the system turns by at least ``L^2 / (2 I tau_max)`` while the wheels remove ``L``; with the
-  base within ``theta_b`` of its attitude, the target swings about it by at least
+- likewise the system turns by at least ``L^2 / (2 I tau_max)`` while the wheels remove ``L`` (once the
+  thrusters have removed ``P``, ``L`` is the momentum about every point); with the base within
+  ``theta_b`` of its attitude, the target swings about it by at least
   ``(I / I_t) (L^2 / (2 I tau_max) - theta_b)`` (``I_t``: its inertia about the system's centre of mass),
   which the joints must allow: at most the sum of their ranges of Eq. 26.
 
@@ -21,6 +24,13 @@ together), the chaser's mass at its base for the travel bound, thrusters and whe
 from the first instant, nothing else acting (no gravity, no drag). Each condition is necessary, none is
 sufficient: a scenario called infeasible cannot be captured by any controller; one called feasible may
 still be beyond a given controller.
+
+Not a condition, but printed beside them: ``friction_needed``, the least friction coefficient with which
+the plate alone can remove the target's motion across its face, ``(|v_t| - v_b) / (|v_n| + v_b)`` (``v_n``,
+``v_t``: the target's velocity relative to the base along and across the face's normal; ``v_b``: the
+speed requirement (b) allows), if the face keeps its initial direction and the base ends at rest. The
+face may turn and the base may move within (c), so it does not decide ``feasible``; where the contact's
+friction is below it, no capture that holds the face square is possible.
 """
 
 from __future__ import annotations
@@ -37,7 +47,8 @@ __all__ = ["feasibility"]
 
 
 def _system(plant: MujocoPlant) -> dict[str, float]:
-    """Mass, inertia about the centre of mass, momentum and the target's share, at the initial state."""
+    """Mass, inertia about the centre of mass, momentum (the angular about the base's centre of mass) and
+    the target's share, at the initial state."""
     import mujoco
 
     model, data = plant.model, plant.data
@@ -52,9 +63,11 @@ def _system(plant: MujocoPlant) -> dict[str, float]:
     target = plant.scenario.target
     t_body = model.nbody - 1  # the target is the scene's last body
     r_t = data.xipos[t_body][:2] - com[:2]
+    P = mass * data.subtree_linvel[0][:2]
+    arm = com[:2] - data.xipos[model.body("base").id][:2]  # L_base = L_com + (com - base) x P
     return {
-        "mass": mass, "inertia": inertia, "momentum": float(np.hypot(*(mass * data.subtree_linvel[0][:2]))),
-        "angular_momentum": abs(float(data.subtree_angmom[0][2])),
+        "mass": mass, "inertia": inertia, "momentum": float(np.hypot(*P)),
+        "angular_momentum": abs(float(data.subtree_angmom[0][2] + arm[0] * P[1] - arm[1] * P[0])),
         "target_inertia": float(target.inertia + target.mass * r_t @ r_t),
     }  # fmt: skip
 
@@ -68,6 +81,18 @@ def _reach(plant: MujocoPlant) -> tuple[float, float]:
     limits = scenario.control.joint_angle_limits or ()
     swing = float(sum(hi - lo for lo, hi in limits))
     return float(np.linalg.norm(face - mount)), swing
+
+
+def _friction_needed(plant: MujocoPlant) -> float:
+    """The least friction coefficient with which the plate removes the target's motion across its face
+    (module docstring); 0 where there is none to remove."""
+    axis = plant.sensor("face_axis")[:2]
+    normal = axis / np.linalg.norm(axis)
+    qvel = plant.data.qvel
+    relative = qvel[-3:-1] - qvel[plant.layout.base][:2]  # the target's velocity relative to the base
+    v_n, v_t = abs(float(relative @ normal)), abs(float(relative[0] * normal[1] - relative[1] * normal[0]))
+    allowed = plant.scenario.requirements.velocity
+    return max(0.0, v_t - allowed) / (v_n + allowed)
 
 
 def feasibility(scenario: Scenario, duration: float | None = None) -> dict[str, Any]:
@@ -101,7 +126,8 @@ def feasibility(scenario: Scenario, duration: float | None = None) -> dict[str, 
         "linear_time": linear_time, "angular_time": angular_time, "momentum": s["momentum"],
         "angular_momentum": s["angular_momentum"], "least_travel": least_travel, "reach": reach,
         "rigid_turn": turn, "least_swing": least_swing, "joint_range": swing, "window": window,
+        "friction_needed": _friction_needed(plant),
         "units": {"min_time": "s", "linear_time": "s", "angular_time": "s", "momentum": "N*s",
                   "angular_momentum": "N*m*s", "least_travel": "m", "reach": "m", "rigid_turn": "rad",
-                  "least_swing": "rad", "joint_range": "rad", "window": "s"},
+                  "least_swing": "rad", "joint_range": "rad", "window": "s", "friction_needed": "1"},
     }  # fmt: skip

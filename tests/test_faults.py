@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 import subprocess
 import sys
 import time
@@ -409,3 +410,39 @@ def test_a_truncated_compiled_artefact_is_rebuilt_not_loaded(tmp_path):
                            text=True, timeout=300)  # fmt: skip
     assert again.returncode == 0, again.stderr
     assert all(lib.stat().st_size > 1000 for lib in libraries)  # rebuilt in place
+
+
+def test_a_mujoco_error_mid_run_is_an_error_with_the_rows_before_it_in_both_loops(monkeypatch):
+    """MuJoCo's own error (here its stack overflowing when the contact appears, with a scene given too
+    little memory) ends the run as ``error`` with MuJoCo's message, the rows before it kept and the process
+    alive, in the loop in C (its own handler for the call) as in Python (the bindings' exception)."""
+    from spacecapture.plant import plant as plant_module
+    from spacecapture.plant.stepper import c_loop_available
+
+    scene = plant_module.scene_mjcf
+    monkeypatch.setattr(plant_module, "scene_mjcf", lambda scenario: scene(scenario).replace(
+        "<worldbody>", '<size memory="20K" />\n  <worldbody>', 1))  # fmt: skip
+    implementations = ["python", "c"] if c_loop_available() else ["python"]
+    results = [simulate(load_scenario(), "combined", duration=1.0, progress=False, implementation=which)
+               for which in implementations]  # fmt: skip
+    for result in results:
+        assert result.status == Status.ERROR
+        said = re.fullmatch(
+            r"MuJoCo error at t = ([0-9.]+) s: mj_stackAlloc: out of memory.*", result.message
+        )
+        assert said is not None, result.message
+        assert 0.2 < float(said[1]) < 0.5  # at the contact, which needs more of the arena
+        assert float(said[1]) - 0.001 <= result.t[-1] < float(said[1])  # the rows before the step are kept
+    if len(results) == 2:
+        assert results[0].message == results[1].message  # the same step
+        # the same rows (the laws in Python and in C agree to rounding, tests/test_compiled.py)
+        np.testing.assert_allclose(results[0]["q"], results[1]["q"], rtol=1e-6, atol=1e-12)
+    # the handler is MuJoCo's again: an error outside the loop is the bindings' exception as before
+    import mujoco
+
+    model = mujoco.MjModel.from_xml_string(plant_module.scene_mjcf(load_scenario()))
+    data = mujoco.MjData(model)
+    mujoco.mj_resetDataKeyframe(model, data, 0)
+    with pytest.raises(mujoco.FatalError, match="mj_stackAlloc"):
+        for _ in range(400):
+            mujoco.mj_step(model, data)

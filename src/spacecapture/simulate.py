@@ -383,6 +383,13 @@ def _python_samples(run: Run, loop: CLoop, hold_channels: Any) -> int | tuple[in
     return code
 
 
+def engine_error(t: float, message: str) -> str:
+    """The one-line message of a MuJoCo error at ``t`` (its first line, as the C handler and the bindings
+    give it)."""
+    first = message.strip().splitlines()[0] if message.strip() else "(no message)"
+    return f"MuJoCo error at t = {t:.6g} s: {first.removeprefix('Error: ').removeprefix('engine error: ')}"
+
+
 def _c_failure(run: Run, code: int, loop: CLoop) -> tuple[int, Status, str]:
     """The rows kept, the status and the message of a run the loop in C stopped with ``code``."""
     if code == Code.BAD_COMMAND:
@@ -391,6 +398,8 @@ def _c_failure(run: Run, code: int, loop: CLoop) -> tuple[int, Status, str]:
         return run.engine_warning(loop.row, loop.step * run.plant.dt)
     if code == Code.BAD_ROW:
         return loop.bad, Status.DIVERGED, _nonfinite_row(run.layout, run.log[loop.bad], run.name)
+    if code == Code.ENGINE_ERROR:
+        return loop.row, Status.ERROR, engine_error(loop.step * run.plant.dt, loop.error())
     reason = run.monitor_reason(run.log[loop.row - 1])
     assert code == Code.MONITOR and reason is not None, f"loop code {code}"
     return loop.row, Status.DIVERGED, reason
@@ -450,7 +459,10 @@ def _python_loop(run: Run) -> tuple[int, Status, str]:
                 if end is not None:
                     return end
                 held = [(cols, getattr(run.controller, key)) for cols, key in extra]
-            mujoco.mj_step(model, data)
+            try:
+                mujoco.mj_step(model, data)
+            except mujoco.FatalError as error:  # MuJoCo's own error (mju_error), as the bindings raise it
+                return row, Status.ERROR, engine_error(step * plant.dt, str(error))
             if any(data.warning[w].number for w in resets):
                 return run.engine_warning(row, step * plant.dt)
         else:

@@ -16,6 +16,7 @@
  * loop_codes) and checked by stepper.py when it loads this library: nothing is mirrored by hand.
  */
 #include <math.h>
+#include <setjmp.h>
 #include <stddef.h>
 #include <string.h>
 
@@ -25,6 +26,7 @@ typedef void (*law_fn)(const double *, const double *, const double *, const dou
                        double *, double *);
 typedef void (*engine_fn)(const mjModel *, mjData *);
 typedef void (*state_fn)(const mjModel *, const mjData *, mjtNum *, int);
+typedef void (*error_fn)(const char *);
 
 /* X(type, name, kind): kind P a pointer, D a double, L a long long, I an int (for stepper.py). */
 #define LOOP_FIELDS(X)                                                                                   \
@@ -44,6 +46,7 @@ typedef void (*state_fn)(const mjModel *, const mjData *, mjtNum *, int);
     X(const double *, joint_limit, P) /* (n_act - 3,) or NULL */                                          \
     X(double *, ring, P)           /* (delay + 1, 2 nq): the last states, for the delay */                \
     X(const double *, noise, P)    /* (samples, 2 nq): the noise of each control sample */                \
+    X(error_fn *, error_hook, P)   /* &mju_user_error of that library, or NULL */                         \
     X(double *, measured, P)       /* (2 nq,) what the controller is given at the held sample */          \
     X(double, base_force, D)       /* < 0: unlimited */                                                   \
     X(double, base_torque, D)                                                                             \
@@ -79,7 +82,7 @@ typedef struct {
     LOOP_FIELDS(DECLARE)
 } Loop;
 
-#define CODES(X) X(RUNNING) X(COMPLETED) X(BAD_COMMAND) X(ENGINE_WARNING) X(BAD_ROW) X(MONITOR)
+#define CODES(X) X(RUNNING) X(COMPLETED) X(BAD_COMMAND) X(ENGINE_WARNING) X(BAD_ROW) X(MONITOR) X(ENGINE_ERROR)
 #define ENUM(name) name,
 enum { CODES(ENUM) N_CODES };
 
@@ -193,8 +196,48 @@ static void finish_row(Loop *L, double *rec) {
     memcpy(rec + L->c_extra, L->extra, sizeof(double) * L->n_extra);
 }
 
+/* MuJoCo's errors during advance: its error handler (mju_user_error) is ours for the call, and jumps back
+ * to advance with the message, which loop_error returns; the process lives, the rows logged are kept.
+ * The jump and the message are per thread; an error on another thread goes to the handler we replaced. */
+static _Thread_local jmp_buf *error_jump;
+static _Thread_local char error_message[1024];
+static error_fn replaced;
+
+static void on_error(const char *message) {
+    if (!error_jump) {
+        if (replaced) replaced(message);
+        return;
+    }
+    strncpy(error_message, message, sizeof(error_message) - 1);
+    error_message[sizeof(error_message) - 1] = 0;
+    longjmp(*error_jump, 1);
+}
+
+const char *loop_error(void) { return error_message; }
+
+static int steps(Loop *L, long long stop);
+
 /* Advance the loop through the steps before `stop` (at most the final state, step n_steps). */
 int advance(Loop *L, long long stop) {
+    if (!L->error_hook) return steps(L, stop);
+    jmp_buf jump;
+    error_fn previous = *L->error_hook;
+    if (previous != on_error) replaced = previous;
+    *L->error_hook = on_error;
+    error_jump = &jump;
+    error_message[0] = 0;
+    int code;
+    if (setjmp(jump)) {
+        code = ENGINE_ERROR;
+    } else {
+        code = steps(L, stop);
+    }
+    error_jump = NULL;
+    *L->error_hook = previous;
+    return code;
+}
+
+static int steps(Loop *L, long long stop) {
     const mjModel *m = L->m;
     mjData *d = L->d;
     if (stop > L->n_steps + 1) stop = L->n_steps + 1;

@@ -33,8 +33,8 @@ _KINDS = {"P": ctypes.c_void_p, "D": ctypes.c_double, "L": ctypes.c_longlong, "I
 class Code:
     """What :meth:`CLoop.advance` returns (the ``CODES`` of stepper.c, checked at load)."""
 
-    RUNNING, COMPLETED, BAD_COMMAND, ENGINE_WARNING, BAD_ROW, MONITOR = range(6)
-    NAMES = ("RUNNING", "COMPLETED", "BAD_COMMAND", "ENGINE_WARNING", "BAD_ROW", "MONITOR")
+    RUNNING, COMPLETED, BAD_COMMAND, ENGINE_WARNING, BAD_ROW, MONITOR, ENGINE_ERROR = range(7)
+    NAMES = ("RUNNING", "COMPLETED", "BAD_COMMAND", "ENGINE_WARNING", "BAD_ROW", "MONITOR", "ENGINE_ERROR")
 
 
 def _mujoco_library(mujoco: Any) -> ctypes.CDLL | None:
@@ -52,7 +52,7 @@ def _mujoco_library(mujoco: Any) -> ctypes.CDLL | None:
 def _structure(code: ctypes.CDLL) -> type[ctypes.Structure]:
     """``Loop`` of stepper.c as a ctypes structure, from the fields the library declares, its size and
     every offset checked against the library's own."""
-    code.loop_fields.restype = code.loop_codes.restype = ctypes.c_char_p
+    code.loop_fields.restype = code.loop_codes.restype = code.loop_error.restype = ctypes.c_char_p
     fields = [item.split(":") for item in code.loop_fields().decode().strip(",").split(",")]
     loop = type("Loop", (ctypes.Structure,), {"_fields_": [(name, _KINDS[kind]) for name, kind in fields]})
     offsets = (ctypes.c_longlong * len(fields))()
@@ -69,9 +69,10 @@ def _structure(code: ctypes.CDLL) -> type[ctypes.Structure]:
 
 
 @functools.cache
-def _compiled() -> tuple[ctypes.CDLL, type[ctypes.Structure], tuple[int, int, int]] | None:
-    """The compiled loop, its structure and the addresses of mj_step, mj_forward, mj_getState; None where
-    unavailable."""
+def _compiled() -> tuple[ctypes.CDLL, type[ctypes.Structure], tuple[int, int, int, int]] | None:
+    """The compiled loop, its structure and the addresses of mj_step, mj_forward, mj_getState and of
+    MuJoCo's error handler (the variable ``mju_user_error``, which the loop replaces during a call);
+    None where unavailable."""
     import mujoco
 
     engine = _mujoco_library(mujoco)
@@ -89,8 +90,9 @@ def _compiled() -> tuple[ctypes.CDLL, type[ctypes.Structure], tuple[int, int, in
     code.advance.restype = ctypes.c_int
     code.sense.argtypes = [ctypes.POINTER(loop)]
     code.sense.restype = None
+    handler = ctypes.addressof(ctypes.c_void_p.in_dll(engine, "mju_user_error"))
     return code, loop, (symbol_address(engine, "mj_step"), symbol_address(engine, "mj_forward"),
-                        symbol_address(engine, "mj_getState"))  # fmt: skip
+                        symbol_address(engine, "mj_getState"), handler)  # fmt: skip
 
 
 def c_loop_available() -> bool:
@@ -118,7 +120,7 @@ class CLoop:
         n_steps, k_ctrl, k_log = run.n_steps, run.k_ctrl, run.k_log
         compiled = _compiled()
         assert compiled is not None, "check c_loop_available() first"
-        self._code, structure, (step, forward, get_state) = compiled
+        self._code, structure, (step, forward, get_state, handler) = compiled
         lay, limits = plant.layout, plant.limits
         if lay.actuated != slice(0, lay.n_actuated) or lay.base != slice(0, 3):
             raise ValueError("the loop in C needs the base and joint dofs first")
@@ -132,7 +134,7 @@ class CLoop:
         noise = sensing.noise if sensing is not None else np.zeros((1, 2 * nq))
         L = structure(
             m=plant.model._address, d=plant.data._address, do_step=step, do_forward=forward,
-            do_get_state=get_state, log=_address(log), wanted=_address(plant.wanted),
+            do_get_state=get_state, error_hook=handler, log=_address(log), wanted=_address(plant.wanted),
             joint_limit=joint_limit,
             base_force=-1.0 if limits.base_force is None else limits.base_force,
             base_torque=-1.0 if limits.base_torque is None else limits.base_torque,
@@ -191,6 +193,10 @@ class CLoop:
     def row(self) -> int:
         """The rows logged."""
         return self.fields.row
+
+    def error(self) -> str:
+        """MuJoCo's message after :attr:`Code.ENGINE_ERROR`."""
+        return self._code.loop_error().decode(errors="replace")
 
     @property
     def bad(self) -> int:

@@ -60,8 +60,9 @@ def main() -> None:
         result = simulate(scenario, "allocated", duration=30.0, progress=False)
         e = evaluate(result, scenario)
         peak = np.abs(result["base_wrench"][:, 2]).max()
-        print(f"  wheels {wheels:9s}: all five {e.all_passed}, target speed relative to the base at the "
-              f"end {e.requirements['b_velocity'].value * 1000:.1f} mm/s, peak wheel torque {peak:.2f} N*m")  # fmt: skip
+        speed = e.requirements["b_velocity"].value * 1000
+        print(f"  wheels {wheels:9s}: all five {e.all_passed}, target speed relative to the base in the "
+              f"final window {speed:.1f} mm/s, peak wheel torque {peak:.2f} N*m")  # fmt: skip
 
 
 if __name__ == "__main__":

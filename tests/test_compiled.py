@@ -152,3 +152,58 @@ def test_user_strategies_and_the_python_path_keep_working():
     controller = make_controller("combined")
     result = simulate(load_scenario(), controller, duration=0.5, progress=False, implementation="python")
     assert controller._law is None and result.success
+
+
+def _estimating(scenario):
+    from spacecapture.scenario import scenario_from_dict
+
+    data = scenario.model_dump(mode="json")
+    data["control"].update(joint_filter=0.05, held_base_kinematics=True)
+    return scenario_from_dict(data)
+
+
+@pytest.mark.parametrize("strategy", ["allocated", "combined"])
+def test_compiled_law_agrees_with_the_reference_with_the_estimator_on(strategy):
+    """control.joint_filter and control.held_base_kinematics, on noisy measurements: the same outputs and
+    the same filter state from the same state, sample by sample (the filter's state is the law's)."""
+    scenario = _estimating(load_scenario("examples/realistic-scenario.toml"))
+    result = simulate(scenario, strategy, duration=1.0, progress=False, implementation="python")
+    k_ctrl = scenario.simulation.steps_per(scenario.simulation.control_period, "control_period")
+    states = np.column_stack([result.t, result["measured_q"], result["measured_target_pose"],
+                              result["measured_qd"], result["measured_target_twist"]])  # fmt: skip
+    layout = ChainLayout(3)
+    samples = [Measurement(states[k], layout) for k in range(0, len(states) - 1, k_ctrl)]
+    python, compiled = _pair(strategy, scenario, samples[0])
+    assert max(_worst(python, compiled, m) for m in samples) <= SAMPLE_TOLERANCE
+    assert compiled._law is not None
+    views = IMPEDANCE_STATE.views(compiled._law.state, 3)
+    np.testing.assert_allclose(views["joint_angles_f"], python.joint_estimate[0], rtol=0, atol=1e-15)
+
+
+def test_the_joint_filter_is_a_first_order_low_pass_and_the_held_base_the_pds_pose():
+    from scipy.signal import lfilter
+
+    scenario = _estimating(load_scenario())
+    rng = np.random.default_rng(7)
+    layout = ChainLayout(3)
+    nq = layout.n + 3
+    states = np.tile(np.zeros(1 + 2 * nq), (50, 1))
+    states[:, 1 + layout.joints.start : 1 + layout.joints.stop] = rng.normal(0.5, 0.01, (50, 3))
+    states[:, 1 + nq + layout.joints.start : 1 + nq + layout.joints.stop] = rng.normal(0, 0.01, (50, 3))
+    states[:, 1:4] = rng.normal(0, 0.01, (50, 3))  # the base's navigation, noisy
+    python = make_controller("allocated")
+    python.compiled = False
+    python.reset(scenario, Measurement(states[0], layout))
+    held = python.base.pose_d.copy()
+    seen = []
+    for k in range(1, 50):
+        q, qd = python._estimated(Measurement(states[k], layout))
+        np.testing.assert_array_equal(q[layout.base], held)
+        seen.append(np.concatenate([q[layout.joints], qd[layout.joints]]))
+    dt = scenario.simulation.control_period
+    alpha = dt / (0.05 + dt)
+    x = np.column_stack([states[:, 1 + layout.joints.start : 1 + layout.joints.stop],
+                         states[:, 1 + nq + layout.joints.start : 1 + nq + layout.joints.stop]])  # fmt: skip
+    # y_k = y_{k-1} + alpha (x_k - y_{k-1}) from y_0 = x_0
+    expected, _ = lfilter([alpha], [1, alpha - 1], x[1:], axis=0, zi=[(1 - alpha) * x[0]])
+    np.testing.assert_allclose(np.array(seen), expected, rtol=1e-12, atol=1e-15)

@@ -126,6 +126,8 @@ IMPEDANCE_PARAMS = Buffer("CP", (
     Field("alloc_weights", 3, "the allocation's weights of the base accelerations (the joints': 1)"),
     Field("alloc_rho", 1, "the allocation's weight of |u|^2"),
     Field("twist_filter", 1, "time constant of the relative twist's low-pass filter [s]; 0: none"),
+    Field("joint_filter", 1, "time constant of the joint angles' and rates' low-pass filter [s]; 0: none"),
+    Field("held_base", 1, "1: the kinematics and model at the base pose the PD holds; 0: the measured"),
 ))  # fmt: skip
 
 #: The state of the impedance capture's compiled law (``mem``), updated in place at every sample.
@@ -138,6 +140,8 @@ IMPEDANCE_STATE = Buffer("MEM", (
     Field("accels", "N", "commanded joint accelerations"),
     Field("base_pose_d", 3, "the base pose the PD holds"),
     Field("twist", 3, "the target's relative twist as filtered (control.relative_twist_filter)"),
+    Field("joint_angles_f", "N", "the joint angles as filtered (control.joint_filter)"),
+    Field("joint_rates_f", "N", "the joint rates as filtered"),
 ))  # fmt: skip
 
 #: The outputs of the impedance capture's compiled law (``out``): the command, then the declared channels.

@@ -56,6 +56,7 @@ class CompiledLaw:
             "base_force_limit": s.limits[0], "base_torque_limit": s.limits[1],
             "joint_torque_limit": s.limits[2], "alloc_weights": s.allocation_weights,
             "alloc_rho": s.allocation_effort, "twist_filter": s.twist_filter,
+            "joint_filter": s.joint_filter, "held_base": s.held_base,
         })  # fmt: skip
         self.state = IMPEDANCE_STATE.pack(N, _state_of(strategy))
         self.q, self.qd, self.rel = np.zeros(lay.n), np.zeros(lay.n), np.zeros(3)
@@ -105,7 +106,8 @@ def _state_of(s: Any) -> dict[str, np.ndarray]:
     """The state of an impedance capture's parts, by the names of ``IMPEDANCE_STATE``."""
     return {"ref": s.reference.value, "adm_pose": s.admittance.pose, "adm_rate": s.admittance.rate,
             "angles": s.joints.angles, "rates": s.joints.rates, "accels": s.joints.accels,
-            "base_pose_d": s.base.pose_d, "twist": s.twist}  # fmt: skip
+            "base_pose_d": s.base.pose_d, "twist": s.twist, "joint_angles_f": s.joint_estimate[0],
+            "joint_rates_f": s.joint_estimate[1]}  # fmt: skip
 
 
 def _set_state(s: Any, state: dict[str, np.ndarray]) -> None:
@@ -116,3 +118,4 @@ def _set_state(s: Any, state: dict[str, np.ndarray]) -> None:
     s.joints.accels = state["accels"].copy()
     s.base.pose_d = state["base_pose_d"].copy()
     s.twist = state["twist"].copy()
+    s.joint_estimate = (state["joint_angles_f"].copy(), state["joint_rates_f"].copy())

@@ -168,11 +168,33 @@ static int allocate(int n, const double *M, const double *h, const double *wante
     return feasible;
 }
 
-void impedance_capture(const double *restrict q, const double *restrict qd, const double *rel,
+/* The coordinates and rates the law works with (ImpedanceCapture._estimated): the joints low-passed with
+ * control.joint_filter when it is > 0, the base at the pose its PD holds with held_base_kinematics. */
+static void estimated(const double *q_in, const double *qd_in, const double *cp, double *mem, double *q,
+                      double *qd) {
+    enum { n = @n@, N = @N@ };
+    for (int i = 0; i < n; ++i) q[i] = q_in[i], qd[i] = qd_in[i];
+    if (cp[CP_JOINT_FILTER] > 0) {
+        const double alpha = cp[CP_DT] / (cp[CP_JOINT_FILTER] + cp[CP_DT]);
+        double *angles = mem + MEM_JOINT_ANGLES_F, *rates = mem + MEM_JOINT_RATES_F;
+        for (int k = 0; k < N; ++k) {
+            angles[k] = angles[k] + alpha * (q[3 + k] - angles[k]);
+            rates[k] = rates[k] + alpha * (qd[3 + k] - rates[k]);
+            q[3 + k] = angles[k];
+            qd[3 + k] = rates[k];
+        }
+    }
+    if (cp[CP_HELD_BASE] != 0.0)
+        for (int i = 0; i < 3; ++i) q[i] = mem[MEM_BASE_POSE_D + i];
+}
+
+void impedance_capture(const double *restrict q_in, const double *restrict qd_in, const double *rel,
                        const double *restrict p, const double *restrict cp, double *restrict mem,
                        double *restrict out) {
     enum { n = @n@, N = @N@, A = 3 + @N@ };
     double H[n * n], C[n], J[3 * n], Jg[3 * N], pose[3], wrench[3], qc[n], ee_c[3], err[3], v[3];
+    double q[n], qd[n];
+    estimated(q_in, qd_in, cp, mem, q, qd);
     const double dt = cp[CP_DT], xi = cp[CP_XI], lam = cp[CP_LAM], eps = cp[CP_EPS];
     const double *am = cp + CP_ADM_M, *ab = cp + CP_ADM_B, *ak = cp + CP_ADM_K;
     const double *sk = cp + CP_SPRING_K, *sc = cp + CP_SPRING_C;
@@ -266,7 +288,7 @@ void impedance_capture(const double *restrict q, const double *restrict qd, cons
 
     /* the accelerations asked of the plant: the joints tracking the command, bounded by Eq. 26 */
     double wanted_acc[A];
-    for (int i = 0; i < 3; ++i) wanted_acc[i] = bkp[i] * (pose_d[i] - q[i]) - bkd[i] * qd[i];
+    for (int i = 0; i < 3; ++i) wanted_acc[i] = bkp[i] * (pose_d[i] - q_in[i]) - bkd[i] * qd_in[i];
     for (int k = 0; k < N; ++k) {
         const double a = acc[k] + kd * (rat[k] - qd[3 + k]) + kp * (ang[k] - q[3 + k]);
         wanted_acc[3 + k] = fmin(fmax(a, -a_max), a_max);

@@ -106,6 +106,8 @@ class ImpedanceCapture:
         self.allocation_effort = ctrl.allocation_effort
         self.twist_filter = ctrl.relative_twist_filter
         self.twist: np.ndarray = np.zeros(3)
+        self.joint_filter, self.held_base = ctrl.joint_filter, ctrl.held_base_kinematics
+        self.joint_estimate: tuple[np.ndarray, np.ndarray] = (np.zeros(N), np.zeros(N))
         self.layout = self.dyn.layout
         self._joints = self.layout.joints
         names = self.layout.joint_names
@@ -133,9 +135,27 @@ class ImpedanceCapture:
         self.twist = self.twist + alpha * (twist - self.twist)
         return self.twist
 
+    def _estimated(self, m: Measurement) -> tuple[np.ndarray, np.ndarray]:
+        """The chaser's coordinates and rates the law works with: the joints low-passed with
+        ``control.joint_filter`` (first order, discretized at the control period) when it is > 0, and with
+        ``control.held_base_kinematics`` the base at the pose its PD holds; the measurement otherwise. The
+        base PD itself always reads the measured base."""
+        q, qd = m.q.copy(), m.qd.copy()
+        j = self._joints
+        if self.joint_filter > 0:
+            alpha = self.dt / (self.joint_filter + self.dt)
+            angles, rates = self.joint_estimate
+            angles += alpha * (q[j] - angles)
+            rates += alpha * (qd[j] - rates)
+            q[j], qd[j] = angles, rates
+        if self.held_base:
+            q[self.layout.base] = self.base.pose_d
+        return q, qd
+
     def _start(self, m: Measurement) -> None:
         q = m.q
         self.twist = np.array(m.target_twist, dtype=float)
+        self.joint_estimate = (np.array(m.joint_angles, dtype=float), np.array(m.joint_rates, dtype=float))
         self.base.reset(m.base_pose)
         self.joints.reset(m.joint_angles)
         self.admittance.reset(self.dyn.ee_pose(self._rigid(q)))
@@ -158,7 +178,7 @@ class ImpedanceCapture:
     def reference_step(self, m: Measurement) -> Command:
         """One sample of the control law in Python: the reference the compiled path is checked against."""
         dt, dyn = self.dt, self.dyn
-        q, qd = m.q, m.qd
+        q, qd = self._estimated(m)
         H, C, J, Jg = dyn.terms(q, qd)
         pose = dyn.ee_pose(q)
         wrench = self.sensor.wrench(m.spring_offsets, m.spring_rates, pose[2] - q[self.layout.torsional])
@@ -182,7 +202,7 @@ class ImpedanceCapture:
         # the whole joint acceleration asked of the plant, the feedback included, not only the command's
         cmd = self.joints
         joint_acc = (
-            cmd.accels + self.kd * (cmd.rates - m.joint_rates) + self.kp * (cmd.angles - m.joint_angles)
+            cmd.accels + self.kd * (cmd.rates - qd[self._joints]) + self.kp * (cmd.angles - q[self._joints])
         )
         a_max = cmd.accel_limit
         joint_acc = self.joint_acceleration = np.minimum(np.maximum(joint_acc, -a_max), a_max)

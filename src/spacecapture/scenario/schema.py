@@ -449,6 +449,16 @@ class Control(_Section):
         description="time constant of a first-order low-pass filter on the target's measured relative "
         "twist before the reference of Eq. 23-25 uses it (an estimator for noisy navigation; 0: none)",
     )
+    joint_filter: NonNegTime = Field(
+        0.0,
+        description="time constant of a first-order low-pass filter on the measured joint angles and rates "
+        "before the impedance capture uses them (an estimator for noisy encoders; 0: none)",
+    )
+    held_base_kinematics: bool = Field(
+        False,
+        description="impedance capture: the arm's kinematics and model at the base pose the PD holds instead "
+        "of the measured one, so that the base's navigation noise reaches only the base PD (false: measured)",
+    )
     model_error: ModelError = Field(
         ModelError(), description="errors of the controllers' model of the chaser (default: none)"
     )

@@ -10,6 +10,8 @@ visits, not of two integrations whose rounding drifts apart.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 
@@ -154,20 +156,25 @@ def test_user_strategies_and_the_python_path_keep_working():
     assert controller._law is None and result.success
 
 
-def _estimating(scenario):
+def _estimating(scenario, **control):
     from spacecapture.scenario import scenario_from_dict
 
     data = scenario.model_dump(mode="json")
-    data["control"].update(joint_filter=0.05, held_base_kinematics=True)
+    data["control"].update(joint_filter=0.05, held_base_kinematics=True, **control)
     return scenario_from_dict(data)
 
 
 @pytest.mark.parametrize("strategy", ["allocated", "combined"])
-def test_compiled_law_agrees_with_the_reference_with_the_estimator_on(strategy):
-    """control.joint_filter and control.held_base_kinematics, on noisy measurements: the same outputs and
-    the same filter state from the same state, sample by sample (the filter's state is the law's)."""
-    scenario = _estimating(load_scenario("examples/realistic-scenario.toml"))
-    result = simulate(scenario, strategy, duration=1.0, progress=False, implementation="python")
+def test_compiled_law_agrees_with_the_reference_with_the_estimator_and_the_profile_on(strategy):
+    """control.joint_filter, control.held_base_kinematics and the capture profile (an oblique approach, so
+    that it engages at contact), on noisy measurements: the same outputs and the same state from the same
+    state, sample by sample (the filter's and the profile's state are the law's)."""
+    realistic = load_scenario("examples/realistic-scenario.toml").model_dump(mode="json")
+    realistic["initial"]["target"]["approach_angle"] = math.radians(10)
+    from spacecapture.scenario import scenario_from_dict
+
+    scenario = _estimating(scenario_from_dict(realistic), momentum_budget=0.8)
+    result = simulate(scenario, strategy, duration=1.5, progress=False, implementation="python")
     k_ctrl = scenario.simulation.steps_per(scenario.simulation.control_period, "control_period")
     states = np.column_stack([result.t, result["measured_q"], result["measured_target_pose"],
                               result["measured_qd"], result["measured_target_twist"]])  # fmt: skip
@@ -178,6 +185,10 @@ def test_compiled_law_agrees_with_the_reference_with_the_estimator_on(strategy):
     assert compiled._law is not None
     views = IMPEDANCE_STATE.views(compiled._law.state, 3)
     np.testing.assert_allclose(views["joint_angles_f"], python.joint_estimate[0], rtol=0, atol=1e-15)
+    assert python.profile.stage == views["stage"][0]
+    if strategy == "allocated":  # engaged at contact (combined diverges before it on these actuators)
+        assert python.profile.stage == 1.0
+    np.testing.assert_allclose(views["travel"], python.profile.travel, rtol=1e-9)
 
 
 def test_the_joint_filter_is_a_first_order_low_pass_and_the_held_base_the_pds_pose():

@@ -197,6 +197,19 @@ def test_bounded_sizes_are_checked_before_anything_is_allocated(tmp_path):
         (["campaign", "{uniform}", "--out", "{tmp}/u"], "is above high"),
         (["animate", "{garbled}"], "not a readable result"),
         (["run", "--scenario", "/dev/zero"], "not a regular file"),
+        (
+            [
+                "campaign",
+                "{campaign}",
+                "--out",
+                "{tmp}/d",
+                "--scheduler",
+                "tcp://127.0.0.1:1",
+                "--dashboard",
+                "127.0.0.1:0",
+            ],
+            "--dashboard is for the local cluster",
+        ),
     ],
 )
 def test_cli_faults_are_one_line_and_exit_2(args, message, tmp_path):
@@ -446,3 +459,16 @@ def test_a_mujoco_error_mid_run_is_an_error_with_the_rows_before_it_in_both_loop
     with pytest.raises(mujoco.FatalError, match="mj_stackAlloc"):
         for _ in range(400):
             mujoco.mj_step(model, data)
+
+
+def test_the_dashboard_is_opt_in_and_says_what_it_needs(tmp_path):
+    """No dashboard unless asked; asked for without bokeh, one line naming the extra to install."""
+    import importlib.util
+
+    (tmp_path / "c.toml").write_text(CAMPAIGN)
+    proc = _cli("campaign", str(tmp_path / "c.toml"), "--out", str(tmp_path / "o"), "--workers", "1",
+                "--dashboard", "127.0.0.1:0")  # fmt: skip
+    if importlib.util.find_spec("bokeh") is None:
+        assert "spacecapture[dashboard]" in _one_line(proc, 2)
+    else:
+        assert proc.returncode == 0 and "dashboard: http://127.0.0.1:" in proc.stderr

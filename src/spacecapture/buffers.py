@@ -128,6 +128,12 @@ IMPEDANCE_PARAMS = Buffer("CP", (
     Field("twist_filter", 1, "time constant of the relative twist's low-pass filter [s]; 0: none"),
     Field("joint_filter", 1, "time constant of the joint angles' and rates' low-pass filter [s]; 0: none"),
     Field("held_base", 1, "1: the kinematics and model at the base pose the PD holds; 0: the measured"),
+    Field("target_mass", 1, "the target's mass, for the capture profile [kg]"),
+    Field("momentum_budget", 1, "the capture profile's share of the wheels' torque; 0: no profile"),
+    Field("profile_engage", 1, "the profile engages when the wheels need longer than this [s]"),
+    Field("profile_end", 1, "the least time-to-go of its force law [s]"),
+    Field("profile_handback", 1, "time after its end when the paper's reference takes over [s]"),
+    Field("contact_threshold", 1, "the spring-sensed force of the first contact [N]"),
 ))  # fmt: skip
 
 #: The state of the impedance capture's compiled law (``mem``), updated in place at every sample.
@@ -142,6 +148,14 @@ IMPEDANCE_STATE = Buffer("MEM", (
     Field("twist", 3, "the target's relative twist as filtered (control.relative_twist_filter)"),
     Field("joint_angles_f", "N", "the joint angles as filtered (control.joint_filter)"),
     Field("joint_rates_f", "N", "the joint rates as filtered"),
+    Field("clock", 1, "the capture profile's time since the start [s]"),
+    Field("stage", 1, "0: waiting for contact, 1: the profile drives the admittance, 2: off"),
+    Field("contact_time", 1, "its clock at the first contact [s]"),
+    Field("profile_time", 1, "T, the wheels' time to remove the momentum at the budget [s]"),
+    Field("axis", 2, "the face's normal at contact (world)"),
+    Field("tangential_speed", 1, "the target's speed across the face at contact [m/s]"),
+    Field("contact_pose", 3, "the admittance's pose at contact"),
+    Field("travel", 1, "the profile's travel across the face since contact [m]"),
 ))  # fmt: skip
 
 #: The outputs of the impedance capture's compiled law (``out``): the command, then the declared channels.

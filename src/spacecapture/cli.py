@@ -31,6 +31,13 @@ WorkersOption = Annotated[
     int | None, typer.Option(min=1, help="Local worker processes (default: one per core).")
 ]
 SchedulerOption = Annotated[str | None, typer.Option(help="An existing Dask scheduler, tcp://host:port.")]
+DashboardOption = Annotated[
+    str | None,
+    typer.Option(
+        help="Serve the local cluster's Dask dashboard at HOST:PORT and print its link (needs "
+        "spacecapture[dashboard]; none by default)."
+    ),  # fmt: skip
+]
 AllowLargeOption = Annotated[
     bool, typer.Option("--allow-large", help="Allow a log or a campaign beyond the size limits.")
 ]
@@ -363,6 +370,7 @@ def campaign(
     out: Annotated[Path, typer.Option(help="Folder for rows, summary and maps.")] = Path("out/campaign"),
     workers: WorkersOption = None,
     scheduler: SchedulerOption = None,
+    dashboard: DashboardOption = None,
     resume: Annotated[bool, typer.Option(help="Continue an interrupted campaign in --out.")] = False,
     as_json: Annotated[bool, typer.Option("--json", help="Print the summary as JSON only.")] = False,
     allow_large: AllowLargeOption = False,
@@ -375,8 +383,8 @@ def campaign(
     spec = load_campaign(file, allow_large=allow_large)
     logging.getLogger("distributed").setLevel(logging.ERROR)  # the campaign reports its own faults
     try:
-        table = run_campaign(spec, out, workers=workers, scheduler=scheduler, resume=resume,
-                             progress=not as_json)  # fmt: skip
+        table = run_campaign(spec, out, workers=workers, scheduler=scheduler, dashboard=dashboard,
+                             resume=resume, progress=not as_json)  # fmt: skip
     except KeyboardInterrupt:
         kept, total = rows_kept(out)
         typer.echo(f"interrupted: {kept} of {total} rows kept; continue with --resume", err=True)
@@ -472,6 +480,7 @@ def tune(
     ),
     workers: WorkersOption = None,
     scheduler: SchedulerOption = None,
+    dashboard: DashboardOption = None,
     storage: Annotated[
         str | None, typer.Option(help="The study's database URL (default: sqlite:///OUT/study.db).")
     ] = None,
@@ -487,7 +496,8 @@ def tune(
     spec = load_tune(file)
     logging.getLogger("distributed").setLevel(logging.ERROR)
     try:
-        summary = run_tune(spec, out, workers=workers, scheduler=scheduler, storage=storage, resume=resume)
+        summary = run_tune(spec, out, workers=workers, scheduler=scheduler, storage=storage, resume=resume,
+                           dashboard=dashboard)  # fmt: skip
     except KeyboardInterrupt:
         typer.echo("interrupted: every finished trial is kept in the study; continue with --resume", err=True)
         raise typer.Exit(EXIT_INTERRUPTED) from None

@@ -149,19 +149,20 @@ def _fragment(params: dict[str, float]) -> dict[str, Any]:
 
 
 def run_tune(tune: Tune, out: str | Path, *, workers: int | None = None, scheduler: str | None = None,
-             storage: str | None = None, resume: bool = False) -> dict[str, Any]:  # fmt: skip
+             storage: str | None = None, resume: bool = False,
+             dashboard: str | None = None) -> dict[str, Any]:  # fmt: skip
     """Run the study to ``trials`` in all and validate the best parameters against the starting ones on the
     held-out scenarios; writes ``best.toml``, ``study.json`` and ``report.html`` into ``out``."""
     import optuna
 
-    from .campaign.execute import cluster_client
+    from .campaign.execute import Where, cluster_client
 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     storage = storage or f"sqlite:///{(out / 'study.db').resolve()}"
     optuna.logging.set_verbosity(optuna.logging.WARNING)
     study = _open_study(optuna, tune, storage, resume)
-    client, cluster = cluster_client(workers, scheduler)
+    client, cluster = cluster_client(Where(workers, scheduler, dashboard))
     try:
         _optimize(study, tune, client)
         summary = _summarize(study, tune, client, out)

@@ -2,13 +2,15 @@
 
 from __future__ import annotations
 
+import importlib.util
 import json
 import math
 import os
 import signal
+import sys
 import time
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 from ..errors import ScenarioError
 from ..scenario import scenario_from_dict
@@ -123,6 +125,7 @@ def run_campaign(
     *,
     workers: int | None = None,
     scheduler: str | None = None,
+    dashboard: str | None = None,
     resume: bool = False,
     progress: bool = True,
     limit: int | None = None,
@@ -141,6 +144,8 @@ def run_campaign(
         Worker processes of the local cluster (default: one per core). Ignored with ``scheduler``.
     scheduler : str, optional
         Address of an existing Dask scheduler (``tcp://host:port``).
+    dashboard : str, optional
+        Serve the local cluster's Dask dashboard at this address (``127.0.0.1:8787``); none by default.
     resume : bool
         Continue the campaign in ``out``; without it, ``out`` must not hold rows.
     limit : int, optional
@@ -165,7 +170,9 @@ def run_campaign(
         if limit is not None:
             todo = todo[:limit]
         if todo:
-            _execute(campaign, folder, todo, len(specs), len(done), workers, scheduler, progress)
+            _execute(
+                campaign, folder, todo, len(specs), len(done), Where(workers, scheduler, dashboard), progress
+            )
         table = load_rows(folder)
         if len(table) == len(specs):
             table.to_parquet(folder / TABLE_FILE, index=False)
@@ -173,20 +180,34 @@ def run_campaign(
     return table
 
 
-def cluster_client(workers: int | None, scheduler: str | None):
-    """A client of the scheduler at ``scheduler``, else of a new local cluster (returned too, to close)."""
+class Where(NamedTuple):
+    """Where runs execute: ``workers`` local processes (default one per core) or the Dask scheduler at
+    ``scheduler``; ``dashboard``, the local cluster's dashboard address (opt-in; none by default)."""
+
+    workers: int | None = None
+    scheduler: str | None = None
+    dashboard: str | None = None
+
+
+def cluster_client(where: Where):
+    """A client of the scheduler at ``where.scheduler``, else of a new local cluster (returned too, to
+    close)."""
     from dask.distributed import Client
 
-    if scheduler:
-        return connect(scheduler), None
-    cluster = local_cluster(workers or os.cpu_count() or 1)
+    if where.scheduler:
+        if where.dashboard is not None:
+            raise ScenarioError(
+                "--dashboard is for the local cluster; a scheduler of your own serves its own"
+            )
+        return connect(where.scheduler), None
+    cluster = local_cluster(where.workers or os.cpu_count() or 1, where.dashboard)
     return Client(cluster), cluster
 
 
-def _execute(campaign: Campaign, folder: Path, todo: list[RunSpec], total: int, done: int,
-             workers: int | None, scheduler: str | None, progress: bool) -> None:  # fmt: skip
+def _execute(campaign: Campaign, folder: Path, todo: list[RunSpec], total: int, done: int, where: Where,
+             progress: bool) -> None:  # fmt: skip
     """Submit the runs, write each row as it finishes, turn hung and crashed runs into rows."""
-    client, cluster = cluster_client(workers, scheduler)
+    client, cluster = cluster_client(where)
     try:
         duration, timeout = campaign.campaign.duration, campaign.campaign.run_timeout
         futures = {client.submit(run_one, s, campaign.base, duration, pure=False, key=f"run-{s.index}"): s
@@ -279,10 +300,15 @@ QUIET_WORKERS = {
 }
 
 
-def local_cluster(workers: int):
-    """A LocalCluster of ``workers`` single-threaded processes set up for simulations."""
+def local_cluster(workers: int, dashboard: str | None = None):
+    """A LocalCluster of ``workers`` single-threaded processes set up for simulations; with ``dashboard``
+    (``host:port``, ``:port``) Dask's dashboard is served there and its link printed on stderr."""
     import dask
     from dask.distributed import LocalCluster
+
+    if dashboard is not None and importlib.util.find_spec("bokeh") is None:  # Dask draws it with bokeh
+        raise ScenarioError(f"--dashboard = {dashboard!r}: Dask's dashboard needs bokeh; install "
+                            "spacecapture[dashboard]")  # fmt: skip
 
     # the worker processes ignore Ctrl-C (they inherit it): the campaign's own process handles it and
     # closes them, instead of every worker printing its traceback
@@ -291,10 +317,15 @@ def local_cluster(workers: int):
         with dask.config.set(QUIET_WORKERS):
             # the scheduler serves HTTP (health, metrics) even without a dashboard: on a free port of the
             # loopback interface only, as the scheduler itself listens (nothing is reachable from outside)
-            return LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1",
-                                dashboard_address="127.0.0.1:0")  # fmt: skip
+            cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1",
+                                   dashboard_address=dashboard or "127.0.0.1:0")  # fmt: skip
+    except OSError as exc:
+        raise ScenarioError(f"--dashboard = {dashboard!r}: cannot serve it ({exc})") from None
     finally:
         signal.signal(signal.SIGINT, previous)
+    if dashboard is not None:
+        print(f"dashboard: {cluster.dashboard_link}", file=sys.stderr)
+    return cluster
 
 
 def connect(address: str, timeout: float = 10.0):

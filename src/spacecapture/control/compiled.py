@@ -20,9 +20,10 @@ __all__ = ["BASE_LAW_CODES", "CompiledLaw", "LawInC"]
 class LawInC:
     """A controller's law for the loop in C (``plant/stepper.c``), which then calls it at every control
     sample without Python: ``function(q, qd, rel, p, cp, mem, out)`` with ``q``, ``qd`` the chaser's
-    coordinates and rates, ``rel`` the target's twist relative to the base and ``out`` = [base wrench (3),
-    joint torques (N), the declared channels in their order]. ``function`` None: the command ``out`` is
-    constant and is held from the start. The buffers are the controller's own (its state is ``mem``)."""
+    coordinates and rates, ``rel`` the target's pose and twist relative to the base (6,) and ``out`` =
+    [base wrench (3), joint torques (N), the declared channels in their order]. ``function`` None: the
+    command ``out`` is constant and is held from the start. The buffers are the controller's own (its
+    state is ``mem``)."""
 
     function: int | None
     p: np.ndarray
@@ -57,9 +58,12 @@ class CompiledLaw:
             "joint_torque_limit": s.limits[2], "alloc_weights": s.allocation_weights,
             "alloc_rho": s.allocation_effort, "twist_filter": s.twist_filter,
             "joint_filter": s.joint_filter, "held_base": s.held_base,
+            "target_mass": s.profile.target_mass, "momentum_budget": s.profile.budget,
+            "profile_engage": s.profile.engage, "profile_end": s.profile.end,
+            "profile_handback": s.profile.handback, "contact_threshold": s.profile.threshold,
         })  # fmt: skip
         self.state = IMPEDANCE_STATE.pack(N, _state_of(strategy))
-        self.q, self.qd, self.rel = np.zeros(lay.n), np.zeros(lay.n), np.zeros(3)
+        self.q, self.qd, self.rel = np.zeros(lay.n), np.zeros(lay.n), np.zeros(6)
         self.out = np.zeros(IMPEDANCE_OUT.size(N))
         self._out = IMPEDANCE_OUT.views(self.out, N)
         self._run = s.dyn.bind_compiled(
@@ -87,7 +91,7 @@ class CompiledLaw:
     def __call__(self, strategy: Any, m: Measurement) -> Command:
         self.q[:] = m.q
         self.qd[:] = m.qd
-        self.rel[:] = m.target_twist
+        self.rel[:3], self.rel[3:] = m.target_pose, m.target_twist
         self._run()
         self._channels(strategy)
         return Command(self._out["base_wrench"].copy(), self._out["joint_torques"].copy())
@@ -107,7 +111,7 @@ def _state_of(s: Any) -> dict[str, np.ndarray]:
     return {"ref": s.reference.value, "adm_pose": s.admittance.pose, "adm_rate": s.admittance.rate,
             "angles": s.joints.angles, "rates": s.joints.rates, "accels": s.joints.accels,
             "base_pose_d": s.base.pose_d, "twist": s.twist, "joint_angles_f": s.joint_estimate[0],
-            "joint_rates_f": s.joint_estimate[1]}  # fmt: skip
+            "joint_rates_f": s.joint_estimate[1], **s.profile.state()}  # fmt: skip
 
 
 def _set_state(s: Any, state: dict[str, np.ndarray]) -> None:
@@ -119,3 +123,4 @@ def _set_state(s: Any, state: dict[str, np.ndarray]) -> None:
     s.base.pose_d = state["base_pose_d"].copy()
     s.twist = state["twist"].copy()
     s.joint_estimate = (state["joint_angles_f"].copy(), state["joint_rates_f"].copy())
+    s.profile.set_state(state)

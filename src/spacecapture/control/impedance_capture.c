@@ -6,7 +6,7 @@
  * and the torques of the strategy's base law and torque model. Appended to the generated chain code,
  * whose terms_jg and ee_pose it calls; @n@ and @N@ are the chain's coordinates and links.
  *
- * q, qd: (n,) chaser coordinates and rates; rel: (3,) target twist relative to the base;
+ * q, qd: (n,) chaser coordinates and rates; rel: (6,) target pose and twist relative to the base;
  * p: chain parameters; cp: control parameters (CP_*), mem: controller state, updated in place (MEM_*),
  * out: the command and the declared channels (OUT_*): offsets from the buffers declared once in
  * spacecapture/buffers.py, generated into the header this file is compiled with.
@@ -168,6 +168,59 @@ static int allocate(int n, const double *M, const double *h, const double *wante
     return feasible;
 }
 
+/* The capture profile (spacecapture/control/profile.py, CaptureProfile.step and _drive, line for line):
+ * 1 when it drove the admittance this sample (ref is then the admittance's pose), 0 otherwise. */
+static int profile(const double *cp, double *mem, double dt, const double *pose, const double *wrench,
+                   const double *target_pose, const double *twist) {
+    const double budget = cp[CP_MOMENTUM_BUDGET];
+    if (budget <= 0) return 0;
+    double *clock = mem + MEM_CLOCK, *stage = mem + MEM_STAGE, *t_c = mem + MEM_CONTACT_TIME;
+    double *T = mem + MEM_PROFILE_TIME, *axis = mem + MEM_AXIS, *v_tc = mem + MEM_TANGENTIAL_SPEED;
+    double *p0 = mem + MEM_CONTACT_POSE, *travel = mem + MEM_TRAVEL, *ref = mem + MEM_REF;
+    double *xc = mem + MEM_ADM_POSE, *xcd = mem + MEM_ADM_RATE;
+    const double *am = cp + CP_ADM_M, *ab = cp + CP_ADM_B, *ak = cp + CP_ADM_K;
+    const double m_t = cp[CP_TARGET_MASS], wheel = cp[CP_BASE_TORQUE_LIMIT];
+    *clock += dt;
+    if (*stage == 0.0 && hypot(wrench[0], wrench[1]) > cp[CP_CONTACT_THRESHOLD]) { /* the first contact */
+        const double momentum = m_t * (target_pose[0] * twist[1] - target_pose[1] * twist[0]);
+        const int unlimited = wheel < 0;
+        *T = unlimited ? 0.0 : fabs(momentum) / (budget * wheel);
+        *stage = !unlimited && *T > cp[CP_PROFILE_ENGAGE] ? 1.0 : 2.0;
+        *t_c = *clock;
+        axis[0] = cos(pose[2]);
+        axis[1] = sin(pose[2]);
+        *v_tc = -twist[0] * axis[1] + twist[1] * axis[0];
+        for (int i = 0; i < 3; ++i) p0[i] = xc[i];
+        *travel = 0.0;
+    }
+    if (*stage != 1.0) return 0;
+    const double elapsed = *clock - *t_c;
+    if (elapsed > *T + cp[CP_PROFILE_HANDBACK]) { /* handed back to the paper's reference */
+        *stage = 2.0;
+        for (int i = 0; i < 3; ++i) ref[i] = pose[i];
+        return 0;
+    }
+    const double n0 = axis[0], n1 = axis[1];
+    const double to_go = fmax(*T - elapsed, cp[CP_PROFILE_END]);
+    const double v_n = twist[0] * n0 + twist[1] * n1;
+    const double push = -(wrench[0] * n0 + wrench[1] * n1);
+    const double wanted = m_t * fmax(0.0, -v_n) / to_go;
+    const double rate_n = xcd[0] * n0 + xcd[1] * n1, rate_t = -xcd[0] * n1 + xcd[1] * n0;
+    const double acc_n = (-(push - wanted) - ab[0] * (rate_n - v_n)) / am[0];
+    const double speed = *v_tc * fmax(0.0, 1.0 - elapsed / *T);
+    *travel += speed * dt;
+    const double across = -(xc[0] - p0[0]) * n1 + (xc[1] - p0[1]) * n0;
+    const double acc_t = (-ab[1] * (rate_t - speed) - ak[1] * (across - *travel)) / am[1];
+    const double acc_phi = (wrench[2] - ab[2] * xcd[2] - ak[2] * (xc[2] - p0[2])) / am[2];
+    const double acc[3] = {acc_n * n0 - acc_t * n1, acc_n * n1 + acc_t * n0, acc_phi};
+    for (int i = 0; i < 3; ++i) {
+        xcd[i] = xcd[i] + acc[i] * dt;
+        xc[i] = xc[i] + xcd[i] * dt;
+        ref[i] = xc[i];
+    }
+    return 1;
+}
+
 /* The coordinates and rates the law works with (ImpedanceCapture._estimated): the joints low-passed with
  * control.joint_filter when it is > 0, the base at the pose its PD holds with held_base_kinematics. */
 static void estimated(const double *q_in, const double *qd_in, const double *cp, double *mem, double *q,
@@ -218,26 +271,30 @@ void impedance_capture(const double *restrict q_in, const double *restrict qd_in
     wrench[2] = ts;
 
     /* the target's twist relative to the base, low-passed when control.relative_twist_filter > 0 */
+    const double *target_pose = rel;
+    rel = rel + 3;
     double *twist = mem + MEM_TWIST;
     if (cp[CP_TWIST_FILTER] > 0) {
         const double alpha = dt / (cp[CP_TWIST_FILTER] + dt);
         for (int i = 0; i < 3; ++i) twist[i] = twist[i] + alpha * (rel[i] - twist[i]);
         rel = twist;
     }
-    /* the reference (Eq. 23, 25), keyed on the target's velocity relative to the base */
-    const double speed = hypot(rel[0], rel[1]), spin_rate = fabs(rel[2]);
-    const double shift = speed >= eps ? lam * expm1(fmin(speed, 700.0)) : 0.0;
-    const double g = speed > 0.0 ? shift / speed : 0.0;
-    ref[0] = xi * pose[0] + (1 - xi) * ref[0] + g * rel[0];
-    ref[1] = xi * pose[1] + (1 - xi) * ref[1] + g * rel[1];
-    const double spin = copysign(spin_rate >= eps ? lam * expm1(fmin(spin_rate, 700.0)) : 0.0, rel[2]);
-    ref[2] = xi * pose[2] + (1 - xi) * ref[2] + spin;
+    if (!profile(cp, mem, dt, pose, wrench, target_pose, rel)) {
+        /* the reference (Eq. 23, 25), keyed on the target's velocity relative to the base */
+        const double speed = hypot(rel[0], rel[1]), spin_rate = fabs(rel[2]);
+        const double shift = speed >= eps ? lam * expm1(fmin(speed, 700.0)) : 0.0;
+        const double g = speed > 0.0 ? shift / speed : 0.0;
+        ref[0] = xi * pose[0] + (1 - xi) * ref[0] + g * rel[0];
+        ref[1] = xi * pose[1] + (1 - xi) * ref[1] + g * rel[1];
+        const double spin = copysign(spin_rate >= eps ? lam * expm1(fmin(spin_rate, 700.0)) : 0.0, rel[2]);
+        ref[2] = xi * pose[2] + (1 - xi) * ref[2] + spin;
 
-    /* the admittance (Eq. 15), semi-implicit Euler */
-    for (int i = 0; i < 3; ++i) {
-        const double a = (wrench[i] - ab[i] * xcd[i] - ak[i] * (xc[i] - ref[i])) / am[i];
-        xcd[i] = xcd[i] + a * dt;
-        xc[i] = xc[i] + xcd[i] * dt;
+        /* the admittance (Eq. 15), semi-implicit Euler */
+        for (int i = 0; i < 3; ++i) {
+            const double a = (wrench[i] - ab[i] * xcd[i] - ak[i] * (xc[i] - ref[i])) / am[i];
+            xcd[i] = xcd[i] + a * dt;
+            xc[i] = xc[i] + xcd[i] * dt;
+        }
     }
 
     /* the joint command (Eq. 24, 26): inverse kinematics of the commanded pose, springs at rest */

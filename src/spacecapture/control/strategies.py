@@ -15,6 +15,7 @@ from .compiled import CompiledLaw, LawInC
 from .estimate import SpringSensor
 from .impedance import Admittance
 from .joints import JointCommand
+from .profile import CaptureProfile
 from .reference import ReferenceTrajectory
 from .registry import register_strategy
 
@@ -108,6 +109,9 @@ class ImpedanceCapture:
         self.twist: np.ndarray = np.zeros(3)
         self.joint_filter, self.held_base = ctrl.joint_filter, ctrl.held_base_kinematics
         self.joint_estimate: tuple[np.ndarray, np.ndarray] = (np.zeros(N), np.zeros(N))
+        self.profile = CaptureProfile(scenario.target.mass, self.limits[1], ctrl.momentum_budget,
+                                      ctrl.profile_engage, ctrl.profile_end, ctrl.profile_handback,
+                                      ctrl.contact_threshold)  # fmt: skip
         self.layout = self.dyn.layout
         self._joints = self.layout.joints
         names = self.layout.joint_names
@@ -185,8 +189,11 @@ class ImpedanceCapture:
 
         # the reference (Eq. 23, 25) keyed on the target's velocity relative to the chaser base
         relative = self._filtered(m.target_twist)
-        self.ee_ref = self.reference.update(pose, relative[:2], relative[2]).copy()
-        self.admittance.step(dt, self.ee_ref, wrench)
+        if self.profile.step(dt, pose, wrench, m.target_pose, relative, self.admittance, self.reference):
+            self.ee_ref = self.reference.value.copy()
+        else:
+            self.ee_ref = self.reference.update(pose, relative[:2], relative[2]).copy()
+            self.admittance.step(dt, self.ee_ref, wrench)
 
         # joint command (Eq. 24, 26): inverse kinematics of the commanded pose, springs at rest, through
         # the strategy's Jacobian (generalized or fixed-base) of the current state

@@ -8,7 +8,8 @@
  * loaded), so nothing is linked; only the headers of that MuJoCo version are compiled in.
  *
  * The control law, when there is one in C, is called at every control sample with the chaser's
- * coordinates and rates and the target's twist relative to the base, as the controller is given them:
+ * coordinates and rates and the target's pose and twist relative to the base (rel, 6 values), as the
+ * controller is given them:
  *     law(q, qd, rel, p, cp, mem, out), out = [command (n_act), declared channels (n_extra)].
  * Without one the command in qfrc_applied (and its wanted copy) is held as Python set it.
  *
@@ -147,8 +148,9 @@ static int sample(Loop *L) {
     const mjData *d = L->d;
     if (L->sensing) measure(L);
     const double *pos = L->sensing ? L->measured : d->qpos, *vel = L->sensing ? L->measured + L->nq : d->qvel;
-    double rel[3];
-    for (int i = 0; i < 3; ++i) rel[i] = vel[L->target + i] - vel[i];
+    double rel[6]; /* the target's pose and twist relative to the base */
+    for (int i = 0; i < 3; ++i) rel[i] = pos[L->target + i] - pos[i];
+    for (int i = 0; i < 3; ++i) rel[3 + i] = vel[L->target + i] - vel[i];
     L->law(pos, vel, rel, L->law_p, L->law_cp, L->law_mem, L->law_out);
     memcpy(L->wanted, L->law_out, sizeof(double) * L->n_act);
     if (!finite_all(L->wanted, L->n_act)) return BAD_COMMAND;

@@ -459,6 +459,22 @@ class Control(_Section):
         description="impedance capture: the arm's kinematics and model at the base pose the PD holds instead "
         "of the measured one, so that the base's navigation noise reaches only the base PD (false: measured)",
     )
+    momentum_budget: Fraction = Field(
+        0.0,
+        description="impedance capture: the share of the wheels' torque the capture profile plans to use "
+        "removing the target's angular momentum (spacecapture.control.profile; 0: no profile, the paper's "
+        "reference throughout)",
+    )
+    profile_engage: NonNegTime = Field(
+        3.0, description="the capture profile engages when the wheels need longer than this to remove it"
+    )
+    profile_end: Time = Field(1.0, description="the capture profile's least time-to-go of its force law")
+    profile_handback: NonNegTime = Field(
+        0.5, description="time after the profile's end when the paper's reference takes over again"
+    )
+    contact_threshold: PosForce = Field(
+        5.0, description="spring-sensed force that marks the first contact, for the capture profile"
+    )
     model_error: ModelError = Field(
         ModelError(), description="errors of the controllers' model of the chaser (default: none)"
     )

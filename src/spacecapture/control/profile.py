@@ -1,0 +1,127 @@
+"""The capture profile: momentum management for wheels that cannot hold an oblique capture at once.
+
+A target that arrives off the tool axis brings angular momentum ``L = m_t (r x v)`` about the base's
+centre of mass (``r``, ``v``: its position and velocity relative to the base, from the navigation), which
+only the wheels can remove, at ``tau_max`` at most (:mod:`spacecapture.feasibility`). The paper's
+reference stops the target in a few seconds; the arm's reaction then asks the wheels for tens of N*m and
+the target slides off the plate. When ``control.momentum_budget`` (``eta``) is > 0 and the wheels would
+need longer than ``control.profile_engage`` to remove ``L`` at ``eta tau_max``, the impedance capture
+replaces, from the first sensed contact (the spring-sensed force above ``control.contact_threshold``), the
+reference and admittance of Eq. 15-25 by a profile of the target's deceleration over
+``T = |L| / (eta tau_max)``, so that the arm and target swing about a still base while the wheels unload:
+
+- across the face (no force is sensed there: friction carries it), the end-effector moves with the
+  target's tangential velocity at contact, decreasing linearly to zero over ``T``;
+- along the face's normal, a force law: the admittance holds the sensed push at
+  ``P_d = m_t |v_n| / max(T - t, control.profile_end)`` (``v_n``: the measured approach speed), the push
+  that stops the target at ``T``, and otherwise follows the target's measured normal velocity (Bc);
+- the plate's angle: the admittance of Eq. 15 about the angle at contact.
+
+``control.profile_handback`` after ``T``, the paper's reference takes over again from the pose then. The
+normal push keeps the friction that the tangential deceleration needs as long as the contact's friction
+exceeds the approach's slope (``friction_needed`` of the feasibility). The compiled law does the same in
+``impedance_capture.c`` (``profile``).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .impedance import Admittance
+from .reference import ReferenceTrajectory
+
+__all__ = ["CaptureProfile"]
+
+#: Stages: waiting for the first contact, the profile driving the admittance, and off (not needed, or
+#: handed back to the paper's reference).
+WAITING, ENGAGED, OFF = 0.0, 1.0, 2.0
+
+
+class CaptureProfile:
+    """The capture profile's parameters and state (module docstring); ``step`` runs one control sample.
+
+    Parameters
+    ----------
+    target_mass : float
+        The target's mass [kg] (the controller's knowledge of it).
+    wheel_torque : float
+        The wheels' bound [N*m]; < 0: unlimited (the profile is then never needed).
+    budget, engage, end, handback, threshold : float
+        ``control.momentum_budget``, ``profile_engage`` [s], ``profile_end`` [s], ``profile_handback``
+        [s], ``contact_threshold`` [N].
+    """
+
+    def __init__(self, target_mass: float, wheel_torque: float, budget: float, engage: float, end: float,
+                 handback: float, threshold: float) -> None:  # fmt: skip
+        self.target_mass, self.wheel_torque, self.budget = target_mass, wheel_torque, budget
+        self.engage, self.end, self.handback, self.threshold = engage, end, handback, threshold
+        self.clock = self.stage = self.contact_time = self.duration = self.tangential_speed = 0.0
+        self.travel = 0.0
+        self.axis, self.contact_pose = np.array([1.0, 0.0]), np.zeros(3)
+
+    def state(self) -> dict[str, np.ndarray | float]:
+        """The state, by the names of the compiled law's state buffer."""
+        return {"clock": self.clock, "stage": self.stage, "contact_time": self.contact_time,
+                "profile_time": self.duration, "axis": self.axis, "tangential_speed": self.tangential_speed,
+                "contact_pose": self.contact_pose, "travel": self.travel}  # fmt: skip
+
+    def set_state(self, state: dict[str, np.ndarray]) -> None:
+        self.clock, self.stage = float(state["clock"][0]), float(state["stage"][0])
+        self.contact_time, self.duration = float(state["contact_time"][0]), float(state["profile_time"][0])
+        self.axis, self.contact_pose = state["axis"].copy(), state["contact_pose"].copy()
+        self.tangential_speed, self.travel = float(state["tangential_speed"][0]), float(state["travel"][0])
+
+    def _contact(self, pose: np.ndarray, target_pose: np.ndarray, twist: np.ndarray,
+                 admittance: Admittance) -> None:  # fmt: skip
+        """At the first sensed contact: engage when the wheels need longer than ``engage``."""
+        v, r = twist[:2], target_pose[:2]
+        momentum = self.target_mass * (r[0] * v[1] - r[1] * v[0])
+        unlimited = self.wheel_torque < 0
+        self.duration = 0.0 if unlimited else abs(momentum) / (self.budget * self.wheel_torque)
+        self.stage = ENGAGED if not unlimited and self.duration > self.engage else OFF
+        self.contact_time = self.clock
+        self.axis = np.array([math.cos(pose[2]), math.sin(pose[2])])
+        self.tangential_speed = float(-v[0] * self.axis[1] + v[1] * self.axis[0])
+        self.contact_pose = admittance.pose.copy()
+        self.travel = 0.0
+
+    def step(self, dt: float, pose: np.ndarray, wrench: np.ndarray, target_pose: np.ndarray,
+             twist: np.ndarray, admittance: Admittance, reference: ReferenceTrajectory) -> bool:  # fmt: skip
+        """One sample; True when the profile drove the admittance (the reference is then its pose)."""
+        if self.budget <= 0:
+            return False
+        self.clock += dt
+        if self.stage == WAITING and math.hypot(wrench[0], wrench[1]) > self.threshold:
+            self._contact(pose, target_pose, twist, admittance)
+        if self.stage != ENGAGED:
+            return False
+        elapsed = self.clock - self.contact_time
+        if elapsed > self.duration + self.handback:
+            self.stage = OFF
+            reference.reset(pose)
+            return False
+        self._drive(dt, elapsed, wrench, twist, admittance)
+        reference.value = admittance.pose.copy()
+        return True
+
+    def _drive(self, dt: float, elapsed: float, wrench: np.ndarray, twist: np.ndarray,
+               admittance: Admittance) -> None:  # fmt: skip
+        """The admittance along the profile: the force law along the normal, the tangential speed's ramp
+        across it, Eq. 15 about the contact angle."""
+        ad, (n0, n1) = admittance, self.axis
+        to_go = max(self.duration - elapsed, self.end)
+        v_n = twist[0] * n0 + twist[1] * n1
+        push = -(wrench[0] * n0 + wrench[1] * n1)
+        wanted = self.target_mass * max(0.0, -v_n) / to_go
+        rate_n, rate_t = ad.rate[0] * n0 + ad.rate[1] * n1, -ad.rate[0] * n1 + ad.rate[1] * n0
+        acc_n = (-(push - wanted) - ad.b[0] * (rate_n - v_n)) / ad.m[0]
+        speed = self.tangential_speed * max(0.0, 1.0 - elapsed / self.duration)
+        self.travel += speed * dt
+        across = -(ad.pose[0] - self.contact_pose[0]) * n1 + (ad.pose[1] - self.contact_pose[1]) * n0
+        acc_t = (-ad.b[1] * (rate_t - speed) - ad.k[1] * (across - self.travel)) / ad.m[1]
+        acc_phi = (wrench[2] - ad.b[2] * ad.rate[2] - ad.k[2] * (ad.pose[2] - self.contact_pose[2])) / ad.m[2]
+        ad.accel = np.array([acc_n * n0 - acc_t * n1, acc_n * n1 + acc_t * n0, acc_phi])
+        ad.rate = ad.rate + ad.accel * dt
+        ad.pose = ad.pose + ad.rate * dt

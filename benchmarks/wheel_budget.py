@@ -1,4 +1,5 @@
-"""Where the wheels' torque goes: ``allocated`` on the realistic spacecraft, one sensor's noise at a time.
+"""Where the wheels' torque goes: ``allocated`` on the realistic spacecraft, one sensor's noise at a time,
+with the scenario's controller and with the paper's (no estimator, the paper's base gains, no profile).
 
     python benchmarks/wheel_budget.py [--scenario examples/realistic-scenario.toml] [--duration 8]
 
@@ -22,6 +23,11 @@ import numpy as np
 from spacecapture import evaluate, simulate
 from spacecapture.scenario import scenario_from_dict
 
+#: The paper's controller on the same spacecraft: raw measurements, its base gains, no capture profile.
+PAPERS = {"joint_filter": 0, "held_base_kinematics": False, "momentum_budget": 0,
+          "base_kp": ["5000 N/m", "5000 N/m", "1000 N*m/rad"],
+          "base_kd": ["1000 N*s/m", "1000 N*s/m", "500 N*m*s/rad"]}  # fmt: skip
+
 FIELDS = ("joint_angles", "joint_rates", "spring_offsets", "spring_rates", "base_pose", "base_twist",
           "target_pose", "target_twist")  # fmt: skip
 
@@ -34,26 +40,34 @@ def _scenario(data: dict, noise: dict, **target):
     return scenario_from_dict(d)
 
 
+def _wheel(data: dict, noise: dict, duration: float) -> tuple[float, float]:
+    """The fraction of samples after 5 s with the wheel at its bound, and the wheel command's std."""
+    scenario = _scenario(data, noise)
+    result = simulate(scenario, "allocated", duration=duration, progress=False)
+    torque = result["base_wrench"][result.t > 5.0, 2]
+    bound = scenario.chaser.actuators.base_torque or np.inf
+    return float(np.mean(np.abs(torque) >= 0.99 * bound)), float(torque.std())
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--scenario", type=Path, default=Path("examples/realistic-scenario.toml"))
     parser.add_argument("--duration", type=float, default=8.0)
     args = parser.parse_args()
     data = tomllib.loads(args.scenario.read_text())
+    papers = copy.deepcopy(data)
+    papers.setdefault("control", {}).update(PAPERS)
     given = data.get("sensing", {}).get("noise", {})
     quiet = dict.fromkeys(FIELDS, 0)
-    print("noise            wheel at its bound (t > 5 s)   wheel command std [N*m]")
+    print("wheel at its bound after 5 s (its command's std, N*m): the scenario's controller | the paper's")
     for label in ("none", *[f for f in FIELDS if f in given], "all"):
         noise = {**quiet, label: given[label]} if label in given else (given if label == "all" else quiet)
-        scenario = _scenario(data, noise)
-        result = simulate(scenario, "allocated", duration=args.duration, progress=False)
-        torque = result["base_wrench"][result.t > 5.0, 2]
-        bound = scenario.chaser.actuators.base_torque or np.inf
-        print(f"{label:16s} {np.mean(np.abs(torque) >= 0.99 * bound):6.0%}"
-              f"                          {torque.std():.3f}")  # fmt: skip
+        (ours, ours_std), (paper, paper_std) = _wheel(data, noise, args.duration), _wheel(
+            papers, noise, args.duration)  # fmt: skip
+        print(f"{label:16s} {ours:5.0%} ({ours_std:.3f}) | {paper:5.0%} ({paper_std:.3f})")
     print("\n10 deg approach, mu = 0.3, 30 s, every noise field as given:")
-    for wheels in ("as given", "unlimited"):
-        d = copy.deepcopy(data)
+    for wheels, controller in (("as given", data), ("as given", papers), ("unlimited", papers)):
+        d = copy.deepcopy(controller)
         if wheels == "unlimited":
             d["chaser"]["actuators"]["base_torque"] = "unlimited"
         scenario = _scenario(d, given, approach_angle="10 deg")
@@ -61,8 +75,11 @@ def main() -> None:
         e = evaluate(result, scenario)
         peak = np.abs(result["base_wrench"][:, 2]).max()
         speed = e.requirements["b_velocity"].value * 1000
-        print(f"  wheels {wheels:9s}: all five {e.all_passed}, target speed relative to the base in the "
-              f"final window {speed:.1f} mm/s, peak wheel torque {peak:.2f} N*m")  # fmt: skip
+        which = "the paper's" if controller is papers else "the scenario's"
+        print(
+            f"  {which} controller, wheels {wheels:9s}: all five {e.all_passed}, target speed relative "
+            f"to the base in the final window {speed:.1f} mm/s, peak wheel torque {peak:.2f} N*m"
+        )
 
 
 if __name__ == "__main__":

@@ -135,6 +135,16 @@ def test_summary_rates_and_worst_cases(small):
     assert json.loads((folder / "out" / "summary.json").read_text())["runs"] == 8
 
 
+def test_a_strategy_that_met_all_five_everywhere_has_no_worst_runs(small, tmp_path):
+    """A strategy whose every run passed: no worst runs, and no row of nothing (it was a traceback)."""
+    campaign, folder, table = small
+    passed = table.copy()
+    passed.loc[passed["strategy"] == "none", "all_passed"] = True
+    summary = summarize(passed, campaign, tmp_path / "out")
+    assert summary["strategies"]["none"]["worst"] == []
+    assert summary["strategies"]["combined"]["worst"]  # the other strategy's failures still listed
+
+
 @pytest.mark.parametrize(
     ("text", "fragment"),
     [

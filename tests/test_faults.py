@@ -197,6 +197,7 @@ def test_bounded_sizes_are_checked_before_anything_is_allocated(tmp_path):
         (["campaign", "{uniform}", "--out", "{tmp}/u"], "is above high"),
         (["animate", "{garbled}"], "not a readable result"),
         (["run", "--scenario", "/dev/zero"], "not a regular file"),
+        (["run", "--scenario", "{tiny}", "--duration", "0.1", "--out", "{tmp}/t"], "mjMINVAL"),
         (
             [
                 "campaign",
@@ -214,6 +215,7 @@ def test_bounded_sizes_are_checked_before_anything_is_allocated(tmp_path):
 )
 def test_cli_faults_are_one_line_and_exit_2(args, message, tmp_path):
     (tmp_path / "afile").write_text("x")
+    (tmp_path / "tiny.toml").write_text("[target]\nmass = 1e-20\n")  # below MuJoCo's least mass
     (tmp_path / "c.toml").write_text(CAMPAIGN)
     (tmp_path / "uniform.toml").write_text(
         '[campaign]\nsamples = 2\n[[vary]]\nkey = "initial.target.speed"\ndistribution = "uniform"\n'
@@ -224,7 +226,8 @@ def test_cli_faults_are_one_line_and_exit_2(args, message, tmp_path):
     (garbled / "metadata.json").write_text("{not json")
     (garbled / "channels.parquet").write_bytes(b"PAR1")
     values = {"tmp": str(tmp_path), "file": str(tmp_path / "afile"), "campaign": str(tmp_path / "c.toml"),
-              "uniform": str(tmp_path / "uniform.toml"), "garbled": str(garbled)}  # fmt: skip
+              "uniform": str(tmp_path / "uniform.toml"), "garbled": str(garbled),
+              "tiny": str(tmp_path / "tiny.toml")}  # fmt: skip
     line = _one_line(_cli(*[a.format(**values) for a in args]), 2)
     assert message in line
 

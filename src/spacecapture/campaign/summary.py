@@ -34,8 +34,10 @@ def _success(group: Any) -> dict[str, Any]:
 
 def _worst(campaign: Campaign, group: Any, strategy: str, out: Path, count: int) -> list[dict[str, Any]]:
     """The ``count`` worst runs: failed ones first, then the shortest stable time."""
-    key = group["e_stable_time:value"] if "e_stable_time:value" in group else 0.0
     failed = group[~group["all_passed"].astype(bool)]  # a run that met all five is no worst run
+    # the key from the failed rows themselves: a Series of all rows assigned to an empty frame would give
+    # it their index, rows of nothing (a strategy that met all five in every run)
+    key = failed["e_stable_time:value"] if "e_stable_time:value" in failed else 0.0
     ranked = failed.assign(_key=key).sort_values(["all_passed", "_key"], ascending=[True, True])
     cases = []
     for _, series in ranked.head(count).iterrows():

@@ -86,7 +86,12 @@ class MujocoPlant:
         self.n_links = self.layout.n_links
         self.n = self.layout.n
         self.xml = scene_mjcf(scenario)
-        self.model = mujoco.MjModel.from_xml_string(self.xml)
+        try:
+            self.model = mujoco.MjModel.from_xml_string(self.xml)
+        except ValueError as exc:  # what MuJoCo's compiler refuses (a mass below its mjMINVAL = 1e-15)
+            said = " ".join(str(exc).removeprefix("Error: ").split())
+            raise ScenarioError(f"the scenario's scene does not compile in MuJoCo: {said}; give masses and "
+                                "inertias above 1e-15 (MuJoCo's mjMINVAL)") from None  # fmt: skip
         self.data = mujoco.MjData(self.model)
         self.state_spec = int(
             mujoco.mjtState.mjSTATE_TIME | mujoco.mjtState.mjSTATE_QPOS | mujoco.mjtState.mjSTATE_QVEL

@@ -466,7 +466,7 @@ class Control(_Section):
         "reference throughout)",
     )
     profile_engage: NonNegTime = Field(
-        3.0, description="the capture profile engages when the wheels need longer than this to remove it"
+        0.5, description="the capture profile engages when the wheels need longer than this to remove it"
     )
     profile_end: Time = Field(1.0, description="the capture profile's least time-to-go of its force law")
     profile_handback: NonNegTime = Field(

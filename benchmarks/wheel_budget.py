@@ -23,10 +23,9 @@ import numpy as np
 from spacecapture import evaluate, simulate
 from spacecapture.scenario import scenario_from_dict
 
-#: The paper's controller on the same spacecraft: raw measurements, its base gains, no capture profile.
-PAPERS = {"joint_filter": 0, "held_base_kinematics": False, "momentum_budget": 0,
-          "base_kp": ["5000 N/m", "5000 N/m", "1000 N*m/rad"],
-          "base_kd": ["1000 N*s/m", "1000 N*s/m", "500 N*m*s/rad"]}  # fmt: skip
+#: The scenario's controller keys that the paper's controller leaves at their defaults (raw measurements,
+#: the paper's base gains, no capture profile): dropping them gives the paper's on the same spacecraft.
+ESTIMATOR_KEYS = ("joint_filter", "held_base_kinematics", "momentum_budget", "base_kp", "base_kd")
 
 FIELDS = ("joint_angles", "joint_rates", "spring_offsets", "spring_rates", "base_pose", "base_twist",
           "target_pose", "target_twist")  # fmt: skip
@@ -56,7 +55,8 @@ def main() -> None:
     args = parser.parse_args()
     data = tomllib.loads(args.scenario.read_text())
     papers = copy.deepcopy(data)
-    papers.setdefault("control", {}).update(PAPERS)
+    for key in ESTIMATOR_KEYS:
+        papers.setdefault("control", {}).pop(key, None)
     given = data.get("sensing", {}).get("noise", {})
     quiet = dict.fromkeys(FIELDS, 0)
     print("wheel at its bound after 5 s (its command's std, N*m): the scenario's controller | the paper's")

@@ -320,6 +320,8 @@ def local_cluster(workers: int, dashboard: str | None = None):
             cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1",
                                    dashboard_address=dashboard or "127.0.0.1:0")  # fmt: skip
     except OSError as exc:
+        if dashboard is None:  # not the dashboard's: as it was
+            raise
         raise ScenarioError(f"--dashboard = {dashboard!r}: cannot serve it ({exc})") from None
     finally:
         signal.signal(signal.SIGINT, previous)

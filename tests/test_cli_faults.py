@@ -37,11 +37,18 @@ def folder(tmp_path_factory):
     shared = where / "shared-cache"
     shared.mkdir()
     shared.chmod(0o777)
+    from spacecapture import load_scenario, simulate
+
+    simulate(load_scenario(), "none", duration=0.05, progress=False).save(where / "result")
     return where
 
 
-def _cases(where: Path) -> list[tuple[str, list[str], dict[str, str], int]]:
-    out = str(where / "o")
+#: Where a case's command writes: a folder of its own for each case (they run two at a time).
+OUT = "{out}"
+
+
+def _cases(where: Path) -> list[tuple[str, list[str], dict[str, str | None], int]]:
+    out = OUT
     cases = []
     for command in (["run", "--duration", "0.1", "--quiet", "--out", out], ["compare", "--duration", "0.1",
                     "--out", out], ["validate", "--duration", "0.1", "--out", out], ["converge", "--duration",
@@ -72,19 +79,46 @@ def _cases(where: Path) -> list[tuple[str, list[str], dict[str, str], int]]:
          {}, 2),
         ("animate no result", ["animate", str(where / "nothing-here")], {}, 2),
         ("scenario init onto a folder", ["scenario", "init", str(where)], {}, 2),
+        # the environment: folders nobody may write (sysfs refuses even root), a HOME that cannot be
+        # written (its cache and matplotlib's) (one line of warning, the run goes on: exit 0)
+        ("campaign --out unwritable", ["campaign", good, "--out", f"{UNWRITABLE}/c", "--workers", "1"], {},
+         2),
+        ("scenario init unwritable", ["scenario", "init", f"{UNWRITABLE}.toml"], {}, 2),
+        ("animate --out unwritable", ["animate", str(where / "result"), "--out", f"{UNWRITABLE}.mp4"], {}, 2),
+        ("run an unwritable HOME", ["run", "--duration", "0.05", "--quiet", "--no-animation", "--out", out],
+         {"HOME": "/sys", "SPACECAPTURE_CACHE": None, "XDG_CACHE_HOME": None, "XDG_CONFIG_HOME": None,
+          "MPLCONFIGDIR": None}, 0),
     ]  # fmt: skip
+    for command in ("run", "compare", "validate", "converge"):
+        unwritable = [command, "--duration", "0.1", "--out", UNWRITABLE]
+        cases.append((f"{command} --out unwritable", unwritable, {}, 2))
+    if not Path("/sys/kernel").is_dir():  # no sysfs here (not Linux): nothing is unwritable to root
+        cases = [case for case in cases if not any(UNWRITABLE in arg for arg in case[1])]
     return cases
+
+
+#: A folder that cannot be made, whoever runs the tests (sysfs refuses new entries even to root).
+UNWRITABLE = "/sys/spacecapture-test"
 
 
 @pytest.mark.slow
 def test_every_command_faults_in_one_line(folder):
-    failures = []
-    for name, args, env, code in _cases(folder):
-        proc = subprocess.run([sys.executable, "-m", "spacecapture", *args], capture_output=True, text=True,
-                              env={**os.environ, **env}, timeout=120, cwd=folder)  # fmt: skip
-        lines = [line for line in proc.stderr.splitlines() if line.strip()]
-        if proc.returncode != code or "Traceback" in proc.stderr or len(lines) != 1:
-            failures.append(
-                f"{name}: exit {proc.returncode} (expected {code}), stderr: {proc.stderr[-300:]!r}"
-            )
+    from concurrent.futures import ThreadPoolExecutor
+
+    with ThreadPoolExecutor(2) as pool:  # each case is a process of its own
+        outcomes = list(pool.map(lambda item: _failure(*item, folder), enumerate(_cases(folder))))
+    failures = [failure for failure in outcomes if failure]
     assert not failures, "\n".join(failures)
+
+
+def _failure(index: int, case: tuple, folder: Path) -> str | None:
+    """What is wrong with how one case ended (None: one line on stderr, no traceback, its exit code)."""
+    name, args, env, code = case
+    environment = {k: v for k, v in {**os.environ, **env}.items() if v is not None}  # None: unset
+    args = [arg.replace(OUT, str(folder / f"out-{index}")) for arg in args]
+    proc = subprocess.run([sys.executable, "-m", "spacecapture", *args], capture_output=True, text=True,
+                          env=environment, timeout=120, cwd=folder)  # fmt: skip
+    lines = [line for line in proc.stderr.splitlines() if line.strip()]
+    if proc.returncode != code or "Traceback" in proc.stderr or len(lines) != 1:
+        return f"{name}: exit {proc.returncode} (expected {code}), stderr: {proc.stderr[-300:]!r}"
+    return None

@@ -86,7 +86,8 @@ def _worst(python: ImpedanceCapture, compiled: ImpedanceCapture, m: Measurement)
 )  # fmt: skip
 def test_compiled_law_agrees_with_the_python_reference_on_every_sample(n_links, strategy):
     scenario = load_scenario() if n_links == 3 else scenario_with_links(n_links)
-    result = simulate(scenario, strategy, duration=40.0, progress=False, implementation="python")
+    # the states of the run are only the laws' inputs: the loop that produced them does not matter
+    result = simulate(scenario, strategy, duration=40.0, progress=False)
     k_ctrl = scenario.simulation.steps_per(scenario.simulation.control_period, "control_period")
     samples = _measurements(result, n_links, k_ctrl)
     python, compiled = _pair(strategy, scenario, samples[0])

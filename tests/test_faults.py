@@ -145,6 +145,24 @@ def test_a_hanging_or_crashing_strategy_costs_one_row(fault, status, tmp_path, m
     assert (table.drop(bad.index)["status"] == "completed").all()
 
 
+@pytest.mark.slow
+def test_a_hung_run_and_a_crashed_worker_cost_their_own_rows_only(tmp_path, monkeypatch):
+    """Two workers, a strategy that hangs, one that kills its worker and ``none``: the hung runs time out,
+    the crashing ones crash, and no ``none`` run placed behind either is killed with it (the bystander)."""
+    (tmp_path / "faults.py").write_text(FAULTY.format(speed=0.0, fault="time.sleep(3600)").replace(
+        "class Faulty", "class Hangs") + FAULTY.format(speed=0.0, fault="os._exit(3)").replace(
+        "class Faulty", "class Crashes"))  # fmt: skip
+    monkeypatch.syspath_prepend(str(tmp_path))
+    monkeypatch.setenv("PYTHONPATH", str(tmp_path))
+    text = CAMPAIGN.replace('["none"]', '["faults:Hangs", "faults:Crashes", "none"]')
+    text = text.replace("duration = 0.2", "duration = 0.3\nrun_timeout = 5")
+    (tmp_path / "c.toml").write_text(text.replace("[0.1, 0.15, 0.2]", "[0.1, 0.2]"))
+    table = run_campaign(load_campaign(tmp_path / "c.toml"), tmp_path / "out", workers=2, progress=False)
+    assert sorted(table["index"]) == list(range(6))
+    statuses = table.groupby("strategy")["status"].apply(set).to_dict()
+    assert statuses == {"faults:Hangs": {"timeout"}, "faults:Crashes": {"crashed"}, "none": {"completed"}}
+
+
 def test_nan_mid_run_stops_at_its_sample():
     class NaNLater:
         def reset(self, scenario, first):
@@ -257,22 +275,193 @@ def test_run_check_exits_1_when_a_requirement_fails_and_a_reused_out_is_cleared(
     assert _cli("run", "--duration", "1", "--no-figures", "--quiet", "--out", str(out)).returncode == 0
 
 
-def test_ctrl_c_of_a_campaign_keeps_its_rows(tmp_path):
-    (tmp_path / "c.toml").write_text(CAMPAIGN.replace("duration = 0.2", "duration = 40").replace(
-        "values = [0.1, 0.15, 0.2]", "values = [0.1, 0.12, 0.14, 0.16, 0.18, 0.2]"))  # fmt: skip
-    proc = subprocess.Popen([sys.executable, "-m", "spacecapture.cli", "campaign", str(tmp_path / "c.toml"),
-                             "--out", str(tmp_path / "o"), "--workers", "1"], stderr=subprocess.PIPE,
-                            text=True)  # fmt: skip
-    rows = tmp_path / "o" / ROWS_DIR
-    deadline = time.monotonic() + 90
+#: Six runs of 40 s each: a campaign still running when its first row is written.
+LONG_CAMPAIGN = CAMPAIGN.replace("duration = 0.2", "duration = 40").replace(
+    "values = [0.1, 0.15, 0.2]", "values = [0.1, 0.12, 0.14, 0.16, 0.18, 0.2]")  # fmt: skip
+
+
+def _first_row(rows: Path, seconds: float = 90) -> None:
+    deadline = time.monotonic() + seconds
     while time.monotonic() < deadline and not (rows.is_dir() and any(rows.glob("run-*.parquet"))):
         time.sleep(0.2)
+
+
+def test_ctrl_c_of_a_campaign_keeps_its_rows(tmp_path):
+    """Ctrl-C while both workers run: one line, the rows kept (no warning of Dask's from the workers whose
+    runs it cancels)."""
+    (tmp_path / "c.toml").write_text(LONG_CAMPAIGN)
+    proc = subprocess.Popen([sys.executable, "-m", "spacecapture.cli", "campaign", str(tmp_path / "c.toml"),
+                             "--out", str(tmp_path / "o"), "--workers", "2"], stderr=subprocess.PIPE,
+                            text=True)  # fmt: skip
+    rows = tmp_path / "o" / ROWS_DIR
+    _first_row(rows)
     proc.send_signal(2)  # SIGINT, as Ctrl-C
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == 130, err
     kept = len(list(rows.glob("run-*.parquet")))
-    assert f"interrupted: {kept} of 6 rows kept; continue with --resume" in err
-    assert "Traceback" not in err
+    lines = [line for line in err.splitlines() if line.strip()]
+    assert lines == [f"interrupted: {kept} of 6 rows kept; continue with --resume"], err
+
+
+@pytest.mark.slow
+def test_a_scheduler_killed_mid_campaign_keeps_its_rows_exits_1_and_resumes(tmp_path):
+    """The cluster goes away: exit 1 and one line of how many rows were kept, no summary that looks
+    complete (no summary.json, report.html or campaign.parquet); --resume then completes it."""
+    (tmp_path / "c.toml").write_text(LONG_CAMPAIGN)
+    file, out = tmp_path / "scheduler.json", tmp_path / "o"
+    quiet = {"stdout": subprocess.DEVNULL, "stderr": subprocess.DEVNULL}
+    dask = [sys.executable, "-m", "distributed.cli"]
+    scheduler = subprocess.Popen([*dask[:2], f"{dask[2]}.dask_scheduler", "--host", "127.0.0.1", "--port",
+                                  "0", "--no-dashboard", "--scheduler-file", str(file)], **quiet)  # fmt: skip
+    processes = [scheduler]
+    try:
+        deadline = time.monotonic() + 60
+        while time.monotonic() < deadline and not (file.exists() and file.read_text().strip()):
+            time.sleep(0.2)
+        address = json.loads(file.read_text())["address"]
+        processes.append(subprocess.Popen([*dask[:2], f"{dask[2]}.dask_worker", address, "--nworkers", "1",
+                                           "--nthreads", "1", "--no-dashboard"], **quiet))  # fmt: skip
+        proc = subprocess.Popen([sys.executable, "-m", "spacecapture.cli", "campaign",
+                                 str(tmp_path / "c.toml"), "--out", str(out), "--scheduler", address],
+                                stderr=subprocess.PIPE, text=True)  # fmt: skip
+        processes.append(proc)
+        _first_row(out / ROWS_DIR)
+        scheduler.kill()
+        _, err = proc.communicate(timeout=90)
+    finally:
+        for process in processes:
+            process.kill()
+            process.wait()
+    kept = len(list((out / ROWS_DIR).glob("run-*.parquet")))
+    assert proc.returncode == 1 and 0 < kept < 6, err
+    lines = [line for line in err.splitlines() if line.strip()]
+    assert lines == [f"incomplete: {kept} of 6 rows kept (the cluster stopped answering); continue with "
+                     "--resume"], err  # fmt: skip
+    assert not any((out / name).exists() for name in ("summary.json", "report.html", "campaign.parquet"))
+    again = _cli("campaign", str(tmp_path / "c.toml"), "--out", str(out), "--resume", "--workers", "2",
+                 "--json", timeout=300)  # fmt: skip
+    assert again.returncode == 0, again.stderr
+    assert json.loads(again.stdout)["runs"] == 6 and (out / "campaign.parquet").exists()
+
+
+class _Scheduler:
+    """What the campaign's book of runs asks of a Dask client: the start events and the placements."""
+
+    def __init__(self) -> None:
+        self.events: list[tuple[float, dict]] = []
+        self.placed: dict[str, list[str]] = {}
+
+    def get_events(self, topic: str) -> list:
+        return list(self.events)
+
+    def processing(self) -> dict[str, list[str]]:
+        return self.placed
+
+    def started(self, key: str, worker: str) -> None:
+        self.events.append((0.0, {"key": key, "worker": worker}))
+
+
+class _Future:
+    def __init__(self, key: str, status: str = "pending") -> None:
+        self.key, self.status = key, status
+
+    def cancel(self) -> None:
+        self.status = "cancelled"
+
+    def release(self) -> None:
+        pass
+
+    def exception(self) -> BaseException:
+        return RuntimeError("KilledWorker")
+
+
+def test_run_timeout_counts_from_when_a_run_starts_executing_where_it_is(monkeypatch, tmp_path):
+    """A run that Dask has placed on a worker whose current run hangs is not executing: it is never timed
+    out with the hung one; its own clock starts at its start event, again when it starts again elsewhere,
+    and stops while it waits on a worker other than the one it last started on."""
+    from spacecapture.campaign import execute
+
+    now = [100.0]
+    monkeypatch.setattr(execute.time, "monotonic", lambda: now[0])
+    client = _Scheduler()
+    runs = execute._Runs(client, lambda spec, key: _Future(key))
+    for spec in _specs(tmp_path)[:2]:
+        runs.submit(spec)
+    hung, queued = list(runs.futures)
+    client.placed = {"a": ["run-0", "run-1"]}
+    client.started("run-0", "a")
+    assert runs.overdue(15) == []
+    now[0] += 16
+    assert runs.overdue(15) == [hung]
+    runs.drop(hung, "timeout", "hung")  # its worker restarted; the queued run starts on another
+    client.placed = {"b": ["run-1"]}
+    client.started("run-1", "b")
+    now[0] += 14
+    assert runs.overdue(15) == []
+    now[0] += 14  # 14 s of its own
+    assert runs.overdue(15) == []
+    client.placed = {"c": ["run-1"]}  # its worker died; placed again, not started yet
+    now[0] += 10
+    assert runs.overdue(15) == []
+    client.started("run-1", "c")  # started again: its clock starts again
+    now[0] += 1
+    assert runs.overdue(15) == []
+    now[0] += 16
+    assert runs.overdue(15) == [queued]
+
+
+def test_a_worker_death_is_charged_only_to_the_run_that_had_started_there(tmp_path):
+    """A run whose worker died before it started (a bystander of another's crash) is submitted again,
+    up to a bound, without being charged; the run that had started is submitted once more, then is a row
+    with status ``crashed``."""
+    from spacecapture.campaign import execute
+
+    client = _Scheduler()
+    runs = execute._Runs(client, lambda spec, key: _Future(key))
+    for spec in _specs(tmp_path)[:2]:
+        runs.submit(spec)
+    client.started("run-0", "a")
+    rows = {}
+    for _ in range(20):
+        for future in list(runs.futures):
+            future.status = "error"
+            if future.key.startswith("run-0"):
+                client.started(future.key, "a")
+            row = runs.settle(future)
+            if row is not None:
+                rows[row["index"]] = row
+        if not runs.futures:
+            break
+    assert rows[0]["status"] == "crashed" and runs._tries[0] == 1 + execute._RESUBMISSIONS
+    assert rows[1]["status"] == "crashed" and runs._tries[1] == execute._BYSTANDER_TRIES
+
+
+def _specs(folder: Path) -> list:
+    from spacecapture.campaign.spec import run_specs
+
+    (folder / "c.toml").write_text(CAMPAIGN)
+    return run_specs(load_campaign(folder / "c.toml"))
+
+
+@pytest.mark.parametrize("limit", [50_000, 1_500_000])
+def test_a_file_size_limit_mid_run_is_one_line_and_keeps_what_was_written(limit, tmp_path):
+    """``ulimit -f``: a write refused mid-way (the result at 50 kB, the report at 1.5 MB) is one line with
+    the system's reason, exit 2; what was written before it stays."""
+    import resource
+
+    from spacecapture import Result
+
+    def limited() -> None:
+        resource.setrlimit(resource.RLIMIT_FSIZE, (limit, limit))
+
+    out = tmp_path / "o"
+    proc = subprocess.run([sys.executable, "-m", "spacecapture.cli", "run", "--duration", "2", "--quiet",
+                           "--no-animation", "--out", str(out)], capture_output=True, text=True, timeout=300,
+                          preexec_fn=limited)  # fmt: skip
+    line = _one_line(proc, 2)
+    assert "File too large" in line and "ulimit -f" in line, line
+    if limit > 1_000_000:  # the result came first and is whole
+        assert Result.load(out).t[-1] > 1.9
 
 
 def test_an_early_diverged_run_still_gets_its_figures_and_exit_1(tmp_path):

@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import errno
 import functools
 import json
+import re
 from collections.abc import Callable
 from pathlib import Path
 from typing import Annotated, Any
@@ -68,8 +70,34 @@ def _user_errors(fn: Callable[..., Any]) -> Callable[..., Any]:
         except KeyboardInterrupt:
             typer.echo("interrupted", err=True)
             raise typer.Exit(EXIT_INTERRUPTED) from None
+        except OSError as exc:  # the system refused mid-way: what was already written is kept
+            _fail(_system_fault(exc, kwargs.get("out")))
 
     return wrapper
+
+
+def _system_fault(exc: OSError, out: Any = None) -> str:
+    """One line for what the operating system refused during a command (a full disk, a file-size limit,
+    a folder made read-only): the file the error names (else the command's ``--out``), the system's words
+    and what to do."""
+    where = f"{exc.filename}: " if exc.filename else f"--out = {str(out)!r}: " if out else ""
+    code = exc.errno
+    if code is None:  # pyarrow's errors carry the number only in their text
+        found = re.search(r"\[errno (\d+)\]", str(exc), re.IGNORECASE)
+        code = int(found.group(1)) if found else None
+    hint = _SYSTEM_HINTS.get(code) if code is not None else None
+    return f"{where}{exc.strerror or exc}" + (f" ({hint})" if hint else "")
+
+
+#: What to do about the system's refusals a command can meet mid-way.
+_SYSTEM_HINTS = {
+    errno.ENOSPC: "the disk is full: free space, or write elsewhere",
+    errno.EDQUOT: "over your disk quota: free space, or write elsewhere",
+    errno.EFBIG: "over the file-size limit of this shell (ulimit -f)",
+    errno.EACCES: "check its permissions, or write elsewhere",
+    errno.EPERM: "check its permissions, or write elsewhere",
+    errno.EROFS: "a read-only file system: write elsewhere",
+}
 
 
 def _version(value: bool) -> None:
@@ -87,6 +115,17 @@ def _main(
     ] = False,
 ) -> None:
     """spacecapture: reproduce Kang et al. (Sensors 2020) with MuJoCo as the plant."""
+
+
+def _quiet_dask() -> None:
+    """Dask's log off for a command that reports its own faults in one line (a cluster that went away is
+    "K of N rows kept", not the client's reconnection traceback); its workers' log is off already."""
+    import logging
+
+    import distributed  # noqa: F401  (first: importing it sets its loggers' levels)
+
+    for name in ("distributed", "distributed.client"):  # dask gives the client a level of its own
+        logging.getLogger(name).setLevel(logging.CRITICAL)
 
 
 def _parse_floats(text: str, name: str, unit: str) -> tuple[float, ...]:
@@ -375,13 +414,11 @@ def campaign(
     as_json: Annotated[bool, typer.Option("--json", help="Print the summary as JSON only.")] = False,
     allow_large: AllowLargeOption = False,
 ) -> None:
-    import logging
-
     from .campaign import load_campaign, run_campaign, summarize
     from .campaign.execute import rows_kept
 
     spec = load_campaign(file, allow_large=allow_large)
-    logging.getLogger("distributed").setLevel(logging.ERROR)  # the campaign reports its own faults
+    _quiet_dask()
     try:
         table = run_campaign(spec, out, workers=workers, scheduler=scheduler, dashboard=dashboard,
                              resume=resume, progress=not as_json)  # fmt: skip
@@ -389,6 +426,10 @@ def campaign(
         kept, total = rows_kept(out)
         typer.echo(f"interrupted: {kept} of {total} rows kept; continue with --resume", err=True)
         raise typer.Exit(EXIT_INTERRUPTED) from None
+    except OSError as exc:  # a row that could not be written: those before it are kept
+        kept, total = rows_kept(out)
+        rows = f"; {kept} of {total} rows kept; continue with --resume" if kept else ""
+        _fail(_system_fault(exc, out) + rows)
     for line in table.attrs.get("set_aside", []):
         typer.echo(f"set aside and run again: {line}", err=True)
     kept, total = rows_kept(out)
@@ -489,12 +530,10 @@ def tune(
 ) -> None:
     """Tune scenario keys (gains) of a strategy with Optuna: the number of training scenarios meeting all
     five requirements, ties broken by the margins; the best checked on held-out scenarios."""
-    import logging
-
     from .tune import load_tune, run_tune
 
     spec = load_tune(file)
-    logging.getLogger("distributed").setLevel(logging.ERROR)
+    _quiet_dask()
     try:
         summary = run_tune(spec, out, workers=workers, scheduler=scheduler, storage=storage, resume=resume,
                            dashboard=dashboard)  # fmt: skip
@@ -601,7 +640,27 @@ def main() -> None:
     import signal
 
     signal.signal(signal.SIGTERM, _terminated)
+    _matplotlib_config()
     app(prog_name="spacecapture")
+
+
+def _matplotlib_config() -> None:
+    """A private temporary folder for matplotlib's cache when its own (under ``HOME``) cannot be made:
+    what matplotlib would do, without its two lines of warning (the cache's own warning says it once)."""
+    import os
+    import tempfile
+
+    if "MPLCONFIGDIR" in os.environ:
+        return
+    base = os.environ.get("XDG_CONFIG_HOME") or os.path.join(os.path.expanduser("~"), ".config")
+    folder = os.path.join(base, "matplotlib")
+    try:
+        os.makedirs(folder, exist_ok=True)
+        usable = os.access(folder, os.W_OK | os.X_OK)
+    except OSError:
+        usable = False
+    if not usable:
+        os.environ["MPLCONFIGDIR"] = tempfile.mkdtemp(prefix="spacecapture-matplotlib-")
 
 
 if __name__ == "__main__":

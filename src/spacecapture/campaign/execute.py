@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+import asyncio
 import importlib.util
 import json
 import math
 import os
 import signal
 import sys
+import threading
 import time
 from pathlib import Path
 from typing import Any, NamedTuple
@@ -30,8 +32,10 @@ from .spec import Campaign, RunSpec, apply_values, run_specs
 __all__ = ["TABLE_FILE", "connect", "load_rows", "local_cluster", "rows_kept", "run_campaign", "run_one"]
 
 TABLE_FILE = "campaign.parquet"
-#: How often a run whose worker died is submitted again before it is a row with status "crashed".
+#: How often a run whose worker died under it is submitted again before it is a row with status "crashed".
 _RESUBMISSIONS = 1
+#: How often a run is submitted at most while its workers die before it started (another run's crash).
+_BYSTANDER_TRIES = 5
 
 
 #: The topic of the events by which a run tells the scheduler it has started executing (run_timeout
@@ -47,7 +51,7 @@ def _announce_start() -> None:
         worker = get_worker()
     except (ImportError, ValueError):
         return
-    worker.log_event(STARTED, {"key": worker.get_current_task()})
+    worker.log_event(STARTED, {"key": worker.get_current_task(), "worker": worker.address})
 
 
 def run_one(spec: RunSpec, base: dict, duration: float | None) -> dict:
@@ -209,53 +213,122 @@ def _execute(campaign: Campaign, folder: Path, todo: list[RunSpec], total: int, 
     """Submit the runs, write each row as it finishes, turn hung and crashed runs into rows."""
     client, cluster = cluster_client(where)
     try:
-        duration, timeout = campaign.campaign.duration, campaign.campaign.run_timeout
-        futures = {client.submit(run_one, s, campaign.base, duration, pure=False, key=f"run-{s.index}"): s
-                   for s in todo}  # fmt: skip
-        bar = _bar(progress, total, done)
-        started: dict[str, float] = {}
-        attempts: dict[int, int] = {}
-        look = _Every(_LOOK_EVERY)
-        pending = set(futures)
-        while pending:
-            finished = [f for f in pending if f.done()]
+        base, duration = campaign.base, campaign.campaign.duration
+        runs = _Runs(client, lambda spec, key: client.submit(run_one, spec, base, duration, key=key))
+        for spec in todo:
+            runs.submit(spec)
+        bar, look, timeout = _bar(progress, total, done), _Every(_LOOK_EVERY), campaign.campaign.run_timeout
+        while runs.futures:
+            finished = [f for f in runs.futures if f.done()]
             if not finished:
                 time.sleep(0.2)
-            pending.difference_update(finished)
             for future in finished:
-                spec = futures.pop(future)
-                if future.status == "finished":
-                    write_row(folder, future.result())
-                elif future.status == "cancelled":  # by us (timeout) or by a cluster that went away
-                    continue
-                elif attempts.get(spec.index, 0) < _RESUBMISSIONS:
-                    # its worker died: a run that was only queued there when another run crashed it
-                    # deserves a fresh try; the culprit crashes its workers every time
-                    attempts[spec.index] = attempts.get(spec.index, 0) + 1
-                    retry = client.submit(run_one, spec, campaign.base, duration, pure=False,
-                                          key=f"run-{spec.index}-retry{attempts[spec.index]}")  # fmt: skip
-                    futures[retry] = spec
-                    pending.add(retry)
-                    continue
-                else:
-                    write_row(folder, _failed_row(spec, "crashed", f"its workers died running it "
-                                                  f"({type(future.exception()).__name__})"))  # fmt: skip
-                bar(1)
-            late = _overdue(client, pending, started, timeout) if look.due() else []
-            for future, _worker in late:
-                spec = futures.pop(future)
-                write_row(folder, _failed_row(spec, "timeout", f"still running after run_timeout = "
-                                              f"{timeout:g} s; its worker was restarted"))  # fmt: skip
-                pending.discard(future)
-                future.cancel()  # first, so that the restart does not hand it to another worker
+                row = runs.settle(future)
+                if row is not None:
+                    write_row(folder, row)
+                    bar(1)
+            late = runs.overdue(timeout) if look.due() else []
+            for future in late:
+                write_row(folder, runs.drop(future, "timeout", f"still running after run_timeout = "
+                                            f"{timeout:g} s; its worker was restarted"))  # fmt: skip
                 bar(1)
             if late:  # a hung run holds its worker until the worker's process ends
-                client.restart_workers(sorted({worker for _future, worker in late}))
+                _restart(client, sorted({worker for _key, worker in map(runs.executing, late)}))
         bar(None)
     finally:
         client.close()
         if cluster is not None:
             cluster.close()
+
+
+class _Runs:
+    """The campaign's runs on the cluster: their futures, and for each key the start events its workers
+    sent (``STARTED``: how many, where the last one ran, when this process first saw it). A run is
+    executing only where its last start event came from; its timeout counts from then; a worker's death
+    is charged to a run only if the run had started."""
+
+    def __init__(self, client: Any, submit: Any) -> None:
+        self.client, self._submit = client, submit
+        self.futures: dict[Any, RunSpec] = {}
+        self._tries: dict[int, int] = {}  # submissions of each run
+        self._charged: dict[int, int] = {}  # resubmissions after its own workers died
+        self._starts: dict[str, tuple[int, str, float]] = {}  # key: (start events, last worker, first seen)
+
+    def submit(self, spec: RunSpec) -> None:
+        tries = self._tries[spec.index] = self._tries.get(spec.index, 0) + 1
+        key = f"run-{spec.index}" if tries == 1 else f"run-{spec.index}-retry{tries - 1}"
+        self.futures[self._submit(spec, key)] = spec
+
+    def settle(self, future: Any) -> dict[str, Any] | None:
+        """The row of a run that ended; None if it is cancelled (by us, or a cluster that went away) or
+        submitted again: its worker died while it only waited there (a bystander of another run's
+        crash, up to ``_BYSTANDER_TRIES`` submissions), or under it for the first time (the culprit's
+        workers die every time)."""
+        spec = self.futures.pop(future)
+        try:
+            if future.status == "finished":
+                return future.result()
+            if future.status == "cancelled":
+                return None
+            self._look()
+            started = future.key in self._starts
+            if not started and self._tries[spec.index] < _BYSTANDER_TRIES:
+                self.submit(spec)
+                return None
+            if started and self._charged.get(spec.index, 0) < _RESUBMISSIONS:
+                self._charged[spec.index] = self._charged.get(spec.index, 0) + 1
+                self.submit(spec)
+                return None
+            why = type(future.exception()).__name__
+            return _failed_row(spec, "crashed", f"its workers died running it ({why})")
+        finally:
+            future.release()  # its result is written: no copy is kept on a worker (nor recomputed)
+
+    def drop(self, future: Any, status: str, message: str) -> dict[str, Any]:
+        """Give up a run (cancelled first, so that no restarted worker is handed it); its row."""
+        spec = self.futures.pop(future)
+        future.cancel()
+        return _failed_row(spec, status, message)
+
+    def executing(self, future: Any) -> tuple[str, str]:
+        """(key, worker) of a run, the worker its last start event came from."""
+        return future.key, self._starts[future.key][1]
+
+    def overdue(self, timeout: float) -> list[Any]:
+        """The runs executing for longer than ``timeout``: placed on the worker their last start event came
+        from, counted from when this process first saw that event (never from when they were queued)."""
+        self._look()
+        now = time.monotonic()
+        placed = {key: worker for worker, keys in self.client.processing().items() for key in keys}
+        return [future for future in self.futures if future.key in self._starts
+                and placed.get(future.key) == self._starts[future.key][1]
+                and now - self._starts[future.key][2] > timeout]  # fmt: skip
+
+    def _look(self) -> None:
+        """Read the start events (the scheduler keeps them all): a key that started (again) since the
+        last look starts its clock now."""
+        now = time.monotonic()
+        seen: dict[str, tuple[int, str]] = {}
+        for _stamp, message in self.client.get_events(STARTED):
+            key = str(message.get("key"))
+            seen[key] = (seen.get(key, (0, ""))[0] + 1, str(message.get("worker")))
+        for key, (count, worker) in seen.items():
+            if self._starts.get(key, (0,))[0] != count:
+                self._starts[key] = (count, worker, now)
+
+
+def _restart(client: Any, workers: list[str]) -> None:
+    """Restart the workers of hung runs (their nannies end the processes and start new ones) in the
+    background: Dask waits for the new workers to join, for minutes while another worker is dying too,
+    and the campaign goes on writing the other runs' rows meanwhile."""
+
+    def restart() -> None:
+        try:
+            client.restart_workers(workers, raise_for_error=False)
+        except (Exception, asyncio.CancelledError):  # the campaign ended and closed its client first
+            return
+
+    threading.Thread(target=restart, name="spacecapture-restart", daemon=True).start()
 
 
 #: How often the scheduler is asked which runs are on a worker (for run_timeout) [s].
@@ -276,17 +349,6 @@ class _Every:
         return True
 
 
-def _overdue(client: Any, pending: set, started: dict[str, float], timeout: float) -> list[tuple]:
-    """(future, worker) of the pending runs that have been executing for longer than ``timeout``: counted
-    from when this process first saw the run's own start event, never from when it was queued."""
-    now = time.monotonic()
-    for _stamp, message in client.get_events(STARTED):
-        started.setdefault(str(message.get("key")), now)
-    running = {key: worker for worker, keys in client.processing().items() for key in keys}
-    return [(f, running[f.key]) for f in pending
-            if f.key in started and f.key in running and now - started[f.key] > timeout]  # fmt: skip
-
-
 #: Worker settings for CPU-bound runs: the statistical profiler (every 10 ms) and the GIL monitor (every
 #: 1 ms) take the GIL from the simulation thread; a campaign needs neither.
 QUIET_WORKERS = {
@@ -297,6 +359,9 @@ QUIET_WORKERS = {
     # a run whose worker dies is tried once more by the scheduler (and resubmitted once, _execute),
     # then it is a row with status "crashed"
     "distributed.scheduler.allowed-failures": 1,
+    # the workers' own log (a run cancelled on Ctrl-C is a warning there) is Dask's, not the campaign's:
+    # read by each worker process as Dask starts in it, before the nanny hands it any run
+    "distributed.nanny.pre-spawn-environ.DASK_LOGGING__DISTRIBUTED": "error",
 }
 
 

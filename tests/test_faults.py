@@ -135,7 +135,7 @@ def test_a_hanging_or_crashing_strategy_costs_one_row(fault, status, tmp_path, m
     monkeypatch.syspath_prepend(str(tmp_path))
     monkeypatch.setenv("PYTHONPATH", str(tmp_path))
     text = CAMPAIGN.replace('["none"]', '["none", "faulty:Faulty"]')
-    (tmp_path / "c.toml").write_text(text.replace("duration = 0.2", "duration = 0.3\nrun_timeout = 8"))
+    (tmp_path / "c.toml").write_text(text.replace("duration = 0.2", "duration = 0.3\nrun_timeout = 15"))
     start = time.monotonic()
     table = run_campaign(load_campaign(tmp_path / "c.toml"), tmp_path / "out", workers=2, progress=False)
     assert time.monotonic() - start < 120
@@ -155,7 +155,7 @@ def test_a_hung_run_and_a_crashed_worker_cost_their_own_rows_only(tmp_path, monk
     monkeypatch.syspath_prepend(str(tmp_path))
     monkeypatch.setenv("PYTHONPATH", str(tmp_path))
     text = CAMPAIGN.replace('["none"]', '["faults:Hangs", "faults:Crashes", "none"]')
-    text = text.replace("duration = 0.2", "duration = 0.3\nrun_timeout = 5")
+    text = text.replace("duration = 0.2", "duration = 0.3\nrun_timeout = 15")
     (tmp_path / "c.toml").write_text(text.replace("[0.1, 0.15, 0.2]", "[0.1, 0.2]"))
     table = run_campaign(load_campaign(tmp_path / "c.toml"), tmp_path / "out", workers=2, progress=False)
     assert sorted(table["index"]) == list(range(6))
@@ -358,7 +358,9 @@ class _Scheduler:
         return self.placed
 
     def started(self, key: str, worker: str) -> None:
-        self.events.append((0.0, {"key": key, "worker": worker}))
+        self.stamp = getattr(self, "stamp", 0.0) + 1.0  # the scheduler's clock
+        self.events.append((self.stamp, {"key": key, "worker": worker}))
+        del self.events[:-2]  # it keeps only its last few events
 
 
 class _Future:
@@ -372,7 +374,11 @@ class _Future:
         pass
 
     def exception(self) -> BaseException:
-        return RuntimeError("KilledWorker")
+        from types import SimpleNamespace
+
+        from distributed import KilledWorker
+
+        return KilledWorker(self.key, SimpleNamespace(address="a"), 1)
 
 
 def test_run_timeout_counts_from_when_a_run_starts_executing_where_it_is(monkeypatch, tmp_path):

@@ -242,8 +242,8 @@ def _execute(campaign: Campaign, folder: Path, todo: list[RunSpec], total: int, 
 
 
 class _Runs:
-    """The campaign's runs on the cluster: their futures, and for each key the start events its workers
-    sent (``STARTED``: how many, where the last one ran, when this process first saw it). A run is
+    """The campaign's runs on the cluster: their futures, and for each key its last start event
+    (``STARTED``: where it ran, when this process first saw it). A run is
     executing only where its last start event came from; its timeout counts from then; a worker's death
     is charged to a run only if the run had started."""
 
@@ -252,7 +252,8 @@ class _Runs:
         self.futures: dict[Any, RunSpec] = {}
         self._tries: dict[int, int] = {}  # submissions of each run
         self._charged: dict[int, int] = {}  # resubmissions after its own workers died
-        self._starts: dict[str, tuple[int, str, float]] = {}  # key: (start events, last worker, first seen)
+        self._starts: dict[str, tuple[str, float]] = {}  # key: (worker of its last start, when first seen)
+        self._last = -math.inf  # the time stamp of the last start event read
 
     def submit(self, spec: RunSpec) -> None:
         tries = self._tries[spec.index] = self._tries.get(spec.index, 0) + 1
@@ -270,6 +271,11 @@ class _Runs:
                 return future.result()
             if future.status == "cancelled":
                 return None
+            from distributed import KilledWorker
+
+            failure = future.exception()
+            if not isinstance(failure, KilledWorker):  # not a worker's death: the run's own end
+                return _failed_row(spec, "error", f"{type(failure).__name__}: {failure}")
             self._look()
             started = future.key in self._starts
             if not started and self._tries[spec.index] < _BYSTANDER_TRIES:
@@ -279,8 +285,7 @@ class _Runs:
                 self._charged[spec.index] = self._charged.get(spec.index, 0) + 1
                 self.submit(spec)
                 return None
-            why = type(future.exception()).__name__
-            return _failed_row(spec, "crashed", f"its workers died running it ({why})")
+            return _failed_row(spec, "crashed", "its workers died running it (KilledWorker)")
         finally:
             future.release()  # its result is written: no copy is kept on a worker (nor recomputed)
 
@@ -292,7 +297,7 @@ class _Runs:
 
     def executing(self, future: Any) -> tuple[str, str]:
         """(key, worker) of a run, the worker its last start event came from."""
-        return future.key, self._starts[future.key][1]
+        return future.key, self._starts[future.key][0]
 
     def overdue(self, timeout: float) -> list[Any]:
         """The runs executing for longer than ``timeout``: placed on the worker their last start event came
@@ -301,20 +306,18 @@ class _Runs:
         now = time.monotonic()
         placed = {key: worker for worker, keys in self.client.processing().items() for key in keys}
         return [future for future in self.futures if future.key in self._starts
-                and placed.get(future.key) == self._starts[future.key][1]
-                and now - self._starts[future.key][2] > timeout]  # fmt: skip
+                and placed.get(future.key) == self._starts[future.key][0]
+                and now - self._starts[future.key][1] > timeout]  # fmt: skip
 
     def _look(self) -> None:
-        """Read the start events (the scheduler keeps them all): a key that started (again) since the
-        last look starts its clock now."""
+        """Read the start events new since the last look (by the scheduler's time stamps: it keeps only
+        its last ``distributed.admin.low-level-log-length``, 1000 by default, and a look comes every
+        ``_LOOK_EVERY`` seconds): a key that started (again) starts its clock now."""
         now = time.monotonic()
-        seen: dict[str, tuple[int, str]] = {}
-        for _stamp, message in self.client.get_events(STARTED):
-            key = str(message.get("key"))
-            seen[key] = (seen.get(key, (0, ""))[0] + 1, str(message.get("worker")))
-        for key, (count, worker) in seen.items():
-            if self._starts.get(key, (0,))[0] != count:
-                self._starts[key] = (count, worker, now)
+        for stamp, message in self.client.get_events(STARTED):
+            if stamp > self._last:
+                self._last = stamp
+                self._starts[str(message.get("key"))] = (str(message.get("worker")), now)
 
 
 def _restart(client: Any, workers: list[str]) -> None:

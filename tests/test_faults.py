@@ -286,16 +286,17 @@ def _first_row(rows: Path, seconds: float = 90) -> None:
         time.sleep(0.2)
 
 
-def test_ctrl_c_of_a_campaign_keeps_its_rows(tmp_path):
-    """Ctrl-C while both workers run: one line, the rows kept (no warning of Dask's from the workers whose
-    runs it cancels)."""
+@pytest.mark.parametrize("signal", [2, 15], ids=["SIGINT", "SIGTERM"])
+def test_ctrl_c_of_a_campaign_keeps_its_rows(signal, tmp_path):
+    """Ctrl-C (or SIGTERM, handled alike) while both workers run: exit 130 and one line, the rows kept (no
+    warning of Dask's from the workers whose runs it cancels, none of a leaked semaphore)."""
     (tmp_path / "c.toml").write_text(LONG_CAMPAIGN)
     proc = subprocess.Popen([sys.executable, "-m", "spacecapture.cli", "campaign", str(tmp_path / "c.toml"),
                              "--out", str(tmp_path / "o"), "--workers", "2"], stderr=subprocess.PIPE,
                             text=True)  # fmt: skip
     rows = tmp_path / "o" / ROWS_DIR
     _first_row(rows)
-    proc.send_signal(2)  # SIGINT, as Ctrl-C
+    proc.send_signal(signal)
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == 130, err
     kept = len(list(rows.glob("run-*.parquet")))
@@ -440,6 +441,28 @@ def test_a_worker_death_is_charged_only_to_the_run_that_had_started_there(tmp_pa
             break
     assert rows[0]["status"] == "crashed" and runs._tries[0] == 1 + execute._RESUBMISSIONS
     assert rows[1]["status"] == "crashed" and runs._tries[1] == execute._BYSTANDER_TRIES
+
+
+def test_a_scheduler_that_stops_answering_leaves_its_runs_to_resume(tmp_path):
+    """Dask's CommClosedError (an OSError) from the scheduler mid-campaign once ended the campaign as a
+    system fault (exit 2); it is the cluster going away: no row for what was not finished, nothing
+    charged, the loop ends (and the command says how many rows it kept)."""
+    from distributed.comm.core import CommClosedError
+
+    from spacecapture.campaign import execute
+
+    def closed(topic: str) -> list:
+        raise CommClosedError("ConnectionPool closing.")
+
+    client = _Scheduler()
+    client.get_events = closed  # type: ignore[method-assign]
+    runs = execute._Runs(client, lambda spec, key: _Future(key))
+    for spec in _specs(tmp_path)[:2]:
+        runs.submit(spec)
+    assert runs.overdue(15) == [] and runs.lost
+    future = next(iter(runs.futures))
+    future.status = "error"
+    assert runs.settle(future) is None and len(runs.futures) == 1  # not submitted again
 
 
 def _specs(folder: Path) -> list:

@@ -11,6 +11,7 @@ import signal
 import sys
 import threading
 import time
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any, NamedTuple
 
@@ -218,7 +219,7 @@ def _execute(campaign: Campaign, folder: Path, todo: list[RunSpec], total: int, 
         for spec in todo:
             runs.submit(spec)
         bar, look, timeout = _bar(progress, total, done), _Every(_LOOK_EVERY), campaign.campaign.run_timeout
-        while runs.futures:
+        while runs.futures and not runs.lost:  # lost: the cluster went away (its rows are kept)
             finished = [f for f in runs.futures if f.done()]
             if not finished:
                 time.sleep(0.2)
@@ -254,6 +255,7 @@ class _Runs:
         self._charged: dict[int, int] = {}  # resubmissions after its own workers died
         self._starts: dict[str, tuple[str, float]] = {}  # key: (worker of its last start, when first seen)
         self._last = -math.inf  # the time stamp of the last start event read
+        self.lost = False  # the scheduler stopped answering
 
     def submit(self, spec: RunSpec) -> None:
         tries = self._tries[spec.index] = self._tries.get(spec.index, 0) + 1
@@ -268,12 +270,14 @@ class _Runs:
         spec = self.futures.pop(future)
         try:
             if future.status == "finished":
-                return future.result()
+                return self._ask(future.result, None)
             if future.status == "cancelled":
                 return None
             from distributed import KilledWorker
 
-            failure = future.exception()
+            failure = self._ask(future.exception, None)
+            if self.lost:
+                return None
             if not isinstance(failure, KilledWorker):  # not a worker's death: the run's own end
                 return _failed_row(spec, "error", f"{type(failure).__name__}: {failure}")
             self._look()
@@ -304,17 +308,26 @@ class _Runs:
         from, counted from when this process first saw that event (never from when they were queued)."""
         self._look()
         now = time.monotonic()
-        placed = {key: worker for worker, keys in self.client.processing().items() for key in keys}
+        processing = self._ask(self.client.processing, {})
+        placed = {key: worker for worker, keys in processing.items() for key in keys}
         return [future for future in self.futures if future.key in self._starts
                 and placed.get(future.key) == self._starts[future.key][0]
                 and now - self._starts[future.key][1] > timeout]  # fmt: skip
+
+    def _ask(self, question: Callable[[], Any], default: Any) -> Any:
+        """The scheduler's answer to ``question``; ``default`` if it no longer answers (then ``lost``)."""
+        try:
+            return question()
+        except OSError:  # Dask's CommClosedError, its timeouts: the cluster went away
+            self.lost = True
+            return default
 
     def _look(self) -> None:
         """Read the start events new since the last look (by the scheduler's time stamps: it keeps only
         its last ``distributed.admin.low-level-log-length``, 1000 by default, and a look comes every
         ``_LOOK_EVERY`` seconds): a key that started (again) starts its clock now."""
         now = time.monotonic()
-        for stamp, message in self.client.get_events(STARTED):
+        for stamp, message in self._ask(lambda: self.client.get_events(STARTED), ()):
             if stamp > self._last:
                 self._last = stamp
                 self._starts[str(message.get("key"))] = (str(message.get("worker")), now)

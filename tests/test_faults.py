@@ -351,6 +351,7 @@ class _Scheduler:
     def __init__(self) -> None:
         self.events: list[tuple[float, dict]] = []
         self.placed: dict[str, list[str]] = {}
+        self.stamp = 0.0  # the scheduler's clock
 
     def get_events(self, topic: str) -> list:
         return list(self.events)
@@ -359,7 +360,7 @@ class _Scheduler:
         return self.placed
 
     def started(self, key: str, worker: str) -> None:
-        self.stamp = getattr(self, "stamp", 0.0) + 1.0  # the scheduler's clock
+        self.stamp += 1.0
         self.events.append((self.stamp, {"key": key, "worker": worker}))
         del self.events[:-2]  # it keeps only its last few events
 

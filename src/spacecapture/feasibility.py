@@ -89,9 +89,8 @@ def _friction_needed(plant: MujocoPlant) -> float:
     axis = plant.sensor("face_axis")[:2]
     normal = axis / np.linalg.norm(axis)
     qvel = plant.data.qvel
-    relative = (
-        qvel[plant.layout.target][:2] - qvel[plant.layout.base][:2]
-    )  # the target's, relative to the base
+    # the target's velocity relative to the base
+    relative = qvel[plant.layout.target][:2] - qvel[plant.layout.base][:2]
     v_n, v_t = abs(float(relative @ normal)), abs(float(relative[0] * normal[1] - relative[1] * normal[0]))
     allowed = plant.scenario.requirements.velocity
     return max(0.0, v_t - allowed) / (v_n + allowed)

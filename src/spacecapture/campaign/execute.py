@@ -234,7 +234,7 @@ def _execute(campaign: Campaign, folder: Path, todo: list[RunSpec], total: int, 
                                             f"{timeout:g} s; its worker was restarted"))  # fmt: skip
                 bar(1)
             if late:  # a hung run holds its worker until the worker's process ends
-                _restart(client, sorted({worker for _key, worker in map(runs.executing, late)}))
+                _restart(client, sorted({runs.worker_of(future) for future in late}))
         bar(None)
     finally:
         client.close()
@@ -244,9 +244,9 @@ def _execute(campaign: Campaign, folder: Path, todo: list[RunSpec], total: int, 
 
 class _Runs:
     """The campaign's runs on the cluster: their futures, and for each key its last start event
-    (``STARTED``: where it ran, when this process first saw it). A run is
-    executing only where its last start event came from; its timeout counts from then; a worker's death
-    is charged to a run only if the run had started."""
+    (``STARTED``: where it ran, when this process first saw it). A run is executing only where its last
+    start event came from; its timeout counts from then; a worker's death is charged to a run only if the
+    run had started."""
 
     def __init__(self, client: Any, submit: Any) -> None:
         self.client, self._submit = client, submit
@@ -299,9 +299,9 @@ class _Runs:
         future.cancel()
         return _failed_row(spec, status, message)
 
-    def executing(self, future: Any) -> tuple[str, str]:
-        """(key, worker) of a run, the worker its last start event came from."""
-        return future.key, self._starts[future.key][0]
+    def worker_of(self, future: Any) -> str:
+        """The worker a run's last start event came from."""
+        return self._starts[future.key][0]
 
     def overdue(self, timeout: float) -> list[Any]:
         """The runs executing for longer than ``timeout``: placed on the worker their last start event came

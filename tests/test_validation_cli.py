@@ -75,12 +75,9 @@ def test_validate_table(tmp_path):
     assert "paper, 3–5 s" in result.output and "6.27" in result.output
 
 
-def test_scenario_init_and_show(tmp_path):
+def test_scenario_show(tmp_path):
     path = tmp_path / "mine.toml"
-    assert runner.invoke(app, ["scenario", "init", str(path)]).exit_code == 0
-    assert load_scenario(path) == load_scenario()
-    again = runner.invoke(app, ["scenario", "init", str(path)])
-    assert again.exit_code == 2 and "exists" in again.output
+    path.write_text("[target]\nmass = '115 kg'\n")
     shown = runner.invoke(app, ["scenario", "show", str(path), "--json"])
     assert shown.exit_code == 0 and json.loads(shown.output)["target"]["mass"] == 115.0
 

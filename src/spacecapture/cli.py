@@ -620,16 +620,22 @@ def scenario_show(
 @_user_errors
 def scenario_init(
     file: Annotated[Path, typer.Argument(help="Where to write the scenario.")],
+    links: Annotated[int, typer.Option(help="Number of links of the arm (1 to 8).")] = 3,
     force: Annotated[bool, typer.Option(help="Overwrite an existing file.")] = False,
 ) -> None:
-    """Write the full default scenario as a commented TOML file to edit."""
-    from .scenario import scenario_to_toml
+    """Write a first scenario to edit: the paper's capture in the units a person reads, a comment per
+    section, for an arm of --links links; it runs as it is (`spacecapture run --scenario FILE`)."""
+    from .scenario.template import scenario_template
 
+    try:
+        text = scenario_template(links)
+    except ValueError as exc:
+        raise ScenarioError(str(exc)) from None
     if file.exists() and not force:
         raise ScenarioError(f"{file} exists; pass --force to overwrite it")
     file.parent.mkdir(parents=True, exist_ok=True)
-    file.write_text(scenario_to_toml())
-    typer.echo(f"wrote {file}")
+    file.write_text(text)
+    typer.echo(f"wrote {file} ({links} links); run it with: spacecapture run --scenario {file}")
 
 
 def _terminated(signum: int, frame: Any) -> None:

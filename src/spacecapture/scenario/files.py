@@ -87,8 +87,8 @@ def format_validation_error(exc: ValidationError, source: str = "scenario") -> s
         msg = msg.removeprefix("Value error, ")
         if where:
             lines.append(f"{source}: {where} = {value!r}: {msg}")
-        else:
-            lines.append(f"{source}: {msg}")
+        else:  # a check across keys, one line per problem
+            lines.extend(f"{source}: {line}" for line in msg.splitlines())
     return "\n".join(lines)
 
 

@@ -647,61 +647,64 @@ class Scenario(_Section):
 
     @model_validator(mode="after")
     def _check_lengths(self) -> Scenario:
-        n = self.chaser.n_links
+        """Every size that depends on the number of links, and the periods in whole physics steps: all the
+        problems at once, one line each (a user mends them in one edit, not one per attempt)."""
+        problems = self._length_problems(self.chaser.n_links) + self._realism_problems(self.chaser.n_links)
+        if problems:
+            raise ValueError("\n".join(problems))
+        return self
+
+    def _length_problems(self, n: int) -> list[str]:
+        """The per-link tuples' lengths and the control and log periods."""
+        problems = []
         joint_torque = self.chaser.actuators.joint_torque
         if isinstance(joint_torque, tuple) and len(joint_torque) != n:
-            raise ValueError(
-                f"chaser.actuators.joint_torque: {len(joint_torque)} bounds given for {n} links; give one "
-                "value for all joints or one per joint"
-            )
+            problems.append(f"chaser.actuators.joint_torque: {len(joint_torque)} bounds given for {n} links; "
+                            "give one value for all joints or one per joint")  # fmt: skip
         angles = self.initial.arm_angles
         if angles is not None and len(angles) != n:
-            raise ValueError(
+            problems.append(
                 f"initial.arm_angles: {len(angles)} angles given for {n} links; give exactly one per link"
             )
         for name in ("control_period", "log_period"):
             try:
                 self.simulation.steps_per(getattr(self.simulation, name), name)
             except ScenarioError as exc:
-                raise ValueError(str(exc)) from None
+                problems.append(str(exc))
         limits = self.control.joint_angle_limits
         if limits is not None and (len(limits) != n or any(lo >= hi for lo, hi in limits)):
-            raise ValueError(
+            problems.append(
                 f"control.joint_angle_limits: give one [min, max] pair with min < max per link ({n} links)"
             )
-        self._check_realism(n)
         torques = self.validation.joint_torques
         if torques is not None and len(torques) != n:
-            raise ValueError(
+            problems.append(
                 f"validation.joint_torques: {len(torques)} torques given for {n} links; give one per link"
             )
-        return self
+        return problems
 
-    def _check_realism(self, n: int) -> None:
+    def _realism_problems(self, n: int) -> list[str]:
         """The lengths of the noise and model-error tuples, and the delay in whole physics steps."""
+        problems = []
         for key, dims in NOISE_DIMENSIONS.items():
             given = len(getattr(self.sensing.noise, key))
             size = n if dims[-1] == "N" else len(dims)
             if given not in (1, size):
-                raise ValueError(
-                    f"sensing.noise.{key}: {given} values; give one, or {size} (one per component)"
-                )
+                problems.append(f"sensing.noise.{key}: {given} values; give one, or {size} (one per "
+                                "component)")  # fmt: skip
         if self.sensing.delay > 0:
             try:
                 self.simulation.steps_per(self.sensing.delay, "delay")
             except ScenarioError:
-                raise ValueError(
-                    f"sensing.delay = {self.sensing.delay!r}: must be a whole number of "
-                    f"simulation.physics_step = {self.simulation.physics_step!r}"
-                ) from None
+                problems.append(f"sensing.delay = {self.sensing.delay!r}: must be a whole number of "
+                                f"simulation.physics_step = {self.simulation.physics_step!r}")  # fmt: skip
         bodies = 1 + n + 3
         for key in ("mass", "inertia"):
             value = getattr(self.control.model_error, key)
             if isinstance(value, tuple) and len(value) != bodies:
-                raise ValueError(
-                    f"control.model_error.{key}: {len(value)} values; give one for every body, or "
-                    f"{bodies} (base, {n} links, housing, slider, plate)"
-                )
+                problems.append(f"control.model_error.{key}: {len(value)} values; give one for every body, "
+                                f"or {bodies} (base, {n} links, housing, slider, plate)")  # fmt: skip
+        return problems
 
     def believed(self) -> Scenario:
         """The scenario as the controllers' model believes it: the chaser's masses and inertias times

@@ -22,7 +22,7 @@ def test_a_result_and_an_evaluation_show_themselves_in_a_notebook():
     page = result._repr_html_()
     assert "completed" in page and "contact_force" in page and "<table>" in page
     table = evaluate(result, scenario)._repr_html_()
-    assert "e_stable_time" in table and "FAIL" in table  # 0.2 s is never stable for 10 s
+    assert "(e) time stable" in table and "FAIL" in table  # 0.2 s is never stable for 10 s
 
 
 def test_a_user_strategys_file_names_are_valid_everywhere_and_the_same_in_files_and_folders():

@@ -99,4 +99,11 @@ def test_a_seeded_study_is_the_same_twice_resumes_to_its_trials_and_refuses_a_ch
     assert best.control.joint_kp == pytest.approx(resumed["best"]["params"]["control.joint_kp"])
     study = json.loads((tmp_path / "a" / "study.json").read_text())
     assert len(study["trials"]) == 3 and study["validation"]["scenarios"] == 2
-    assert (tmp_path / "a" / "report.html").read_text().count("Held-out") == 1
+    page = (tmp_path / "a" / "report.html").read_text()
+    assert page.count("Held-out") == 1
+    # what was tuned, on which scenarios
+    tuned = page.split("<h2>What was tuned</h2>")[1].split("<h2>")[0]
+    assert "<b>combined</b>" in tuned and "3 trials" in tuned and "0.3 s" in tuned
+    assert "control.joint_kp" in tuned and "control.ik_gain" in tuned and "5 1/s" in tuned
+    assert "2 scenarios: <code>initial.target.spin</code> 0 deg/s, 2 deg/s" in tuned
+    assert "<code>initial.target.lateral_offset</code> 1 cm, 3 cm" in tuned

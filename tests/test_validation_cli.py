@@ -132,7 +132,7 @@ def test_run_none_and_compare_write_figures(tmp_path):
         app, ["run", "--strategy", "none", "--duration", "1", "--out", str(tmp_path / "run")]
     )
     assert result.exit_code == 0, result.output
-    assert "a_distance" in result.output and "paper (combined)" in result.output
+    assert "(a) distance to the target [cm]" in result.output and " paper" in result.output
     assert (tmp_path / "run" / "fig17_contact_force.png").stat().st_size > 10_000
     result = runner.invoke(app, ["compare", "--duration", "1", "--json", "--out", str(tmp_path / "cmp")])
     assert result.exit_code == 0, result.output

@@ -182,30 +182,45 @@ def validate(
     console.print(f"figures and validation.json in {out}/")
 
 
-def _requirements_table(evaluations: dict, title: str):
+def _requirements_table(evaluations: dict, title: str, paper: bool):
+    """The requirements of each run for the terminal, within 80 columns for two strategies and the paper:
+    the unit with the name, the numbers without it; the paper's column only for the paper's scenario."""
+    from rich import box
+    from rich.markup import escape
     from rich.table import Table
 
     from .report import requirement_rows
 
-    table = Table(title=title)
-    table.add_column("requirement (Section 4.1)")
-    table.add_column("threshold", justify="right")
+    table = Table(title=title, box=box.SIMPLE_HEAD, pad_edge=False, collapse_padding=True)
+    table.add_column("requirement (Section 4.1)", no_wrap=True)
+    table.add_column("limit", justify="right", no_wrap=True)
     for name in evaluations:
-        table.add_column(f"{name}", justify="right")
-    table.add_column("paper (combined)", justify="right")
+        table.add_column(f"{name}", justify="right", no_wrap=True)
+    if paper:
+        table.add_column("paper", justify="right", no_wrap=True)
     for row in requirement_rows(evaluations):
         cells = [
-            f"{value} {'[green]pass[/green]' if ok else '[red]FAIL[/red]'}" for value, ok in row["cells"]
+            f"{value} {'[green]pass[/green]' if ok else '[red]FAIL[/red]'}" for value, ok in row["numbers"]
         ]
-        table.add_row(row["name"], f"{row['bound']} {row['threshold']}", *cells, row["paper"])
-    table.add_row("all passed", "", *[
-        "[green]yes[/green]" if e.all_passed else f"[red]no[/red] ({e.status})" for e in evaluations.values()
-    ], "yes")  # fmt: skip
+        bound = {"<=": "≤", ">=": "≥"}[row["bound"]]
+        theirs = [_paper_number(row["paper"])] if paper else []
+        table.add_row(escape(row["label"]), f"{bound} {row['threshold_number']}", *cells, *theirs)
+    verdicts = ["[green]yes[/green]" if e.all_passed else "[red]no[/red]" for e in evaluations.values()]
+    table.add_row("all five met", "", *verdicts, *(["yes"] if paper else []))
     table.add_section()
     for key, label, unit in _METRIC_ROWS:
-        table.add_row(label, unit, *[f"{e.metrics[key]:.3g}" if key in e.metrics else "-"
-                                     for e in evaluations.values()], "-")  # fmt: skip
+        values = [f"{e.metrics[key]:.3g}" if key in e.metrics else "-" for e in evaluations.values()]
+        table.add_row(escape(f"{label} [{unit}]"), "", *values, *(["-"] if paper else []))
     return table
+
+
+def _paper_number(text: str) -> str:
+    """The paper's value in the terminal's narrow column: its number and bound, without the unit the row's
+    name gives ("< 0.1 cm/s" -> "< 0.1"), or its words in short ("plate attached ..." -> "attached")."""
+    words = {"plate attached to the target face": "attached", "close to zero": "≈ 0"}
+    if text in words:
+        return words[text]
+    return " ".join(text.split(" (")[0].split()[:2])
 
 
 #: The metrics shown under the requirements in the terminal: what each strategy asked of its actuators.
@@ -244,6 +259,7 @@ def run(
     --check, when a requirement fails)."""
     from .control import resolve_strategy
     from .outputs import prepare_folder, record_outputs, write_run
+    from .report import is_papers_scenario
     from .requirements import evaluate
     from .scenario import load_scenario
     from .simulate import simulate
@@ -265,8 +281,9 @@ def run(
         from rich.console import Console
 
         console = Console()
-        title = f"strategy {strategy!r}: {result.status.value} ({result.message})"
-        console.print(_requirements_table({strategy: evaluation}, title))
+        status, message = result.status.value, result.message
+        title = f"{strategy}: {message if message.startswith(status) else f'{status}, {message}'}"
+        console.print(_requirements_table({strategy: evaluation}, title, is_papers_scenario(scn)))
         since = evaluation.stable_since
         console.print(f"stable since {since:.2f} s" if since is not None else "never stable at the end")
         console.print(f"result, evaluation{', figures and report.html' if figures else ''} in {out}/")
@@ -290,6 +307,7 @@ def compare(
     side; overlaid figures, energy budgets and report.html."""
     from .control import resolve_strategy
     from .outputs import write_comparison
+    from .report import is_papers_scenario
     from .requirements import evaluate
     from .scenario import load_scenario
     from .simulate import simulate
@@ -315,7 +333,7 @@ def compare(
         return
     from rich.console import Console
 
-    Console().print(_requirements_table(evaluations, " vs ".join(names)))
+    Console().print(_requirements_table(evaluations, " vs ".join(names), is_papers_scenario(scn)))
     Console().print(f"results, figures and report.html in {out}/")
 
 

@@ -32,20 +32,30 @@ figcaption { color: #555; font-size: 0.85em; } pre { background: #f7f7f7; paddin
 """
 
 
+def is_papers_scenario(scenario: Scenario) -> bool:
+    """Whether ``scenario`` is the paper's (Section 4.3), its numerical settings (``[simulation]``: steps,
+    integrator, duration) aside: only then is the paper's column beside ours."""
+    skip = {"simulation"}
+    return scenario.model_dump(exclude=skip) == Scenario().model_dump(exclude=skip)
+
+
 def requirement_rows(evaluations: dict[str, Evaluation]) -> list[dict]:
-    """The requirements of one or more runs, ready to show (terminal or HTML): name, text, bound ("<=" or
-    ">="), threshold text, per run (value text, passed), and the paper's value."""
+    """The requirements of one or more runs, ready to show (terminal or HTML): name, label (the name with
+    its unit), bound ("<=" or ">="), threshold (with and without its unit), per run (value with and without
+    its unit, passed), and the paper's value."""
     first = next(iter(evaluations.values()))
     rows = []
     for req in REQUIREMENTS:
         checks = [e.requirements[req.key] for e in evaluations.values()]
-        cells = [(req.display(c.value), c.passed) for c in checks]
+        threshold = first.requirements[req.key].threshold
         rows.append({
-            "name": req.key,
-            "text": req.text,
+            "name": req.name,
+            "label": req.label,
             "bound": req.bound,
-            "threshold": req.display(first.requirements[req.key].threshold),
-            "cells": cells,
+            "threshold": req.display(threshold),
+            "threshold_number": req.number(threshold),
+            "cells": [(req.display(c.value), c.passed) for c in checks],
+            "numbers": [(req.number(c.value, 3), c.passed) for c in checks],
             "paper": req.paper_text,
         })  # fmt: skip
     return rows
@@ -80,7 +90,8 @@ def _provenance(scenario: Scenario, extra: dict) -> dict:
     }
 
 
-def _requirements_table(evaluations: dict[str, Evaluation]) -> str:
+def _requirements_table(evaluations: dict[str, Evaluation], paper: bool) -> str:
+    """The requirements of each run; ``paper``: with the paper's values beside them (its scenario only)."""
     head = "".join(f"<th>{html.escape(name)}</th>" for name in evaluations)
     rows = []
     for row in requirement_rows(evaluations):
@@ -89,9 +100,9 @@ def _requirements_table(evaluations: dict[str, Evaluation]) -> str:
             for value, ok in row["cells"]
         )
         bound = {"<=": "≤", ">=": "≥"}[row["bound"]]
+        theirs = f"<td>{html.escape(row['paper'])}</td>" if paper else ""
         rows.append(
-            f"<tr><td>{row['name']}</td><td>{bound} {row['threshold']}</td>{cells}"
-            f"<td>{html.escape(row['paper'])}</td></tr>"
+            f"<tr><td>{html.escape(row['name'])}</td><td>{bound} {row['threshold']}</td>{cells}{theirs}</tr>"
         )
     verdicts = "".join(
         f'<td><span class="{"pass" if e.all_passed else "fail"}">{"yes" if e.all_passed else "no"}</span>'
@@ -102,25 +113,32 @@ def _requirements_table(evaluations: dict[str, Evaluation]) -> str:
         f"<td>{'never' if e.stable_since is None else f'{e.stable_since:.2f} s'}</td>"
         for e in evaluations.values()
     )
+    head += "<th>paper (combined)</th>" if paper else ""
     return (
-        f"<table><tr><th>requirement (Section 4.1)</th><th>threshold</th>{head}<th>paper (combined)</th></tr>"
+        f"<table><tr><th>requirement (Section 4.1)</th><th>threshold</th>{head}</tr>"
         + "".join(rows)
-        + f"<tr><td>all passed</td><td></td>{verdicts}<td>yes</td></tr>"
-        + f"<tr><td>stable since</td><td></td>{stable}<td>13 s</td></tr></table>"
+        + f"<tr><td>all passed</td><td></td>{verdicts}{'<td>yes</td>' if paper else ''}</tr>"
+        + f"<tr><td>stable since</td><td></td>{stable}{'<td>13 s</td>' if paper else ''}</tr></table>"
     )
+
+
+def _joules(value: float) -> str:
+    """An energy to 0.1 mJ; what rounds to zero is 0, never -0.0000."""
+    text = f"{value:.4f}"
+    return "0" if float(text) == 0 else text
 
 
 def _energy_section(name: str, budget: EnergyBudget, figure: Path) -> str:
     rows = "".join(
-        f"<tr><td>{html.escape(label)}</td><td>{first:.4f}</td><td>{last:.4f}</td></tr>"
+        f"<tr><td>{html.escape(label)}</td><td>{_joules(first)}</td><td>{_joules(last)}</td></tr>"
         for label, first, last in budget.table()
     )
     peak_axial = 1e3 * float(budget.terms["spring_axial"].max())
     peak_torsion = 1e3 * float(budget.terms["spring_torsional"].max())
     return (
         f'<h3>{html.escape(name)}</h3><div class="grid"><div><table><tr><th>term</th><th>initial [J]</th>'
-        f"<th>final [J]</th></tr>{rows}<tr><td>sum</td><td>{budget.total[0]:.4f}</td>"
-        f"<td>{budget.total[-1]:.4f}</td></tr></table>"
+        f"<th>final [J]</th></tr>{rows}<tr><td>sum</td><td>{_joules(budget.total[0])}</td>"
+        f"<td>{_joules(budget.total[-1])}</td></tr></table>"
         f"<p>The balance closes to {100 * budget.closure:.3f} % of the target's initial kinetic energy "
         f"(largest |sum − initial| over the run). {_contact_check(budget)} "
         f"The springs hold at most {peak_axial:.1f} mJ (axial) and "
@@ -246,7 +264,10 @@ def capture_report(  # noqa: PLR0913 (the parts of a page, each optional but the
     """The report of ``spacecapture run`` (one strategy) or ``compare`` (several); ``faults``: the
     traceback of each strategy whose controller raised."""
     names = ", ".join(evaluations)
-    sections = ["<h2>Requirements of Section 4.1</h2>", _requirements_table(evaluations)]
+    sections = [
+        "<h2>Requirements of Section 4.1</h2>",
+        _requirements_table(evaluations, is_papers_scenario(scenario)),
+    ]
     for name, text in (faults or {}).items():
         sections += [f"<h2>Controller fault ({html.escape(name)})</h2>", f"<pre>{html.escape(text)}</pre>"]
     if animation is not None:
@@ -332,7 +353,7 @@ def validation_report(path: Path, scenario: Scenario, summary: dict, figures: di
 def _success_table(summary: dict) -> str:
     from .requirements import REQUIREMENTS
 
-    head = "".join(f"<th>{html.escape(r.key)}</th>" for r in REQUIREMENTS)
+    head = "".join(f"<th>{html.escape(r.label)}</th>" for r in REQUIREMENTS)
     rows = []
     for strategy, success in summary["success"].items():
         overall = success["overall"]
@@ -410,10 +431,47 @@ def campaign_report(path: Path, campaign, summary: dict) -> Path:
     return path
 
 
-def tune_report(path: Path, study: Any, summary: dict[str, Any]) -> Path:
-    """The page of ``spacecapture tune``: the optimization history, the parameters' importances and the
-    validation of the best parameters against the starting ones on the held-out scenarios."""
+def _tuned_what(tune: Any) -> list[str]:
+    """What a study tuned: the strategy, its base scenario, each parameter's range, and the scenarios it was
+    scored on (training) and checked on (held out), as the tune file gives them."""
+    section = tune.file.tune
+    params = "".join(
+        f"<tr><td><code>{html.escape(p.key)}</code></td><td>{html.escape(str(p.low))}</td>"
+        f"<td>{html.escape(str(p.high))}</td><td>{'log' if p.log else 'linear'}</td></tr>"
+        for p in tune.file.parameter
+    )
+
+    def values(v: dict[str, Any]) -> str:
+        given = v["values"] if "values" in v else [f"{k} {x}" for k, x in v.items() if k != "key"]
+        return ", ".join(map(str, given))
+
+    def grid(vary: list[dict[str, Any]], count: int) -> str:
+        keys = "; ".join(
+            f"<code>{html.escape(str(v.get('key')))}</code> {html.escape(values(v))}" for v in vary
+        )
+        return f"{count} scenarios: {keys or 'the base scenario alone'}"
+
+    from .campaign import run_specs
+
+    training = grid(tune.file.vary, len(run_specs(tune.training)))
+    held = grid(tune.file.validate_, len(run_specs(tune.held_out))) if tune.held_out is not None else "none"
+    scenario = html.escape(section.scenario or "the paper's scenario")
+    each = f"{section.duration:g} s" if section.duration else "the scenario's duration"
+    return [
+        "<h2>What was tuned</h2>",
+        f"<p>Strategy <b>{html.escape(section.strategy)}</b> on <code>{scenario}</code>, "
+        f"{section.trials} trials (seed {section.seed}), each run {each}.</p>",
+        f"<table><tr><th>parameter</th><th>low</th><th>high</th><th>scale</th></tr>{params}</table>",
+        f"<p>Training (scored): {training}.<br>Held out (never seen by the optimizer): {held}.</p>",
+    ]
+
+
+def tune_report(path: Path, study: Any, summary: dict[str, Any], tune: Any = None) -> Path:
+    """The page of ``spacecapture tune``: what was tuned and on which scenarios (``tune``, the loaded tune
+    file), the optimization history, the parameters' importances and the validation of the best
+    parameters against the starting ones on the held-out scenarios."""
     import optuna
+    from matplotlib.ticker import MaxNLocator
 
     from .plotting._common import plt, save
 
@@ -424,12 +482,14 @@ def tune_report(path: Path, study: Any, summary: dict[str, Any]) -> Path:
         ax.plot(numbers, values, "o", ms=3, label="trial")
         ax.plot(numbers, [max(values[: i + 1]) for i in range(len(values))], "-", label="best so far")
     ax.set_xlabel("trial")
+    ax.xaxis.set_major_locator(MaxNLocator(integer=True))  # trials are whole numbers
     ax.set_ylabel("score [training scenarios met + margin]")
     ax.set_title("Optimization history")
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
     history = save(fig, path.with_name("history.png"))
-    sections = [
+    sections = _tuned_what(tune) if tune is not None else []
+    sections += [
         "<h2>Optimization history</h2>",
         _embed(
             history,

@@ -35,8 +35,10 @@ class Requirement:
         Its name in results, rows and JSON (``a_distance``).
     field : str
         The threshold's key in ``scenario.requirements``.
+    name : str
+        Its name for people, in every table, report and figure ("(a) distance to the target").
     text : str
-        What it measures, for people.
+        What it measures, with the interval it is measured over.
     unit : str
         SI unit of value and threshold.
     display_unit, display_factor : str, float
@@ -44,11 +46,15 @@ class Requirement:
     sense : {"max", "min"}
         "max": the value must stay at or below the threshold; "min": reach at least it.
     paper : float or None
-        What the paper reports for the combined strategy (Section 4.3), SI; ``paper_text`` in words.
+        What the paper reports for the combined strategy (Section 4.3), SI; ``paper_text`` in words, in the
+        display unit.
+    figure : str
+        The figure that shows it (the paper's numbering, as ``run`` writes them).
     """
 
     key: str
     field: str
+    name: str
     text: str
     unit: str
     display_unit: str
@@ -56,10 +62,11 @@ class Requirement:
     sense: Literal["max", "min"]
     paper: float | None
     paper_text: str
+    figure: str
 
-    def number(self, value: float) -> str:
-        """``value`` (SI) in the display unit, four significant digits."""
-        return f"{value * self.display_factor:.4g}"
+    def number(self, value: float, digits: int = 4) -> str:
+        """``value`` (SI) in the display unit, to ``digits`` significant digits (a zero is 0, never -0)."""
+        return f"{value * self.display_factor + 0.0:.{digits}g}"
 
     def display(self, value: float) -> str:
         """``value`` (SI) in the display unit, with the unit."""
@@ -69,25 +76,37 @@ class Requirement:
     def bound(self) -> str:
         return "<=" if self.sense == "max" else ">="
 
+    @property
+    def label(self) -> str:
+        """The name with its display unit: "(b) target speed [cm/s]"."""
+        return f"{self.name} [{self.display_unit}]"
+
 
 _DEG = 180.0 / np.pi
 
 #: The five requirements of Section 4.1 ((b) and (c) have two parts each), in the paper's order.
 REQUIREMENTS: tuple[Requirement, ...] = (
-    Requirement("a_distance", "distance", "(a) plate-target distance, last window", "m", "cm", 100.0, "max",
-                0.0, "plate attached to the target face"),
-    Requirement("b_velocity", "velocity", "(b) target velocity relative to the base, last window", "m/s",
-                "cm/s", 100.0, "max", 0.001, "< 0.1 cm/s"),
-    Requirement("b_angular_velocity", "angular_velocity", "(b) target angular velocity, last window",
-                "rad/s", "deg/s", _DEG, "max", np.radians(0.025), "< 0.025 deg/s"),
-    Requirement("c_base_position", "base_position", "(c) base displacement, whole run", "m", "cm", 100.0,
-                "max", 0.02, "< 0.02 m"),
-    Requirement("c_base_attitude", "base_attitude", "(c) base rotation, whole run", "rad", "deg", _DEG,
-                "max", np.radians(0.75), "< 0.75 deg"),
-    Requirement("d_contact_force", "contact_force", "(d) contact force, last window", "N", "N", 1.0, "max",
-                0.0, "close to zero"),
-    Requirement("e_stable_time", "stable_time", "(e) time in the final stable state", "s", "s", 1.0, "min",
-                20.0, "> 20 s (settles after 13 s)"),
+    Requirement("a_distance", "distance", "(a) distance to the target",
+                "(a) plate-target distance, last window", "m", "cm", 100.0, "max",
+                0.0, "plate attached to the target face", "Fig. 12"),
+    Requirement("b_velocity", "velocity", "(b) target speed",
+                "(b) target velocity relative to the base, last window", "m/s",
+                "cm/s", 100.0, "max", 0.001, "< 0.1 cm/s", "Fig. 14"),
+    Requirement("b_angular_velocity", "angular_velocity", "(b) target spin",
+                "(b) target angular velocity relative to the base, last window",
+                "rad/s", "deg/s", _DEG, "max", np.radians(0.025), "< 0.025 deg/s", "Fig. 15"),
+    Requirement("c_base_position", "base_position", "(c) base displacement",
+                "(c) base displacement, whole run", "m", "cm", 100.0,
+                "max", 0.02, "< 2 cm", "Fig. 16"),
+    Requirement("c_base_attitude", "base_attitude", "(c) base rotation",
+                "(c) base rotation, whole run", "rad", "deg", _DEG,
+                "max", np.radians(0.75), "< 0.75 deg", "Fig. 16"),
+    Requirement("d_contact_force", "contact_force", "(d) contact force",
+                "(d) contact force, last window", "N", "N", 1.0, "max",
+                0.0, "close to zero", "Fig. 17"),
+    Requirement("e_stable_time", "stable_time", "(e) time stable",
+                "(e) time in the final stable state", "s", "s", 1.0, "min",
+                20.0, "> 20 s (settles after 13 s)", "Fig. 12-17"),
 )  # fmt: skip
 
 #: The requirements by key.
@@ -124,6 +143,7 @@ class RequirementCheck:
             "passed": self.passed,
             "margin": self.margin,
             "unit": self.unit,
+            "name": req.name,
             "text": req.text,
             "paper": req.paper,
             "paper_text": req.paper_text,
@@ -150,9 +170,10 @@ class Evaluation:
         import html
 
         rows = "".join(
-            f"<tr><td>{html.escape(k)}</td><td>{c.value:.4g}</td><td>{c.threshold:.4g}</td>"
-            f"<td>{html.escape(c.unit)}</td><td>{'pass' if c.passed else 'FAIL'}</td></tr>"
-            for k, c in self.requirements.items()
+            f"<tr><td>{html.escape(c.requirement.name)}</td><td>{c.requirement.number(c.value)}</td>"
+            f"<td>{c.requirement.number(c.threshold)}</td><td>{html.escape(c.requirement.display_unit)}</td>"
+            f"<td>{'pass' if c.passed else 'FAIL'}</td></tr>"
+            for c in self.requirements.values()
         )  # fmt: skip
         verdict = "all five met" if self.all_passed else "not all met"
         return (f"<p><b>{html.escape(self.strategy)}</b>: {html.escape(self.status)}, {verdict}</p><table>"

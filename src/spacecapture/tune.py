@@ -307,5 +307,5 @@ def _summarize(study: Any, tune: Tune, client: Any, out: Path) -> dict[str, Any]
     (out / "study.json").write_text(json.dumps(summary, indent=2, default=str))
     from .report import tune_report
 
-    summary["report"] = str(tune_report(out / "report.html", study, summary))
+    summary["report"] = str(tune_report(out / "report.html", study, summary, tune))
     return summary

@@ -8,7 +8,7 @@ import subprocess
 import numpy as np
 import pytest
 
-from spacecapture import load_scenario, simulate
+from spacecapture import Result, load_scenario, simulate
 from spacecapture.plotting.render import make_video, render_saved
 
 
@@ -119,3 +119,40 @@ def test_the_viewer_scene_opens_at_the_initial_state_and_moves_as_the_plants(n_l
     assert datas[0].ncon == 0 and np.ptp(datas[0].qvel[3:-3]) > 0
     np.testing.assert_allclose(datas[1].qpos, datas[0].qpos, rtol=0, atol=1e-12)
     np.testing.assert_allclose(datas[1].xpos, datas[0].xpos, rtol=0, atol=1e-12)
+
+
+def test_the_video_is_slow_through_the_impact_and_faster_after():
+    from spacecapture.plotting.timeline import speed_label, story
+
+    t = np.arange(0, 40.0 + 1e-9, 0.001)
+    force = np.where((t > 0.29) & (t < 1.5), 10.0, 0.0)
+    timeline = story(t, force, fps=20, speed=8.0)
+    assert timeline.contact == pytest.approx(0.291)
+    shown = t[timeline.rows]
+    around = (shown >= 0.291 - 0.25) & (shown < 0.291 + 3.0)
+    assert np.all(timeline.speeds[around] <= 1.0)  # real time or slower through the impact and the contact
+    assert np.all(timeline.speeds[(shown > 0.05) & (shown < 1.2)] == 0.5)
+    assert np.all(timeline.speeds[shown > 3.5] == 8.0)
+    # the frames advance by the playback speed: the video's length is the sum of each phase's, to a frame
+    # (1/20 s) at each of the four phases' ends and the run's last state
+    assert len(timeline.rows) / 20 == pytest.approx(0.041 / 8 + 1.25 / 0.5 + 2.0 + (40 - 3.291) / 8, abs=0.25)
+    assert np.all(np.diff(timeline.rows) >= 0) and timeline.rows[-1] == len(t) - 1
+    never = story(t, np.zeros_like(t), fps=20, speed=8.0)
+    assert never.contact is None and np.all(never.speeds == 8.0)
+    assert [speed_label(s) for s in (0.5, 1.0, 8.0)] == ["slow motion (0.5x)", "real time (1x)",
+                                                        "8x faster than real time"]  # fmt: skip
+
+
+def test_the_video_ends_on_the_verdict_and_shows_the_speed(saved, tmp_path):
+    video, reason = render_saved(saved, tmp_path / "capture.mp4", speed=4.0, fps=10, width=640, height=360)
+    if reason:
+        pytest.skip(f"no OpenGL context here: {reason}")
+    from spacecapture.plotting.timeline import story
+
+    result = Result.load(saved)
+    frames = len(story(result.t, result["contact_force"], 10, 4.0).rows)
+    end = _frame(video, frames / 10 + 1.5, tmp_path)  # within the 3 s the verdict is held
+    last = _frame(video, frames / 10 - 0.15, tmp_path)
+    assert end.mean() < 0.75 * last.mean()  # the scene dimmed under the verdict (its text lit)
+    red = (end[..., 0] > 200) & (end[..., 1] < 150)  # "NOT met" in red: one second cannot be stable for 10
+    assert red.sum() > 50

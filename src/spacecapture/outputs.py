@@ -62,7 +62,7 @@ def write_capture_outputs(
     movie = None
     if animation and logged:
         # the run's own video: smaller and shorter than `animate`'s default, so that it does not dominate
-        movie, note = make_video(saved or folder, folder / animation_name, fps=20, speed=5.0,
+        movie, note = make_video(saved or folder, folder / animation_name, fps=20, speed=8.0,
                                  size=(1024, 576), result=logged[0][1])  # fmt: skip
         if note:
             import sys

@@ -277,7 +277,8 @@ def capture_report(  # noqa: PLR0913 (the parts of a page, each optional but the
                 animation,
                 "The capture as MuJoCo renders it from the saved states (or drawn in 2-D where "
                 "no OpenGL context exists), to scale; red: the contact force on the target, blue: the base "
-                "force, each scaled to the run's largest.",
+                "force, each scaled to the run's largest. Half real time through the impact, real time "
+                "through the contact, faster after (the speed is on screen); the verdict at the end.",
             ),
         ]
     if interactive:

@@ -32,6 +32,17 @@ def _outline(pos: np.ndarray, xmat: np.ndarray, kind: int, size: np.ndarray) -> 
                      c + half_long - half_wide])  # fmt: skip
 
 
+def _verdict_text(evaluation: Any) -> str:
+    """Which requirements of Section 4.1 a run met, one line each."""
+    from ..requirements import REQUIREMENTS
+
+    head = "captured: all five met" if evaluation.all_passed else "not captured: not every requirement met"
+    lines = [
+        f"{r.label:<34} {'met' if evaluation.requirements[r.key].passed else 'NOT met'}" for r in REQUIREMENTS
+    ]
+    return "\n".join([head, "", *lines])
+
+
 def animate(
     result: Result,
     path: str | Path,
@@ -49,11 +60,16 @@ def animate(
     fps : int
         Frames per second of the file.
     speed : float
-        Simulated seconds per second of the file.
+        Simulated seconds per second of the file, outside the impact (half real time) and the contact (real
+        time) of :func:`~spacecapture.plotting.timeline.story`; the playback speed is on screen, and the
+        verdict (which requirements were met) is held for the last 3 s.
     """
     import mujoco
     from matplotlib import animation
     from matplotlib.patches import FancyArrow, Polygon
+
+    from ..requirements import evaluate
+    from .timeline import speed_label, story
 
     path = Path(path)
     suffix = path.suffix.lower()
@@ -65,9 +81,11 @@ def animate(
     model, data = plant.model, plant.data
     n = plant.n
     t = result.t
-    frames = np.unique(np.searchsorted(t, np.arange(t[0], t[-1] + 1e-9, speed / fps)).clip(0, len(t) - 1))
     q, target = result["q"], result["target_pose"]
     force = result["contact_force"]
+    timeline = story(t, force, fps, speed)
+    verdict = _verdict_text(evaluate(result, scenario, metrics=False))
+    frames = [*zip(timeline.rows, timeline.speeds, strict=True), *[(timeline.rows[-1], 0.0)] * (3 * fps)]
     face = result["ee_pose"]
 
     geoms = [g for g in range(model.ngeom)]
@@ -87,9 +105,13 @@ def animate(
     ax.set_ylabel("y [m]")
     zoom.set_title("at the contact (to scale)", fontsize=9)
     clock = ax.text(0.02, 0.95, "", transform=ax.transAxes, va="top", fontsize=10, family="monospace")
+    board = ax.text(0.5, 0.5, "", transform=ax.transAxes, ha="center", va="center", fontsize=9,
+                    family="monospace", bbox={"facecolor": "white", "alpha": 0.9})  # fmt: skip
+    board.set_visible(False)
     arrows: list = []
 
-    def draw(k: int):
+    def draw(frame: tuple[int, float]):
+        k, rate = frame
         data.qpos[:n], data.qpos[n:] = q[k], target[k]
         mujoco.mj_kinematics(model, data)
         for axis in (ax, zoom):
@@ -110,10 +132,14 @@ def animate(
                 arrows.append(axis.add_patch(arrow))
         zoom.set_xlim(x - 0.45, x + 0.45)
         zoom.set_ylim(y - 0.4, y + 0.4)
-        clock.set_text(f"t = {t[k]:5.1f} s   contact force {force[k]:6.2f} N")
-        return [*patches.values(), clock, *arrows]
+        clock.set_text(
+            f"t = {t[k]:5.2f} s   {speed_label(rate) if rate else ''}\ncontact force {force[k]:6.2f} N"
+        )
+        board.set_text(verdict)
+        board.set_visible(rate == 0.0)  # the verdict, held over the last frame
+        return [*patches.values(), clock, board, *arrows]
 
-    fig.suptitle(f"spacecapture: strategy {result.metadata.get('strategy', '?')!r} ({speed:g}x real time)")
+    fig.suptitle(f"spacecapture: strategy {result.metadata.get('strategy', '?')!r}: {result.message}")
     movie = animation.FuncAnimation(fig, draw, frames=frames, blit=False)
     path.parent.mkdir(parents=True, exist_ok=True)
     if suffix == ".mp4":

@@ -42,19 +42,59 @@ def _renderer(model: Any, width: int, height: int) -> Any:
         raise RenderingUnavailable(f"{type(exc).__name__}: {exc}") from None
 
 
-def _camera(result: Result) -> Any:
-    """A camera above the plane framing the chaser's base and the target over the whole run."""
+def _extent(result: Result) -> np.ndarray:
+    """(2, 2): the lowest and highest x, y that the base, the plate and the target reach over the run [m]."""
+    points = np.vstack([result["q"][:, :2], result["target_pose"][:, :2], result["ee_pose"][:, :2]])
+    return np.array([points.min(axis=0) - 0.8, points.max(axis=0) + 0.8])
+
+
+def _camera(extent: np.ndarray, aspect: float) -> Any:
+    """A camera in front of and above the plane of motion, looking down at 40 degrees with x to the right,
+    framing the run's ``extent`` (the starfield above the grid's far edge)."""
     import mujoco
 
-    q, target = result["q"], result["target_pose"]
-    points = np.vstack([q[:, :2], target[:, :2], result["ee_pose"][:, :2]])
-    low, high = points.min(axis=0) - 1.0, points.max(axis=0) + 1.0
     camera = mujoco.MjvCamera()
     camera.type = mujoco.mjtCamera.mjCAMERA_FREE
-    camera.lookat[:] = [*((low + high) / 2), 0.0]
-    camera.elevation, camera.azimuth = -90.0, 90.0
-    camera.distance = float(max(high - low) / (2 * np.tan(np.radians(22.5)))) * 0.75
+    low, high = extent
+    camera.lookat[:] = [*((low + high) / 2), -0.1]
+    camera.elevation, camera.azimuth = -40.0, 90.0  # from the -y side
+    half_fov = np.radians(22.5)  # MuJoCo's default vertical field of view is 45 degrees
+    width, depth = high - low
+    camera.distance = float(max(width / aspect, depth * 0.7) / (2 * np.tan(half_fov)))
     return camera
+
+
+def _render_model(scenario: Scenario, extent: np.ndarray) -> Any:
+    """The plant's scene dressed for a video, for rendering only (the dynamics never see it): a starfield
+    backdrop (a skybox), a reference grid of 1 m squares 1 m below the plane of motion under the run's
+    ``extent`` ((2, 2): lowest and highest x, y), and a key light from the front and above that shades the
+    bodies' faces, besides a dimmer head light (no shadows: a pass each in software GL)."""
+    import mujoco
+
+    from ..plant.mjcf import scene_mjcf
+
+    spec = mujoco.MjSpec.from_string(scene_mjcf(scenario))
+    spec.add_texture(name="space", type=mujoco.mjtTexture.mjTEXTURE_SKYBOX,
+                     builtin=mujoco.mjtBuiltin.mjBUILTIN_GRADIENT, rgb1=[0.12, 0.14, 0.26],
+                     rgb2=[0.0, 0.0, 0.02], mark=mujoco.mjtMark.mjMARK_RANDOM, markrgb=[1.0, 1.0, 1.0],
+                     random=0.004, width=800, height=4800)  # fmt: skip
+    checker = mujoco.mjtBuiltin.mjBUILTIN_CHECKER
+    spec.add_texture(name="grid", type=mujoco.mjtTexture.mjTEXTURE_2D, builtin=checker,
+                     rgb1=[0.20, 0.22, 0.27], rgb2=[0.16, 0.18, 0.22], mark=mujoco.mjtMark.mjMARK_EDGE,
+                     markrgb=[0.42, 0.45, 0.52], width=256, height=256)  # fmt: skip
+    grid = spec.add_material(name="grid", texrepeat=[1.0, 1.0], texuniform=True, reflectance=0.0)
+    grid.textures[mujoco.mjtTextureRole.mjTEXROLE_RGB] = "grid"
+    centre, half = extent.mean(axis=0), np.ceil((extent[1] - extent[0]) / 2 + 1.0)
+    spec.worldbody.add_geom(name="reference_grid", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[*half, 0.1],
+                            pos=[*np.round(centre), -1.0], material="grid", contype=0,
+                            conaffinity=0)  # fmt: skip
+    spec.worldbody.add_light(name="key", type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL, pos=[-2, -4, 8],
+                             dir=[0.25, 0.45, -0.85], diffuse=[0.75, 0.75, 0.7], specular=[0.3, 0.3, 0.3],
+                             castshadow=False)  # fmt: skip
+    spec.visual.headlight.diffuse = [0.3, 0.3, 0.3]
+    spec.visual.headlight.ambient = [0.12, 0.12, 0.15]
+    spec.visual.quality.offsamples = 0  # software GL (no GPU) pays for every sample
+    return spec.compile()
 
 
 def _arrow(scene: Any, start: np.ndarray, vector: np.ndarray, scale: float, rgba: tuple[float, ...]) -> None:
@@ -72,19 +112,57 @@ def _arrow(scene: Any, start: np.ndarray, vector: np.ndarray, scale: float, rgba
     scene.ngeom += 1
 
 
-def _overlay(frame: np.ndarray, lines: list[str]) -> np.ndarray:
-    """The text ``lines`` over the top-left corner of ``frame``."""
-    from PIL import Image, ImageDraw, ImageFont
+def _font(frame: np.ndarray, scale: float = 1.0) -> Any:
+    from PIL import ImageFont
 
-    image = Image.fromarray(frame)
-    draw = ImageDraw.Draw(image)
     try:
-        font: Any = ImageFont.load_default(size=max(14, frame.shape[0] // 36))
+        return ImageFont.load_default(size=max(14, int(scale * frame.shape[0] / 36)))
     except TypeError:  # an older Pillow: one size
-        font = ImageFont.load_default()
-    draw.rectangle((0, 0, frame.shape[1], 12 + 1.4 * font.size * len(lines)), fill=(0, 0, 0))
+        return ImageFont.load_default()
+
+
+def _overlay(frame: np.ndarray, lines: list[str], footer: str) -> np.ndarray:
+    """The text ``lines`` over the top-left corner of ``frame`` on a translucent band, ``footer`` along its
+    bottom edge."""
+    from PIL import Image, ImageDraw
+
+    image = Image.fromarray(frame).convert("RGBA")
+    band = Image.new("RGBA", image.size, (0, 0, 0, 0))
+    draw = ImageDraw.Draw(band)
+    font, small = _font(frame), _font(frame, 0.7)
+    height, width = frame.shape[:2]
+    draw.rectangle((0, 0, width, 12 + 1.4 * font.size * len(lines)), fill=(0, 0, 0, 150))
+    draw.rectangle((0, height - 10 - 1.4 * small.size, width, height), fill=(0, 0, 0, 150))
     for i, line in enumerate(lines):
-        draw.text((10, 6 + 1.4 * font.size * i), line, fill=(255, 255, 255), font=font)
+        draw.text((10, 6 + 1.4 * font.size * i), line, fill=(255, 255, 255, 255), font=font)
+    draw.text((10, height - 5 - 1.4 * small.size), footer, fill=(220, 220, 220, 255), font=small)
+    return np.asarray(Image.alpha_composite(image, band).convert("RGB"))
+
+
+def _verdict(frame: np.ndarray, title: str, evaluation: Any) -> np.ndarray:
+    """The run's last frame, dimmed, with which requirements of Section 4.1 were met."""
+    from PIL import Image, ImageDraw
+
+    from ..requirements import REQUIREMENTS
+
+    image = Image.fromarray((frame * 0.3).astype(np.uint8))
+    draw = ImageDraw.Draw(image)
+    font, big = _font(frame), _font(frame, 1.4)
+    met = evaluation.all_passed
+    head = "captured: all five requirements met" if met else "not captured: not every requirement met"
+    x, y = frame.shape[1] // 12, frame.shape[0] // 8
+    draw.text((x, y), title, fill=(255, 255, 255), font=font)
+    y += 2 * font.size
+    draw.text((x, y), head, fill=(120, 230, 120) if met else (255, 120, 110), font=big)
+    y += 2.2 * big.size
+    for req in REQUIREMENTS:
+        check = evaluation.requirements[req.key]
+        mark, colour = ("met", (120, 230, 120)) if check.passed else ("NOT met", (255, 120, 110))
+        value = f"{req.number(check.value, 3)}   (limit {req.bound} {req.number(check.threshold)})"
+        for column, text, fill in ((0, req.label, (235, 235, 235)), (17, value, (235, 235, 235)),
+                                   (30, mark, colour)):  # fmt: skip
+            draw.text((x + column * font.size, y), text, fill=fill, font=font)
+        y += 1.5 * font.size
     return np.asarray(image)
 
 
@@ -92,7 +170,9 @@ def render_video(result: Result, path: str | Path, *, scenario: Scenario | None 
                  speed: float = 4.0, width: int = 1280, height: int = 720,
                  progress: bool = True) -> Path:  # fmt: skip
     """Render ``result`` with MuJoCo's renderer into ``path``: MP4 (through the ffmpeg of the
-    ``imageio-ffmpeg`` wheel) or GIF, by its suffix; ``speed`` simulated seconds per second of video.
+    ``imageio-ffmpeg`` wheel) or GIF, by its suffix. The video runs ``speed`` simulated seconds per second,
+    slower through the impact and the contact (:func:`~spacecapture.plotting.timeline.story`), with the
+    playback speed on screen, and ends on the verdict, held 3 s: which requirements of Section 4.1 were met.
 
     Raises
     ------
@@ -101,46 +181,39 @@ def render_video(result: Result, path: str | Path, *, scenario: Scenario | None 
     """
     import mujoco
 
-    from ..plant.plant import MujocoPlant
+    from ..requirements import evaluate
+    from .timeline import story
 
     path = Path(path)
     if path.suffix.lower() not in (".mp4", ".gif"):
         raise ValueError(f"out = {str(path)!r}: the video is written as .mp4 or .gif")
     if scenario is None:
         scenario = Scenario.model_validate(result.metadata["scenario"])
-    plant = MujocoPlant(scenario)
-    model, data = plant.model, plant.data
+    extent = _extent(result)
+    model = _render_model(scenario, extent)
     renderer = _renderer(model, width, height)
-    for flag in ("mjRND_SHADOW", "mjRND_REFLECTION", "mjRND_SKYBOX"):  # a plane seen from above: none needed,
-        renderer.scene.flags[getattr(mujoco.mjtRndFlag, flag)] = False  # and each costs a pass in software GL
-    camera = _camera(result)
-    t, qpos = result.t, np.column_stack([result["q"], result["target_pose"]])
-    frames = np.unique(np.searchsorted(t, np.arange(t[0], t[-1] + 1e-9, speed / fps)).clip(0, len(t) - 1))
-    force, face = result["contact_force_vector"], result["ee_pose"][:, :2]
-    base_force, base = result["base_wrench"][:, :2], result["q"][:, :2]
-    title = f"{result.metadata.get('strategy', '')}: {result.status.value} ({result.message})"
-    peaks = [max(float(np.hypot(v[:, 0], v[:, 1]).max()), 1e-9) for v in (force, base_force)]
-    scales = [_LONGEST_ARROW / peak for peak in peaks]  # each run's largest force drawn 1 m long
-    legend = (f"arrows: contact force on the target (red, 1 m = {peaks[0]:.3g} N), base force (blue, 1 m = "
-              f"{peaks[1]:.3g} N)")  # fmt: skip
-    images = []
-    bar = _Bar(progress and sys.stderr.isatty(), len(frames))
+    for flag in (mujoco.mjtRndFlag.mjRND_REFLECTION, mujoco.mjtRndFlag.mjRND_SHADOW):
+        renderer.scene.flags[flag] = False  # each a pass of its own in software GL
+    frames = _Frames(result, model, renderer, _camera(extent, width / height))
+    timeline = story(result.t, result["contact_force"], fps, speed)
+    images: list[np.ndarray] = []
+    bar = _Bar(progress and sys.stderr.isatty(), len(timeline.rows))
     writer = _writer(path, width, height, fps)
+
+    def emit(image: np.ndarray) -> None:
+        if writer is not None:
+            writer.send(np.ascontiguousarray(image))
+        else:
+            images.append(image)
+
     try:
-        for k in frames:
-            data.qpos[: qpos.shape[1]] = qpos[k]
-            mujoco.mj_kinematics(model, data)
-            renderer.update_scene(data, camera)
-            _arrow(renderer.scene, face[k], force[k], scales[0], (0.95, 0.2, 0.1, 1.0))
-            _arrow(renderer.scene, base[k], base_force[k], scales[1], (0.2, 0.5, 1.0, 1.0))
-            lines = [f"t = {t[k]:6.2f} s   contact force {np.hypot(*force[k]):6.2f} N   base force "
-                     f"{np.hypot(*base_force[k]):6.2f} N", title, legend]  # fmt: skip
-            image = _overlay(renderer.render(), lines)
-            if writer is not None:
-                writer.send(np.ascontiguousarray(image))
-            else:
-                images.append(image)
+        for k, rate in zip(timeline.rows, timeline.speeds, strict=True):
+            image = frames.draw(int(k), float(rate))
+            emit(image)
             bar.advance()
+        end = _verdict(image, frames.title, evaluate(result, scenario, metrics=False))
+        for _ in range(3 * fps):
+            emit(end)
     finally:
         bar.close()
         if writer is not None:
@@ -149,6 +222,37 @@ def render_video(result: Result, path: str | Path, *, scenario: Scenario | None 
     if writer is None:
         _write_gif(path, images, fps)
     return path
+
+
+class _Frames:
+    """One frame of a run's video: the scene at a log row, the force arrows, the clock, the playback speed."""
+
+    def __init__(self, result: Result, model: Any, renderer: Any, camera: Any) -> None:
+        import mujoco
+
+        self._mj, self.model, self.renderer, self.camera = mujoco, model, renderer, camera
+        self.data = mujoco.MjData(model)
+        self.t, self.qpos = result.t, np.column_stack([result["q"], result["target_pose"]])
+        self.force, self.face = result["contact_force_vector"], result["ee_pose"][:, :2]
+        self.base_force, self.base = result["base_wrench"][:, :2], result["q"][:, :2]
+        self.title = f"{result.metadata.get('strategy', '')}: {result.message or result.status.value}"
+        peaks = [max(float(np.hypot(v[:, 0], v[:, 1]).max()), 1e-9) for v in (self.force, self.base_force)]
+        self.scales = [_LONGEST_ARROW / peak for peak in peaks]  # each run's largest force drawn 1 m long
+        self.legend = (f"arrows: contact force on the target (red, 1 m = {peaks[0]:.3g} N), base force "
+                       f"(blue, 1 m = {peaks[1]:.3g} N); grid: 1 m squares, 1 m below the plane")  # fmt: skip
+
+    def draw(self, k: int, rate: float) -> np.ndarray:
+        from .timeline import speed_label
+
+        self.data.qpos[: self.qpos.shape[1]] = self.qpos[k]
+        self._mj.mj_kinematics(self.model, self.data)
+        self.renderer.update_scene(self.data, self.camera)
+        _arrow(self.renderer.scene, self.face[k], self.force[k], self.scales[0], (0.95, 0.2, 0.1, 1.0))
+        _arrow(self.renderer.scene, self.base[k], self.base_force[k], self.scales[1], (0.2, 0.5, 1.0, 1.0))
+        lines = [f"t = {self.t[k]:6.2f} s    {speed_label(rate)}", self.title,
+                 f"contact force {np.hypot(*self.force[k]):6.2f} N    base force "
+                 f"{np.hypot(*self.base_force[k]):6.2f} N"]  # fmt: skip
+        return _overlay(self.renderer.render(), lines, self.legend)
 
 
 def _writer(path: Path, width: int, height: int, fps: int) -> Any:

@@ -1,5 +1,5 @@
 """Every command of the command line, walked with bad inputs and bad environments: one line on stderr,
-no traceback, the documented exit code (README, "Exit codes and faults")."""
+no traceback, the documented exit code (docs/faults.md, "Exit codes and faults")."""
 
 from __future__ import annotations
 

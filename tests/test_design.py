@@ -91,15 +91,27 @@ def test_campaign_format_is_the_same_in_the_docs_and_the_help():
     assert CAMPAIGN_FORMAT in (ROOT / "docs" / "campaigns.md").read_text()
 
 
+def _example(page: str, heading: str) -> str:
+    section = (ROOT / page).read_text().split(heading, 1)[1].split("\n## ", 1)[0]
+    return section.split("```python\n", 1)[1].split("```", 1)[0]
+
+
 def test_the_readme_controller_example_runs():
-    text = (ROOT / "README.md").read_text()
-    section = text.split("## Your own controller", 1)[1].split("\n## ", 1)[0]
-    code = section.split("```python\n", 1)[1].split("```", 1)[0]
-    imported: dict = {"__name__": "mymod"}  # saved as a module and imported: nothing runs
-    exec(compile(code, "README.md", "exec"), imported)
+    from spacecapture import evaluate, load_scenario, simulate
+
+    imported: dict = {"__name__": "mymod"}  # saved as a module and imported
+    exec(compile(_example("README.md", "## A controller of your own"), "README.md", "exec"), imported)
+    scenario = load_scenario()
+    result = simulate(scenario, imported["JointSprings"](), duration=2.0, progress=False)
+    assert result.success and result.t[-1] == pytest.approx(2.0)
+    assert evaluate(result, scenario).metrics["peak_contact_force"] > 1.0  # it met the target
+    # the complete version in the documentation: importing runs nothing, running it as a script runs it
+    code = _example("docs/overview.md", "## Your own controller")
+    imported = {"__name__": "mymod"}
+    exec(compile(code, "overview.md", "exec"), imported)
     assert "result" not in imported and "JointSprings" in imported
     namespace: dict = {"__name__": "__main__"}
-    exec(compile(code.replace("duration=20.0", "duration=2.0"), "README.md", "exec"), namespace)
+    exec(compile(code.replace("duration=20.0", "duration=2.0"), "overview.md", "exec"), namespace)
     assert namespace["result"].t[-1] == pytest.approx(2.0)
 
 

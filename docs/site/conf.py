@@ -26,3 +26,7 @@ html_theme = "alabaster"
 html_theme_options = {"show_powered_by": False}
 html_show_sphinx = False
 # nothing is fetched when a page is read: no MathJax (equations are written in Unicode), no remote asset
+# a block without a language is plain text (Sphinx would highlight it as Python); long lines wrap
+highlight_language = "none"
+html_static_path = ["_static"]
+html_css_files = ["wrap.css"]

@@ -503,10 +503,14 @@ def animate(
         Path | None, typer.Option(help="capture.mp4 or capture.gif (default: RESULT_DIR/capture.mp4).")
     ] = None,
     fps: Annotated[int, typer.Option(min=1, max=60, help="Frames per second.")] = 30,
-    speed: Annotated[float, typer.Option(min=0.01, help="Simulated seconds per second of video.")] = 4.0,
+    speed: Annotated[
+        float,
+        typer.Option(min=0.01, help="Simulated seconds per second of video outside the impact and contact."),
+    ] = 4.0,
 ) -> None:
     """Render a saved run with MuJoCo's renderer (headless; drawn in 2-D where no OpenGL context can be
-    made): the bodies, the contact and base forces as arrows, the clock and the status."""
+    made): the bodies, the contact and base forces as arrows, the clock, the playback speed (half real
+    time through the impact, real time through the contact, --speed after) and the verdict at the end."""
     from .plotting.render import make_video
 
     if not (result_dir / "channels.parquet").exists():

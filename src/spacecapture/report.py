@@ -432,9 +432,10 @@ def campaign_report(path: Path, campaign, summary: dict) -> Path:
     return path
 
 
-def _tuned_what(tune: Any) -> list[str]:
+def _tuned_what(tune: Any, counts: tuple[int, int | None]) -> list[str]:
     """What a study tuned: the strategy, its base scenario, each parameter's range, and the scenarios it was
-    scored on (training) and checked on (held out), as the tune file gives them."""
+    scored on (training) and checked on (held out; ``counts``: how many of each), as the tune file gives
+    them."""
     section = tune.file.tune
     params = "".join(
         f"<tr><td><code>{html.escape(p.key)}</code></td><td>{html.escape(str(p.low))}</td>"
@@ -452,10 +453,8 @@ def _tuned_what(tune: Any) -> list[str]:
         )
         return f"{count} scenarios: {keys or 'the base scenario alone'}"
 
-    from .campaign import run_specs
-
-    training = grid(tune.file.vary, len(run_specs(tune.training)))
-    held = grid(tune.file.validate_, len(run_specs(tune.held_out))) if tune.held_out is not None else "none"
+    training = grid(tune.file.vary, counts[0])
+    held = grid(tune.file.validate_, counts[1]) if counts[1] is not None else "none"
     scenario = html.escape(section.scenario or "the paper's scenario")
     each = f"{section.duration:g} s" if section.duration else "the scenario's duration"
     return [
@@ -467,10 +466,12 @@ def _tuned_what(tune: Any) -> list[str]:
     ]
 
 
-def tune_report(path: Path, study: Any, summary: dict[str, Any], tune: Any = None) -> Path:
+def tune_report(path: Path, study: Any, summary: dict[str, Any], tune: Any = None,
+                counts: tuple[int, int | None] = (0, None)) -> Path:  # fmt: skip
     """The page of ``spacecapture tune``: what was tuned and on which scenarios (``tune``, the loaded tune
-    file), the optimization history, the parameters' importances and the validation of the best
-    parameters against the starting ones on the held-out scenarios."""
+    file; ``counts``, its training and held-out scenarios), the optimization history, the parameters'
+    importances and the validation of the best parameters against the starting ones on the held-out
+    scenarios."""
     import optuna
     from matplotlib.ticker import MaxNLocator
 
@@ -489,7 +490,7 @@ def tune_report(path: Path, study: Any, summary: dict[str, Any], tune: Any = Non
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
     history = save(fig, path.with_name("history.png"))
-    sections = _tuned_what(tune) if tune is not None else []
+    sections = _tuned_what(tune, counts) if tune is not None else []
     sections += [
         "<h2>Optimization history</h2>",
         _embed(

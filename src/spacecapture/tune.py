@@ -307,5 +307,6 @@ def _summarize(study: Any, tune: Tune, client: Any, out: Path) -> dict[str, Any]
     (out / "study.json").write_text(json.dumps(summary, indent=2, default=str))
     from .report import tune_report
 
-    summary["report"] = str(tune_report(out / "report.html", study, summary, tune))
+    counts = (len(run_specs(tune.training)), len(run_specs(tune.held_out)) if tune.held_out else None)
+    summary["report"] = str(tune_report(out / "report.html", study, summary, tune, counts))
     return summary

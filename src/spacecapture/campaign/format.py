@@ -1,8 +1,9 @@
 """The campaign file format, in words: shown by ``spacecapture campaign --help`` and in docs/campaigns.md
-(a test keeps the two the same)."""
+(a test keeps the two the same). Valid TOML throughout, its prose as comments, so that the site highlights it.
+"""
 
 CAMPAIGN_FORMAT = """\
-A campaign file is TOML: one [campaign] table, any number of [[vary]] tables.
+# A campaign file is TOML: one [campaign] table, any number of [[vary]] tables.
 
 [campaign]
 # optional, relative to the campaign file; default: the paper's scenario
@@ -31,10 +32,10 @@ mean = 115
 std = 10
 low = 80
 
-A key is any scenario key, dotted, with list indices for lists:
-initial.target.spin, contact.friction, control.base_kp[0],
-chaser.links[0].mass. Values are SI numbers or strings with a unit.
-The runs are every grid point x every draw x every strategy, in that
-order; each is one row in OUT/rows/, written as it finishes, so
---resume continues where a campaign stopped.
+# A key is any scenario key, dotted, with list indices for lists:
+# initial.target.spin, contact.friction, control.base_kp[0],
+# chaser.links[0].mass. Values are SI numbers or strings with a unit.
+# The runs are every grid point x every draw x every strategy, in that
+# order; each is one row in OUT/rows/, written as it finishes, so
+# --resume continues where a campaign stopped.
 """

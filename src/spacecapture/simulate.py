@@ -225,7 +225,7 @@ def _first_measurement(plant: MujocoPlant, sensing: SensingPlan | None) -> Measu
     """What the controller is given at reset: the initial state, with the first sample's noise."""
     snap = plant.snapshot()
     if sensing is not None:
-        snap[1:] = snap[1:] + sensing.noise[0]
+        snap[1:] = sensing.first(snap[1:])
     return Measurement(snap, plant.layout)
 
 
@@ -406,21 +406,21 @@ def _c_failure(run: Run, code: int, loop: CLoop) -> tuple[int, Status, str]:
 
 
 class _PythonSensing:
-    """What the controller is given, for the Python loop: the ring of the last ``delay + 1`` states and
-    the noise of each sample (:class:`~spacecapture.sensing.SensingPlan`), as stepper.c keeps them."""
+    """What the controller is given, for the Python loop: the ring of past states and the tables of each
+    sample (:class:`~spacecapture.sensing.SensingPlan`), as stepper.c keeps them."""
 
     def __init__(self, plan: SensingPlan, width: int) -> None:
         self.plan = plan
-        self.ring = np.zeros((plan.delay + 1, width - 1))
+        self.ring = np.zeros((plan.ring, width - 1))
         self.measured = np.zeros(width - 1)
 
     def store(self, step: int, snap: np.ndarray) -> None:
-        self.ring[step % (self.plan.delay + 1)] = snap[1:]
+        self.ring[step % self.plan.ring] = snap[1:]
 
     def measure(self, step: int, k_ctrl: int, snap: np.ndarray) -> np.ndarray:
         """The snapshot the controller is given at ``step`` (time: the sample's)."""
         plan = self.plan
-        if plan.delay:
+        if plan.stores:
             self.measured[:] = plan.measured(self.ring, step, step // k_ctrl)
         else:
             self.measured[:] = snap[1:] + plan.noise[step // k_ctrl]
@@ -443,7 +443,7 @@ def _python_loop(run: Run) -> tuple[int, Status, str]:
     model, data = plant.model, plant.data
     width, resets = layout.state.stop, _resets()
     sensing = None if run.sensing is None else _PythonSensing(run.sensing, width)
-    delayed = sensing is not None and sensing.plan.delay > 0
+    delayed = sensing is not None and sensing.plan.stores
     extra = [(layout.extra[key], key) for key in layout.extra]
     row = 0
     held = [(cols, getattr(run.controller, key)) for cols, key in extra]

@@ -26,7 +26,11 @@ SI_UNITS: dict[str, str] = {
     "dimensionless": "",
     "per_second": "1/s",
     "per_second_squared": "1/s**2",
+    "frequency": "Hz",
 }
+#: A random walk's growth per square root of a second, for each dimension a measurement has.
+SI_UNITS.update({f"{d}_per_root_time": f"{SI_UNITS[d]}/s**0.5" for d in ("length", "angle")})
+SI_UNITS.update({f"{d}_per_root_time": f"{SI_UNITS[d]}*s**-0.5" for d in ("speed", "angular_speed")})
 
 
 @cache

@@ -45,8 +45,9 @@ typedef void (*error_fn)(const char *);
     X(double *, wanted, P)         /* (n_act,) the command as wanted */                                   \
     X(double *, extra, P)          /* (n_extra,) the declared channels of the held sample */              \
     X(const double *, joint_limit, P) /* (n_act - 3,) or NULL */                                          \
-    X(double *, ring, P)           /* (delay + 1, 2 nq): the last states, for the delay */                \
+    X(double *, ring, P)           /* (ring_len, 2 nq): the last states, for the delay */                 \
     X(const double *, noise, P)    /* (samples, 2 nq): the noise of each control sample */                \
+    X(const long long *, source, P) /* (samples, 2 nq): the step each value was taken at, or NULL */      \
     X(error_fn *, error_hook, P)   /* &mju_user_error of that library, or NULL */                         \
     X(double *, measured, P)       /* (2 nq,) what the controller is given at the held sample */          \
     X(double, base_force, D)       /* < 0: unlimited */                                                   \
@@ -76,7 +77,8 @@ typedef void (*error_fn)(const char *);
     X(int, i_pot, I)                                                                                      \
     X(int, i_dist, I)                                                                                     \
     X(int, sensing, I)             /* 1: the controller is given `measured`, not the state */             \
-    X(int, delay, I)               /* physics steps of age of the measurement */
+    X(int, delay, I)               /* physics steps of age of the measurement (source NULL) */            \
+    X(int, ring_len, I)            /* states kept in ring: step s in ring[s % ring_len] */
 
 #define DECLARE(type, name, kind) type name;
 typedef struct {
@@ -116,11 +118,28 @@ static int finite_all(const double *x, long long count) {
     return 1;
 }
 
-/* The state of this step into the ring of the last delay + 1 states. */
+/* Whether the loop keeps past states (sensing.py's SensingPlan.stores). */
+static int stores(const Loop *L) { return L->source != NULL || L->delay > 0; }
+
+/* The state of this step into the ring of past states. */
 static void store(Loop *L) {
-    double *slot = L->ring + (L->step % (L->delay + 1)) * 2 * L->nq;
+    double *slot = L->ring + (L->step % L->ring_len) * 2 * L->nq;
     memcpy(slot, L->d->qpos, sizeof(double) * L->nq);
     memcpy(slot + L->nq, L->d->qvel, sizeof(double) * L->nq);
+}
+
+/* With a source table: each coordinate's value taken at its own step, plus its error; the target's
+ * coordinates relative to the base's measured ones (sensing.py's SensingPlan.measured). */
+static void measure_timed(Loop *L, long long sample) {
+    const int size = 2 * L->nq;
+    const long long *src = L->source + sample * size;
+    const double *noise = L->noise + sample * size;
+    for (int i = 0; i < size; ++i) L->measured[i] = L->ring[(src[i] % L->ring_len) * size + i] + noise[i];
+    for (int half = 0; half < size; half += L->nq)
+        for (int i = 0; i < 3; ++i) {
+            const int t = half + L->target + i, b = half + i;
+            L->measured[t] += L->measured[b] - L->ring[(src[t] % L->ring_len) * size + b];
+        }
 }
 
 /* What the controller is given at this step: the state delay steps old plus this sample's noise. */
@@ -128,8 +147,10 @@ static void measure(Loop *L) {
     const int size = 2 * L->nq;
     const long long s = L->step, back = s > L->delay ? s - L->delay : 0;
     const double *noise = L->noise + (s / L->k_ctrl) * size;
-    if (L->delay) {
-        const double *slot = L->ring + (back % (L->delay + 1)) * size;
+    if (L->source) {
+        measure_timed(L, s / L->k_ctrl);
+    } else if (L->delay) {
+        const double *slot = L->ring + (back % L->ring_len) * size;
         for (int i = 0; i < size; ++i) L->measured[i] = slot[i] + noise[i];
     } else {
         for (int i = 0; i < L->nq; ++i) L->measured[i] = L->d->qpos[i] + noise[i];
@@ -139,7 +160,7 @@ static void measure(Loop *L) {
 
 /* For a controller in Python: what it is given at the current step (a sample). */
 void sense(Loop *L) {
-    if (L->delay) store(L);
+    if (stores(L)) store(L);
     measure(L);
 }
 
@@ -249,7 +270,7 @@ static int steps(Loop *L, long long stop) {
         double *rec = L->log + L->row * L->width;
         if (logging) L->do_get_state(m, d, rec, L->spec);
         if (s < L->n_steps) {
-            if (L->delay) store(L);
+            if (stores(L)) store(L);
             if (s % L->k_ctrl == 0) {
                 /* the law's command, or the one set from Python: either ends the run if not finite */
                 const int code = L->law ? sample(L) : finite_all(L->wanted, L->n_act) ? RUNNING : BAD_COMMAND;

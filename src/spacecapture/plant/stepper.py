@@ -101,8 +101,8 @@ def c_loop_available() -> bool:
 
 
 def _address(array: np.ndarray) -> int:
-    if array.dtype != np.float64 or not array.flags.c_contiguous:
-        raise ValueError("the loop in C needs contiguous float64 buffers")
+    if array.dtype not in (np.float64, np.int64) or not array.flags.c_contiguous:
+        raise ValueError("the loop in C needs contiguous float64 (or int64 index) buffers")
     return int(array.ctypes.data)
 
 
@@ -130,8 +130,10 @@ class CLoop:
             np.broadcast_to(limits.joint_torque, (lay.n_links,)))  # fmt: skip
         nq = plant.model.nq
         self.measured = np.zeros(2 * nq)
-        ring = np.zeros(((sensing.delay + 1) if sensing else 1, 2 * nq))
+        ring = np.zeros((sensing.ring if sensing else 1, 2 * nq))
         noise = sensing.noise if sensing is not None else np.zeros((1, 2 * nq))
+        source = None if sensing is None or sensing.source is None else self._buffer(
+            np.ascontiguousarray(sensing.source, dtype=np.int64), copy=False)  # fmt: skip
         L = structure(
             m=plant.model._address, d=plant.data._address, do_step=step, do_forward=forward,
             do_get_state=get_state, error_hook=handler, log=_address(log), wanted=_address(plant.wanted),
@@ -148,7 +150,8 @@ class CLoop:
             width=layout.width, n_extra=layout.width - layout.measured.stop,
             i_kin=layout.sensor["kinetic_energy"].start, i_pot=layout.sensor["potential_energy"].start,
             i_dist=layout.sensor["distance"].start, sensing=int(sensing is not None),
-            delay=sensing.delay if sensing is not None else 0,
+            delay=sensing.delay if sensing is not None else 0, ring_len=sensing.ring if sensing else 1,
+            source=source,
         )  # fmt: skip
         if law is not None and law.function is not None:
             if len(law.out) != lay.n_actuated + L.n_extra:

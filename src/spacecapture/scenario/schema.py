@@ -7,7 +7,7 @@ import json
 import math
 from dataclasses import dataclass
 from functools import partial
-from typing import Annotated, Any, Literal
+from typing import Annotated, Any, ClassVar, Literal
 
 from pydantic import (
     BaseModel,
@@ -309,9 +309,10 @@ NOISE_DIMENSIONS: dict[str, tuple[str, ...]] = {
 }
 
 
-def _sigmas(value: Any, field: str) -> tuple[float, ...]:
-    """One 1-sigma value for every component of ``field`` or one per component, each in its own unit."""
-    dims = NOISE_DIMENSIONS[field]
+def _sigmas(value: Any, field: str, per: str = "") -> tuple[float, ...]:
+    """One 1-sigma value for every component of ``field`` or one per component, each in its own unit
+    (``per = "_per_root_time"``: a random walk's growth, that unit per square root of a second)."""
+    dims = tuple(d if d == "N" else d + per for d in NOISE_DIMENSIONS[field])
     per_joint = dims[-1] == "N"
     items = list(value) if isinstance(value, list | tuple) else [value]
     if not items:
@@ -361,18 +362,145 @@ class Noise(_Section):
         return any(any(getattr(self, key)) for key in NOISE_DIMENSIONS)
 
 
+def _rate(value: Any) -> float | None:
+    """A rate given as a frequency (``"10 Hz"``, a plain number in Hz) or as its period (``"0.1 s"``)."""
+    if value is None:
+        return None
+    try:
+        return to_si(value, "frequency")
+    except ValueError as as_frequency:
+        try:
+            period = to_si(value, "time")
+        except ValueError:
+            raise as_frequency from None
+        if period <= 0:
+            raise ValueError(f"a period is > 0, got {value!r}") from None
+        return 1.0 / period
+
+
+#: The error models of a field: its 1-sigma tuples and the unit suffix of each.
+_ERROR_MODELS = {"white": "", "markov": "", "bias": "", "random_walk": "_per_root_time"}
+
+
+class FieldSensing(_Section):
+    """How one ``Measurement`` field reaches the controller: its rate and latency, and its errors (each
+    1 sigma, one value or one per component, in the field's units). Default: the truth at every sample."""
+
+    rate: float | None = Field(
+        None, gt=0, allow_inf_nan=False,
+        description="a new value this often ('10 Hz' or '0.1 s'), held between; default every control "
+        "sample; its period a whole number of physics steps, at least the control period",
+    )  # fmt: skip
+    latency: NonNegTime = Field(
+        0.0, description="age of each value when it arrives, on top of sensing.delay (whole physics steps)"
+    )
+    white: tuple[float, ...] = Field((0.0,), description="1-sigma white noise, drawn anew for each value")
+    markov: tuple[float, ...] = Field(
+        (0.0,), description="stationary 1-sigma of a first-order Gauss-Markov error (correlation markov_time)"
+    )
+    markov_time: Time = Field(1.0, description="correlation time of the Gauss-Markov error")
+    bias: tuple[float, ...] = Field((0.0,), description="1-sigma of a bias drawn once per run")
+    random_walk: tuple[float, ...] = Field(
+        (0.0,), description="1-sigma growth of a random walk per square root of a second (e.g. 'deg/h**0.5')"
+    )
+
+    _field: ClassVar[str] = ""  # the Measurement field, whose units its values are read in
+
+    @field_validator(*_ERROR_MODELS, mode="before")
+    @classmethod
+    def _convert(cls, value: Any, info: ValidationInfo) -> tuple[float, ...]:
+        assert info.field_name is not None
+        return _sigmas(value, cls._field, _ERROR_MODELS[info.field_name])
+
+    @field_validator("rate", mode="before")
+    @classmethod
+    def _frequency(cls, value: Any) -> float | None:
+        return _rate(value)
+
+    @property
+    def timed(self) -> bool:
+        """Whether the field has a rate or latency of its own."""
+        return self.rate is not None or self.latency > 0
+
+    @property
+    def any(self) -> bool:
+        return self.timed or any(any(getattr(self, key)) for key in _ERROR_MODELS)
+
+
+def _field_sensing(model: type[FieldSensing], what: str) -> Any:
+    field = model._field
+    return Field(model(), description=f"rate, latency and errors of Measurement.{field} ({what})")
+
+
+# one table per Measurement field, its values read in that field's units
+class JointAnglesSensing(FieldSensing):
+    _field = "joint_angles"
+
+
+class JointRatesSensing(FieldSensing):
+    _field = "joint_rates"
+
+
+class SpringOffsetsSensing(FieldSensing):
+    _field = "spring_offsets"
+
+
+class SpringRatesSensing(FieldSensing):
+    _field = "spring_rates"
+
+
+class BasePoseSensing(FieldSensing):
+    _field = "base_pose"
+
+
+class BaseTwistSensing(FieldSensing):
+    _field = "base_twist"
+
+
+class TargetPoseSensing(FieldSensing):
+    _field = "target_pose"
+
+
+class TargetTwistSensing(FieldSensing):
+    _field = "target_twist"
+
+
 class Sensing(_Section):
-    """What the controller is given: the state ``delay`` old, with white noise (default: the truth)."""
+    """What the controller is given: the state ``delay`` old, with white noise (default: the truth); per
+    ``Measurement`` field a table of its own (``[sensing.target_pose]``: rate, latency, white,
+    Gauss-Markov, bias and random-walk errors; docs/paper-mapping.md)."""
 
     delay: NonNegTime = Field(
         0.0, description="age of the measurement at the controller (a multiple of the physics step)"
     )
     seed: int = Field(0, ge=0, description="seed of the noise; the same seed gives the same run bit for bit")
-    noise: Noise = Field(Noise(), description="1-sigma noise per Measurement field")
+    noise: Noise = Field(Noise(), description="1-sigma white noise per Measurement field (the shorthand of "
+                         "[sensing.<field>].white)")  # fmt: skip
+    joint_angles: JointAnglesSensing = _field_sensing(JointAnglesSensing, "encoders")
+    joint_rates: JointRatesSensing = _field_sensing(JointRatesSensing, "encoder rates")
+    spring_offsets: SpringOffsetsSensing = _field_sensing(SpringOffsetsSensing, "the spring sensors: m, rad")
+    spring_rates: SpringRatesSensing = _field_sensing(SpringRatesSensing, "m/s, rad/s")
+    base_pose: BasePoseSensing = _field_sensing(BasePoseSensing, "navigation: m, m, rad")
+    base_twist: BaseTwistSensing = _field_sensing(BaseTwistSensing, "m/s, m/s, rad/s")
+    target_pose: TargetPoseSensing = _field_sensing(TargetPoseSensing, "relative navigation: m, m, rad")
+    target_twist: TargetTwistSensing = _field_sensing(TargetTwistSensing, "m/s, m/s, rad/s")
+
+    @model_validator(mode="after")
+    def _one_white(self) -> Sensing:
+        for key in NOISE_DIMENSIONS:
+            if any(getattr(self.noise, key)) and any(getattr(self, key).white):
+                raise ValueError(f"sensing.noise.{key} and sensing.{key}.white both given: they are the same "
+                                 "white noise; give one")  # fmt: skip
+        return self
+
+    def white(self, field: str) -> tuple[float, ...]:
+        """The white noise of ``field``: ``[sensing.<field>].white`` or its shorthand ``[sensing.noise]``."""
+        own = getattr(self, field).white
+        return own if any(own) else getattr(self.noise, field)
 
     @property
     def active(self) -> bool:
-        return self.delay > 0 or self.noise.any
+        return self.delay > 0 or self.noise.any or any(getattr(self, key).any for key in NOISE_DIMENSIONS)
 
 
 class ModelError(_Section):
@@ -677,15 +805,43 @@ class Scenario(_Section):
             )
         return self
 
+    def _check_timing(self, key: str, field: FieldSensing) -> None:
+        """A field's period a whole number of physics steps and at least the control period; its latency
+        whole physics steps."""
+        sim = self.simulation
+        if field.rate is not None:
+            period = 1.0 / field.rate
+            try:
+                steps = sim.steps_per(period, "control_period")
+            except ScenarioError:
+                steps = 0
+            if steps < sim.steps_per(sim.control_period, "control_period"):
+                raise ValueError(
+                    f"sensing.{key}.rate = {field.rate!r} Hz: its period {period!r} s must be a whole number "
+                    f"of simulation.physics_step = {sim.physics_step!r} s and at least "
+                    f"simulation.control_period = {sim.control_period!r} s"
+                )
+        if field.latency > 0:
+            try:
+                sim.steps_per(field.latency, "latency")
+            except ScenarioError:
+                raise ValueError(
+                    f"sensing.{key}.latency = {field.latency!r}: must be a whole number of "
+                    f"simulation.physics_step = {sim.physics_step!r}"
+                ) from None
+
     def _check_realism(self, n: int) -> None:
         """The lengths of the noise and model-error tuples, and the delay in whole physics steps."""
         for key, dims in NOISE_DIMENSIONS.items():
-            given = len(getattr(self.sensing.noise, key))
             size = n if dims[-1] == "N" else len(dims)
-            if given not in (1, size):
-                raise ValueError(
-                    f"sensing.noise.{key}: {given} values; give one, or {size} (one per component)"
-                )
+            field = getattr(self.sensing, key)
+            counts = {f"noise.{key}": len(getattr(self.sensing.noise, key))}
+            counts.update({f"{key}.{model}": len(getattr(field, model)) for model in _ERROR_MODELS})
+            for where, count in counts.items():
+                if count not in (1, size):
+                    raise ValueError(f"sensing.{where}: {count} values; give one, or {size} (one per "
+                                     "component)")  # fmt: skip
+            self._check_timing(key, field)
         if self.sensing.delay > 0:
             try:
                 self.simulation.steps_per(self.sensing.delay, "delay")

@@ -142,6 +142,8 @@ def test_the_model_error_changes_the_controllers_model_and_not_the_plant():
 
 
 def test_the_realistic_example_is_realistic():
-    scenario = load_scenario(Path(__file__).resolve().parents[1] / "examples" / "realistic-scenario.toml")
+    scenario = load_scenario(
+        Path(__file__).resolve().parents[1] / "examples" / "realistic-white-scenario.toml"
+    )
     assert scenario.sensing.active and scenario.chaser.actuators.base_force == 22.0
     assert scenario.control.relative_twist_filter == pytest.approx(0.1)

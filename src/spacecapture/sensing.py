@@ -124,7 +124,7 @@ def _updates(field: FieldSensing, clock: _Timing, delay: int) -> tuple[np.ndarra
     """For each control sample, the index of the field's value the controller has and the step it was
     taken at; and the period between values [s]."""
     latency = round(field.latency / clock.dt)
-    if field.rate is None:  # a value at every sample, taken delay + latency before it
+    if not field.rate:  # a value at every sample, taken delay + latency before it
         return np.arange(len(clock.steps)), np.maximum(clock.steps - delay - latency, 0), clock.dt * (
             clock.steps[1] - clock.steps[0] if len(clock.steps) > 1 else 1)  # fmt: skip
     period = round(1.0 / (field.rate * clock.dt))

@@ -304,6 +304,9 @@ def simulate(
         message = f"completed {duration:g} s"
     channels, labels, units = layout.channels(log[:rows])
     metadata = run_metadata(scenario, name, duration, wall)
+    design = getattr(controller, "design", None)  # a strategy's derived settings and capture plan
+    if design is not None and hasattr(design, "as_dict"):
+        metadata["design"] = design.as_dict()
     if run.fault is not None:  # kept in the result: the text saved, the exception for raise_for_status
         metadata["traceback"] = "".join(traceback.format_exception(run.fault))
         metadata["exception"] = run.fault

@@ -57,8 +57,9 @@ class CompiledLaw:
             "base_force_limit": s.limits[0], "base_torque_limit": s.limits[1],
             "joint_torque_limit": s.limits[2], "alloc_weights": s.allocation_weights,
             "alloc_rho": s.allocation_effort, "twist_filter": s.twist_filter,
-            "joint_filter": s.joint_filter, "held_base": s.held_base,
-            "target_mass": s.profile.target_mass, "momentum_budget": s.profile.budget,
+            "joint_filter": s.joint_filter, "held_base": s.held_base, "contact_twist": s.contact_twist,
+            "target_mass": s.profile.target_mass, "target_inertia": s.profile.target_inertia,
+            "momentum_budget": s.profile.budget,
             "profile_engage": s.profile.engage, "profile_end": s.profile.end,
             "profile_handback": s.profile.handback, "contact_threshold": s.profile.threshold,
         })  # fmt: skip

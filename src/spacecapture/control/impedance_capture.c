@@ -182,7 +182,9 @@ static int profile(const double *cp, double *mem, double dt, const double *pose,
     const double m_t = cp[CP_TARGET_MASS], wheel = cp[CP_BASE_TORQUE_LIMIT];
     *clock += dt;
     if (*stage == 0.0 && hypot(wrench[0], wrench[1]) > cp[CP_CONTACT_THRESHOLD]) { /* the first contact */
-        const double momentum = m_t * (target_pose[0] * twist[1] - target_pose[1] * twist[0]);
+        /* about the base's centre of mass: the target's translation and its spin */
+        const double momentum = m_t * (target_pose[0] * twist[1] - target_pose[1] * twist[0]) +
+                                cp[CP_TARGET_INERTIA] * twist[2];
         const int unlimited = wheel < 0;
         *T = unlimited ? 0.0 : fabs(momentum) / (budget * wheel);
         *stage = !unlimited && *T > cp[CP_PROFILE_ENGAGE] ? 1.0 : 2.0;
@@ -278,6 +280,17 @@ void impedance_capture(const double *restrict q_in, const double *restrict qd_in
         const double alpha = dt / (cp[CP_TWIST_FILTER] + dt);
         for (int i = 0; i < 3; ++i) twist[i] = twist[i] + alpha * (rel[i] - twist[i]);
         rel = twist;
+    }
+    /* in contact (control.contact_twist): the target's relative twist is the plate's, from the joints and
+     * the springs, which see the target better than the navigation does */
+    double plate[3];
+    if (cp[CP_CONTACT_TWIST] != 0.0 && hypot(wrench[0], wrench[1]) > cp[CP_CONTACT_THRESHOLD]) {
+        for (int i = 0; i < 3; ++i) {
+            double s = -qd[i];
+            for (int k = 0; k < n; ++k) s += J[i * n + k] * qd[k];
+            plate[i] = s;
+        }
+        rel = plate;
     }
     if (!profile(cp, mem, dt, pose, wrench, target_pose, rel)) {
         /* the reference (Eq. 23, 25), keyed on the target's velocity relative to the base */

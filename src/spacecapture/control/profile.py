@@ -1,7 +1,8 @@
 """The capture profile: momentum management for wheels that cannot hold an oblique capture at once.
 
-A target that arrives off the tool axis brings angular momentum ``L = m_t (r x v)`` about the base's
-centre of mass (``r``, ``v``: its position and velocity relative to the base, from the navigation), which
+A target that arrives off the tool axis brings angular momentum ``L = m_t (r x v) + I_t w`` about the
+base's centre of mass (``r``, ``v``, ``w``: its position, velocity and spin relative to the base, from the
+navigation; its spin's share was left out before this round), which
 only the wheels can remove, at ``tau_max`` at most (:mod:`spacecapture.feasibility`). The paper's
 reference stops the target in a few seconds; the arm's reaction then asks the wheels for tens of N*m and
 the target slides off the plate. When ``control.momentum_budget`` (``eta``) is > 0 and the wheels would
@@ -44,8 +45,9 @@ class CaptureProfile:
 
     Parameters
     ----------
-    target_mass : float
-        The target's mass [kg] (the controller's knowledge of it).
+    target_mass, target_inertia : float
+        The target's mass [kg] and inertia about its centre of mass [kg*m^2] (the controller's knowledge
+        of them).
     wheel_torque : float
         The wheels' bound [N*m]; < 0: unlimited (the profile is then never needed).
     budget, engage, end, handback, threshold : float
@@ -53,9 +55,10 @@ class CaptureProfile:
         [s], ``contact_threshold`` [N].
     """
 
-    def __init__(self, target_mass: float, wheel_torque: float, budget: float, engage: float, end: float,
-                 handback: float, threshold: float) -> None:  # fmt: skip
-        self.target_mass, self.wheel_torque, self.budget = target_mass, wheel_torque, budget
+    def __init__(self, target: tuple[float, float], wheel_torque: float, budget: float, engage: float,
+                 end: float, handback: float, threshold: float) -> None:  # fmt: skip
+        (self.target_mass, self.target_inertia), self.wheel_torque = target, wheel_torque
+        self.budget = budget
         self.engage, self.end, self.handback, self.threshold = engage, end, handback, threshold
         self.clock = self.stage = self.contact_time = self.duration = self.tangential_speed = 0.0
         self.travel = 0.0
@@ -77,7 +80,7 @@ class CaptureProfile:
                  admittance: Admittance) -> None:  # fmt: skip
         """At the first sensed contact: engage when the wheels need longer than ``engage``."""
         v, r = twist[:2], target_pose[:2]
-        momentum = self.target_mass * (r[0] * v[1] - r[1] * v[0])
+        momentum = self.target_mass * (r[0] * v[1] - r[1] * v[0]) + self.target_inertia * twist[2]
         unlimited = self.wheel_torque < 0
         self.duration = 0.0 if unlimited else abs(momentum) / (self.budget * self.wheel_torque)
         self.stage = ENGAGED if not unlimited and self.duration > self.engage else OFF

@@ -12,6 +12,7 @@ from ..scenario import Scenario
 from .allocation import allocation_problem, solve_qp
 from .base_pd import BasePD
 from .compiled import CompiledLaw, LawInC
+from .design import Design, designed_scenario
 from .estimate import SpringSensor
 from .impedance import Admittance
 from .joints import JointCommand
@@ -80,10 +81,14 @@ class ImpedanceCapture:
     channels = {"ee_ref": Channel(TASK_COORDINATES, TASK_UNITS)}
 
     def reset(self, scenario: Scenario, first: Measurement) -> None:
+        self.dyn = ChaserDynamics(scenario.chaser)
+        #: The settings the design rules gave and the capture plan (``allocated``; control.design).
+        self.design: Design | None = None
+        if self.base_law == "allocated":
+            scenario, self.design = designed_scenario(scenario, first, self.dyn)
         ctrl, chaser = scenario.control, scenario.chaser
         N = chaser.n_links
         self.dt = scenario.simulation.control_period
-        self.dyn = ChaserDynamics(chaser)
         self.sensor = SpringSensor(chaser)
         self.reference = ReferenceTrajectory(ctrl.xi, ctrl.lam, ctrl.eps)
         self.admittance = Admittance(ctrl.impedance_mass, ctrl.impedance_damping, ctrl.impedance_stiffness)
@@ -108,8 +113,10 @@ class ImpedanceCapture:
         self.twist_filter = ctrl.relative_twist_filter
         self.twist: np.ndarray = np.zeros(3)
         self.joint_filter, self.held_base = ctrl.joint_filter, ctrl.held_base_kinematics
+        self.contact_twist = ctrl.contact_twist
         self.joint_estimate: tuple[np.ndarray, np.ndarray] = (np.zeros(N), np.zeros(N))
-        self.profile = CaptureProfile(scenario.target.mass, self.limits[1], ctrl.momentum_budget,
+        self.profile = CaptureProfile((scenario.target.mass, scenario.target.inertia), self.limits[1],
+                                      ctrl.momentum_budget,
                                       ctrl.profile_engage, ctrl.profile_end, ctrl.profile_handback,
                                       ctrl.contact_threshold)  # fmt: skip
         self.layout = self.dyn.layout
@@ -187,8 +194,11 @@ class ImpedanceCapture:
         pose = dyn.ee_pose(q)
         wrench = self.sensor.wrench(m.spring_offsets, m.spring_rates, pose[2] - q[self.layout.torsional])
 
-        # the reference (Eq. 23, 25) keyed on the target's velocity relative to the chaser base
+        # the reference (Eq. 23, 25) keyed on the target's velocity relative to the chaser base: the
+        # navigation's, or in contact (control.contact_twist) the plate's, from the joints and springs
         relative = self._filtered(m.target_twist)
+        if self.contact_twist and np.hypot(wrench[0], wrench[1]) > self.profile.threshold:
+            relative = J @ qd - qd[self.layout.base]
         if self.profile.step(dt, pose, wrench, m.target_pose, relative, self.admittance, self.reference):
             self.ee_ref = self.reference.value.copy()
         else:

@@ -362,10 +362,11 @@ class Noise(_Section):
         return any(any(getattr(self, key)) for key in NOISE_DIMENSIONS)
 
 
-def _rate(value: Any) -> float | None:
-    """A rate given as a frequency (``"10 Hz"``, a plain number in Hz) or as its period (``"0.1 s"``)."""
+def _rate(value: Any) -> float:
+    """A rate given as a frequency (``"10 Hz"``, a plain number in Hz) or as its period (``"0.1 s"``); 0: a
+    new value at every control sample."""
     if value is None:
-        return None
+        return 0.0
     try:
         return to_si(value, "frequency")
     except ValueError as as_frequency:
@@ -386,10 +387,10 @@ class FieldSensing(_Section):
     """How one ``Measurement`` field reaches the controller: its rate and latency, and its errors (each
     1 sigma, one value or one per component, in the field's units). Default: the truth at every sample."""
 
-    rate: float | None = Field(
-        None, gt=0, allow_inf_nan=False,
-        description="a new value this often ('10 Hz' or '0.1 s'), held between; default every control "
-        "sample; its period a whole number of physics steps, at least the control period",
+    rate: float = Field(
+        0.0, ge=0, allow_inf_nan=False,
+        description="a new value this often ('10 Hz' or '0.1 s'), held between; 0 (the default): at every "
+        "control sample; its period a whole number of physics steps, at least the control period",
     )  # fmt: skip
     latency: NonNegTime = Field(
         0.0, description="age of each value when it arrives, on top of sensing.delay (whole physics steps)"
@@ -414,13 +415,13 @@ class FieldSensing(_Section):
 
     @field_validator("rate", mode="before")
     @classmethod
-    def _frequency(cls, value: Any) -> float | None:
+    def _frequency(cls, value: Any) -> float:
         return _rate(value)
 
     @property
     def timed(self) -> bool:
         """Whether the field has a rate or latency of its own."""
-        return self.rate is not None or self.latency > 0
+        return self.rate > 0 or self.latency > 0
 
     @property
     def any(self) -> bool:
@@ -587,6 +588,11 @@ class Control(_Section):
         description="impedance capture: the arm's kinematics and model at the base pose the PD holds instead "
         "of the measured one, so that the base's navigation noise reaches only the base PD (false: measured)",
     )
+    contact_twist: bool = Field(
+        False,
+        description="impedance capture: in contact (the spring-sensed force above contact_threshold), the "
+        "target's relative twist taken as the plate's, from the joints and springs, not the navigation's",
+    )
     momentum_budget: Fraction = Field(
         0.0,
         description="impedance capture: the share of the wheels' torque the capture profile plans to use "
@@ -605,6 +611,11 @@ class Control(_Section):
     )
     model_error: ModelError = Field(
         ModelError(), description="errors of the controllers' model of the chaser (default: none)"
+    )
+    design_rules: bool = Field(
+        True,
+        description="allocated: the settings left at their defaults derived from the spacecraft by the "
+        "design rules of spacecapture.control.design (false: the defaults as they are)",
     )
 
 
@@ -809,7 +820,7 @@ class Scenario(_Section):
         """A field's period a whole number of physics steps and at least the control period; its latency
         whole physics steps."""
         sim = self.simulation
-        if field.rate is not None:
+        if field.rate > 0:
             period = 1.0 / field.rate
             try:
                 steps = sim.steps_per(period, "control_period")

@@ -1,0 +1,218 @@
+"""Design rules: the settings of ``allocated`` derived from the spacecraft a scenario declares.
+
+A user describing only the spacecraft (masses and inertias, actuator limits, sensors, requirements, the
+run's duration) leaves the ``[control]`` keys at their defaults; with ``control.design_rules`` on (the
+default), ``allocated`` replaces each key still at its default by the value its rule gives, and keeps
+every key the scenario sets to another value. Each rule is written from the physics of the capture, with
+its constants fixed here before any campaign judged them (docs/paper-mapping.md, "Design rules"); none was
+fitted to a campaign. The rules, per axis ``i`` of the base (x, y, attitude):
+
+H. **The base's hold** (Eq. 9). The allocation realizes the PD's acceleration through the whole model, so
+   an acceleration ``a_i`` costs ``M_i a_i`` of the actuator, ``M_i`` the diagonal of the locked chaser's
+   base block ``H_bb(q0)`` (its mass for x and y, its inertia about the base's centre of mass for the
+   attitude). With ``u_i`` the actuator's bound on that axis (``F_max / sqrt 2`` per axis of the force's
+   circle, ``tau_max``) and ``e_i`` requirement (c)'s threshold on it (``b / sqrt 2`` per axis, ``theta_b``):
+   - authority: an error of half the threshold asks a quarter of the bound,
+     ``M_i w_i^2 e_i / 2 = u_i / 4``;
+   - navigation: the base pose's error (``s_i``, its white, Gauss-Markov and bias sigmas added in
+     quadrature) asks at most a tenth of the bound, ``M_i w_i^2 s_i <= u_i / 10``, and its twist's error
+     through the damping the same, ``M_i 2 w_i s'_i <= u_i / 10``;
+   - ``kp_i = w_i^2``, ``kd_i = 2 w_i`` (critically damped), ``w_i`` the least of the three.
+   Without a bound on an axis the paper's gains stand (nothing limits them: the ideal ceiling).
+J. **The joints' estimator**: encoders with any error get a first-order filter at a fifth of the joint
+   loop's bandwidth, ``T_j = 1 / (5 sqrt(joint_kp))`` (11 deg of phase at the loop's crossover).
+V. **The target's relative twist**: with any error on it, a first-order filter at the admittance's own
+   natural frequency, ``T_v = sqrt(Mc / Kc)`` along the tool axis (Eq. 15): the admittance cannot follow
+   faster motion, so the filter takes the noise without slowing what it can follow; at least two of the
+   navigation's update periods, so that its held steps are smoothed.
+B. **The base's navigation in the arm**: with any error on the base's pose, the arm's kinematics at the
+   pose the PD holds (``held_base_kinematics``), so that the base's navigation reaches the base PD alone.
+S. **The springs after contact**: with any error, rate or latency on the target's twist, the twist is
+   the plate's while the spring-sensed force says the plate touches the target (``contact_twist``): the
+   paper's own sensing, which sees the target through the contact far better than a camera does.
+P. **The capture plan** (``momentum_budget`` and the plan recorded in the run's metadata): the wheels'
+   torque is shared by the hold (a quarter, rule H), a margin for the navigation's share (a tenth) and
+   the capture profile: ``eta = 0.65``. The plan's time is ``T = |L| / (eta tau_max)`` with ``L`` the
+   angular momentum the target brings about the base's centre of mass, its spin included
+   (``m_t r x v + I_t w``, from the first measurement). The plan is checked against the run: the contact
+   (``t_c``: the gap over the approach speed) plus ``T`` plus the profile's handback plus requirement
+   (e)'s stable time must end within the duration (else ``eta`` is raised up to the 0.75 the hold leaves,
+   and the plan said impossible beyond); the target's travel while decelerated along the normal
+   (``v_n T / 2``) within the end-effector's distance from joint 1; the contact's friction at least
+   ``tan`` of the approach's angle (a uniform deceleration across the face needs it). A plan that fails
+   a check is still flown (the profile does its best) and says so: ``plan.feasible`` false with its
+   reason.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, field
+from typing import Any
+
+import numpy as np
+
+from ..interface import Measurement
+from ..model import ChaserDynamics
+from ..scenario import Scenario
+from ..scenario.schema import Control
+
+__all__ = ["Design", "Plan", "design", "designed_scenario"]
+
+#: Rule H: the share of an axis's bound an error of half the threshold asks, and the share the
+#: navigation's error may ask.
+HOLD_SHARE, NOISE_SHARE = 0.25, 0.10
+#: Rule P: the wheels' share the profile plans with, and the most it may take.
+PLAN_BUDGET, MOST_BUDGET = 1.0 - HOLD_SHARE - NOISE_SHARE, 1.0 - HOLD_SHARE
+
+
+@dataclass(frozen=True)
+class Plan:
+    """The capture plan of rule P: its time, whether it meets the checks, and why not."""
+
+    momentum: float  # |L| the wheels remove [N*m*s]
+    budget: float  # eta
+    time: float  # T [s]; 0 when the profile is not needed
+    contact_time: float  # t_c [s]
+    feasible: bool
+    reason: str
+
+
+@dataclass(frozen=True)
+class Design:
+    """The derived settings (control keys and values) and the plan; ``rules``: the rule behind each key."""
+
+    settings: dict[str, Any]
+    plan: Plan
+    rules: dict[str, str] = field(default_factory=dict)
+
+    def as_dict(self) -> dict[str, Any]:
+        settings = {k: list(v) if isinstance(v, tuple) else v for k, v in self.settings.items()}
+        return {"settings": settings, "rules": self.rules, "plan": asdict(self.plan)}
+
+
+def _sigma(sensing: Any, name: str, models: tuple[str, ...] = ("white", "markov", "bias")) -> np.ndarray:
+    """The 1-sigma error of a Measurement field per component, its models added in quadrature."""
+    size = 3 if name.startswith(("base", "target")) else 2
+    table = getattr(sensing, name)
+    total = np.zeros(size)
+    for model in models:
+        sigma = sensing.white(name) if model == "white" else getattr(table, model)
+        total += np.broadcast_to(np.asarray(sigma, dtype=float), (size,)) ** 2
+    return np.sqrt(total)
+
+
+def _hold(scenario: Scenario, H: np.ndarray) -> tuple[tuple[float, ...], tuple[float, ...]] | None:
+    """Rule H: the base gains (acceleration gains), or None where an axis is unlimited."""
+    act, req, sensing = scenario.chaser.actuators, scenario.requirements, scenario.sensing
+    if act.base_force is None or act.base_torque is None:
+        return None
+    bound = np.array([act.base_force / math.sqrt(2)] * 2 + [act.base_torque])
+    threshold = np.array([req.base_position / math.sqrt(2)] * 2 + [req.base_attitude])
+    mass = np.diag(H)[:3]
+    pose, twist = _sigma(sensing, "base_pose"), _sigma(sensing, "base_twist")
+    w2 = bound * HOLD_SHARE * 2 / (mass * threshold)
+    with np.errstate(divide="ignore"):
+        w2 = np.minimum(w2, np.where(pose > 0, NOISE_SHARE * bound / (mass * pose), np.inf))
+        w = np.minimum(np.sqrt(w2), np.where(twist > 0, NOISE_SHARE * bound / (2 * mass * twist), np.inf))
+    return tuple(float(x) for x in w**2), tuple(float(x) for x in 2 * w)
+
+
+def _plan(scenario: Scenario, first: Measurement, dyn: ChaserDynamics, budget: float,
+          adjustable: bool) -> Plan:  # fmt: skip
+    """Rule P: the capture plan from the first measurement (``budget`` raised to fit the run where
+    ``adjustable``)."""
+    torque = scenario.chaser.actuators.base_torque
+    r, v = first.target_pose[:2], first.target_twist[:2]
+    spin = first.target_twist[2]
+    momentum = abs(scenario.target.mass * (r[0] * v[1] - r[1] * v[0]) + scenario.target.inertia * spin)
+    ee = dyn.ee_pose(first.q)
+    normal = np.array([math.cos(ee[2]), math.sin(ee[2])])
+    v_n = max(float(-(v @ normal)), 1e-9)  # the approach speed toward the face
+    contact = scenario.initial.target.gap / v_n
+    if torque is None:
+        return Plan(momentum, budget, 0.0, contact, True, "unlimited wheels: no profile needed")
+    sim, req = scenario.simulation, scenario.requirements
+    room = sim.duration - contact - scenario.control.profile_handback - req.stable_time
+    needed = momentum / (torque * room) if room > 0 else math.inf
+    eta = min(max(budget, needed), MOST_BUDGET) if adjustable else budget
+    T = momentum / (eta * torque)
+    reasons = []
+    if needed > eta:
+        reasons.append(f"the wheels need {T:.3g} s at {eta:.2f} of {torque:.3g} N*m for {momentum:.3g} "
+                       f"N*m*s; the run leaves {max(room, 0):.3g} s")  # fmt: skip
+    joint1 = np.array([first.q[0], first.q[1]]) + scenario.chaser.base.mount * np.array(
+        [math.cos(first.q[2]), math.sin(first.q[2])])  # fmt: skip
+    reach = float(np.hypot(*(ee[:2] - joint1)))
+    if v_n * T / 2 > reach:
+        reasons.append(f"the target travels {v_n * T / 2:.3g} m while decelerated; the end-effector is "
+                       f"{reach:.3g} m from joint 1")  # fmt: skip
+    v_t = float(abs(v[0] * normal[1] - v[1] * normal[0]))
+    if scenario.contact.friction < v_t / v_n:
+        reasons.append(f"friction {scenario.contact.friction:.3g} below the approach's slope {v_t / v_n:.3g}")
+    return Plan(momentum, eta, T, contact, not reasons, "; ".join(reasons) or "the checks hold")
+
+
+#: The rule behind each derived key (module docstring).
+RULES = {
+    "base_kp": "H: a quarter of the bound at half of (c), the navigation's error a tenth",
+    "base_kd": "H: critically damped",
+    "joint_filter": "J: a fifth of the joint loop's bandwidth, where the encoders have errors",
+    "relative_twist_filter": "V: the admittance's natural period, at least two navigation updates",
+    "held_base_kinematics": "B: where the base's navigation has errors",
+    "contact_twist": "S: in contact, the target's twist from the springs, where the navigation's has errors",
+    "momentum_budget": "P: the wheels' share left by the hold and the navigation, raised to fit the run",
+}
+
+
+def _estimator(scenario: Scenario) -> dict[str, Any]:
+    """Rules J, V and B: the filters and the arm's base pose, from the sensors' errors."""
+    ctrl, sensing = scenario.control, scenario.sensing
+    encoders = any(_sigma(sensing, f, ("white", "markov")).any() for f in ("joint_angles", "joint_rates"))
+    twist = _sigma(sensing, "target_twist", ("white", "markov")).any()
+    rate = sensing.target_twist.rate
+    mass, stiffness = ctrl.impedance_mass[0], ctrl.impedance_stiffness[0]
+    natural = math.sqrt(mass / stiffness) if stiffness > 0 else 0.0
+    return {
+        "joint_filter": 1.0 / (5.0 * math.sqrt(ctrl.joint_kp)) if encoders and ctrl.joint_kp > 0 else 0.0,
+        "relative_twist_filter": max(natural, 2.0 / rate if rate > 0 else 0.0) if twist else 0.0,
+        "held_base_kinematics": bool(_sigma(sensing, "base_pose").any()),
+        "contact_twist": bool(_sigma(sensing, "target_twist").any() or sensing.target_twist.timed),
+    }
+
+
+def design(scenario: Scenario, first: Measurement, dyn: ChaserDynamics | None = None) -> Design:
+    """The settings of the design rules for ``scenario`` (module docstring), from the first measurement
+    (``dyn``: the controller's model of the chaser, built here if not given)."""
+    dyn = dyn or ChaserDynamics(scenario.chaser)
+    settings: dict[str, Any] = {}
+    gains = _hold(scenario, dyn.mass_matrix(first.q))
+    if gains is not None:
+        settings["base_kp"], settings["base_kd"] = gains
+    settings.update(_estimator(scenario))
+    given = scenario.control.momentum_budget  # a budget the scenario sets is the plan's (rule P checks it)
+    plan = _plan(scenario, first, dyn, given if given > 0 else PLAN_BUDGET, adjustable=given <= 0)
+    settings["momentum_budget"] = plan.budget if scenario.chaser.actuators.base_torque is not None else 0.0
+    return Design(settings, plan, {key: RULES[key] for key in settings})
+
+
+def _at_default(control: Control, key: str, paper: Control) -> bool:
+    return getattr(control, key) == getattr(paper, key)
+
+
+def designed_scenario(scenario: Scenario, first: Measurement,
+                      dyn: ChaserDynamics | None = None) -> tuple[Scenario, Design | None]:  # fmt: skip
+    """``scenario`` with the control keys still at their defaults replaced by the design rules' values
+    (none when ``control.design_rules`` is off), and the design. A key set to its default's very value
+    reads as left at its default; so do the base gains, compared with the paper's through the chaser the
+    controller believes in (with an error in the base's believed mass, the paper's gains read as set)."""
+    if not scenario.control.design_rules:
+        return scenario, None
+    result = design(scenario, first, dyn)
+    from ..scenario import scenario_from_dict
+
+    paper = scenario_from_dict({"chaser": scenario.chaser.model_dump()}).control  # the defaults, this chaser
+    update = {k: v for k, v in result.settings.items() if _at_default(scenario.control, k, paper)}
+    control = scenario.control.model_copy(update=update)
+    return scenario.model_copy(update={"control": control}), Design(update, result.plan, {
+        k: result.rules[k] for k in update})  # fmt: skip

@@ -1,0 +1,118 @@
+"""The design rules of ``allocated`` (spacecapture.control.design): on constructed spacecraft, each
+derived setting and the capture plan equal the answer worked by hand from the rule; keys the scenario
+sets are kept; ``design_rules = false`` and unlimited actuators leave the defaults."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from spacecapture import Measurement, simulate
+from spacecapture.control import make_controller
+from spacecapture.control.design import design, designed_scenario
+from spacecapture.plant import MujocoPlant
+from spacecapture.scenario import scenario_from_dict
+
+ACTUATORS = {"base_force": "22 N", "base_torque": "1 N*m", "joint_torque": "100 N*m"}
+
+
+def _scenario(**sections):
+    data = {"chaser": {"actuators": ACTUATORS}, **sections}
+    return scenario_from_dict(data)
+
+
+def _first(scenario) -> Measurement:
+    plant = MujocoPlant(scenario)
+    return Measurement(plant.snapshot(), plant.layout)
+
+
+def _chaser_mass(scenario) -> float:
+    chaser = scenario.chaser
+    ee = chaser.end_effector
+    return chaser.base.mass + sum(link.mass for link in chaser.links) + ee.housing.mass + ee.slider.mass + \
+        ee.plate.mass  # fmt: skip
+
+
+def test_the_hold_asks_a_quarter_of_the_thrust_at_half_the_threshold():
+    scenario = _scenario()
+    got = design(scenario, _first(scenario)).settings
+    # x: M w^2 (b / sqrt 2) / 2 = (F / sqrt 2) / 4, M the whole chaser's mass: w^2 = F / (2 M b)
+    w2 = 22.0 / (2 * _chaser_mass(scenario) * 0.05)
+    assert got["base_kp"][:2] == pytest.approx((w2, w2), rel=1e-9)
+    assert got["base_kd"][0] == pytest.approx(2 * math.sqrt(w2), rel=1e-9)  # critically damped
+    # no sensor errors: no filters, the measured base pose in the arm
+    assert got["joint_filter"] == 0.0 and got["relative_twist_filter"] == 0.0
+    assert got["held_base_kinematics"] is False
+
+
+def test_the_navigation_error_caps_the_hold():
+    # 2 cm of navigation error: a tenth of F / sqrt 2 at 2 cm is below the authority rule's gain
+    scenario = _scenario(sensing={"base_pose": {"markov": ["2 cm", "2 cm", 0.0]}})
+    got = design(scenario, _first(scenario)).settings
+    w2 = 0.1 * (22.0 / math.sqrt(2)) / (_chaser_mass(scenario) * 0.02)
+    assert w2 < 22.0 / (2 * _chaser_mass(scenario) * 0.05)
+    assert got["base_kp"][0] == pytest.approx(w2, rel=1e-9)
+    assert got["held_base_kinematics"] is True
+
+
+def test_the_estimators_follow_the_sensors():
+    scenario = _scenario(sensing={"joint_angles": {"white": "0.005 deg"},
+                                  "target_twist": {"white": ["5 mm/s", "5 mm/s", 0.001]}})  # fmt: skip
+    got = design(scenario, _first(scenario)).settings
+    assert got["joint_filter"] == pytest.approx(1 / (5 * 10.0))  # joint_kp 100: 10 rad/s
+    assert got["relative_twist_filter"] == pytest.approx(math.sqrt(1.5 / 120.0))  # Mc / Kc along the axis
+    slow = _scenario(sensing={"target_twist": {"rate": "4 Hz", "markov": 0.001}})
+    assert design(slow, _first(slow)).settings["relative_twist_filter"] == pytest.approx(0.5)  # 2 updates
+
+
+def test_the_plan_counts_orbit_and_spin_and_fits_the_run():
+    scenario = _scenario(initial={"target": {"approach_angle": "8 deg", "spin": "2 deg/s"}})
+    first = _first(scenario)
+    plan = design(scenario, first).plan
+    (x, y), (vx, vy), w = first.target_pose[:2], first.target_twist[:2], first.target_twist[2]
+    L = abs(115.0 * (x * vy - y * vx) + 6.11 * w)
+    assert plan.momentum == pytest.approx(L, rel=1e-12) and plan.budget == pytest.approx(0.65)
+    assert plan.time == pytest.approx(L / 0.65, rel=1e-12) and plan.feasible
+    # a run too short for it: the budget raised to the 0.75 the hold leaves, then said impossible
+    short = _scenario(initial={"target": {"approach_angle": "8 deg", "spin": "2 deg/s"}},
+                      simulation={"duration": 10.0 + 0.5 + plan.contact_time + L / 0.7})  # fmt: skip
+    fits = design(short, _first(short)).plan
+    assert fits.feasible and fits.budget == pytest.approx(0.7, rel=1e-6)
+    shorter = _scenario(initial={"target": {"approach_angle": "8 deg"}}, simulation={"duration": 12.0})
+    failed = design(shorter, _first(shorter)).plan
+    assert not failed.feasible and "the run leaves" in failed.reason and failed.budget == 0.75
+
+
+def test_the_plan_says_when_the_friction_is_too_low():
+    scenario = _scenario(initial={"target": {"approach_angle": "15 deg"}}, contact={"friction": 0.2})
+    plan = design(scenario, _first(scenario)).plan
+    assert not plan.feasible and "friction 0.2 below the approach's slope" in plan.reason
+
+
+def test_set_keys_are_kept_and_the_rules_can_be_switched_off():
+    scenario = _scenario(control={"joint_filter": "5 ms", "base_kp": [2, 2, 2]},
+                         sensing={"joint_angles": {"white": "0.005 deg"}})  # fmt: skip
+    designed, made = designed_scenario(scenario, _first(scenario))
+    assert made is not None and "joint_filter" not in made.settings and "base_kp" not in made.settings
+    assert designed.control.joint_filter == 0.005 and designed.control.base_kp == (2.0, 2.0, 2.0)
+    assert designed.control.base_kd == made.settings["base_kd"]  # the unset one derived
+    off = _scenario(control={"design_rules": False})
+    assert designed_scenario(off, _first(off)) == (off, None)
+    unlimited = scenario_from_dict({})
+    kept, ideal = designed_scenario(unlimited, _first(unlimited))
+    assert ideal is not None and "base_kp" not in ideal.settings and ideal.settings["momentum_budget"] == 0.0
+    assert kept.control.base_kp == unlimited.control.base_kp  # the paper's gains: the ideal ceiling
+
+
+def test_a_run_records_its_design_and_flies_it():
+    scenario = _scenario(sensing={"joint_angles": {"white": "0.005 deg"}})
+    result = simulate(scenario, "allocated", duration=0.2, progress=False)
+    recorded = result.metadata["design"]
+    assert recorded["settings"]["joint_filter"] == pytest.approx(0.02) and recorded["plan"]["feasible"]
+    controller = make_controller("allocated")
+    simulate(scenario, controller, duration=0.01, progress=False)
+    assert controller.joint_filter == pytest.approx(0.02)
+    assert np.allclose(controller.base.kp, recorded["settings"]["base_kp"])
+    assert "design" not in simulate(scenario, "combined", duration=0.01, progress=False).metadata

@@ -1,36 +1,62 @@
-"""What is possible at all: necessary conditions on a capture from the momentum the target brings and the
-actuator limits, whatever the controller.
+"""What is possible at all: a necessary condition on a capture from the momentum the system brings, the
+actuators' limits and the requirements' thresholds, whatever the controller; beside it an achievable
+estimate and the friction the plate needs.
 
-Only the base's thrusters and wheels change the momentum of chaser and target together; the contact and
-the joints exchange it inside. To meet requirement (b) with the base still (requirement (c)) by the last
-``stable_time`` seconds, the thrusters must remove the linear momentum ``P`` the target brings and the
-wheels the angular momentum ``L`` about the base's centre of mass: the thrusters act there, so about that
-point they give no moment (about the system's centre of mass they would, but removing ``P`` through them
-then adds exactly the moment of ``P`` about the base, which the wheels must remove as well):
+The bound (``min_time``), derived
+---------------------------------
+Notation: ``F`` and ``tau`` the thrusters' and wheels' bounds (``chaser.actuators.base_force``,
+``base_torque``); ``b`` requirement (c)'s ``base_position``; ``v`` and ``w`` requirement (b)'s ``velocity``
+and ``angular_velocity``; ``S`` requirement (e)'s ``stable_time``; ``T`` the run's duration; ``m_t`` and
+``I_t`` the target's mass and inertia about its centre; ``P`` and ``L`` the system's (chaser and target)
+linear momentum and angular momentum about ``O``, the base's centre of mass at the start (a fixed point).
+The capture time ``t_c`` is the start of the final stable state (``Evaluation.stable_since``, the rows'
+``stable_since``): from it to the end (a), (b) and (d) hold, and (e) puts it at ``T - S`` at the latest.
 
-- the least time: ``max(|P| / F_max, |L| / tau_max)``, which must end before the stable window does;
-- meanwhile the system's centre of mass travels at least ``D = |P|^2 / (2 m F_max)`` (decelerated at
-  most at ``F_max / m``). With the base within ``b`` of where it started, the target then travels at
-  least ``(m / m_t) (D - b)`` relative to the base: the arm must give way that far, at most the distance
-  from the contact face to the arm's root (joint 1);
-- likewise the system turns by at least ``L^2 / (2 I tau_max)`` while the wheels remove ``L`` (once the
-  thrusters have removed ``P``, ``L`` is the momentum about every point); with the base within
-  ``theta_b`` of its attitude, the target swings about it by at least
-  ``(I / I_t) (L^2 / (2 I tau_max) - theta_b)`` (``I_t``: its inertia about the system's centre of mass),
-  which the joints must allow: at most the sum of their ranges of Eq. 26.
+Assumptions:
 
-Assumptions: planar rigid bodies in the initial configuration (``m``, ``I`` of chaser and target
-together), the chaser's mass at its base for the travel bound, thrusters and wheels at their full bound
-from the first instant, nothing else acting (no gravity, no drag). Each condition is necessary, none is
-sufficient: a scenario called infeasible cannot be captured by any controller; one called feasible may
-still be beyond a given controller.
+1. Planar rigid bodies and nothing acting from outside but the base's actuators: the thrusters' force on
+   the base's centre of mass ``x_b``, ``|f| <= F`` (the plant scales the in-plane force to that
+   magnitude), and the base torque ``|u| <= tau`` (the wheels as a torque on the base: the scenario
+   models no storage limit for them, so none enters). No gravity, no drag; contact, springs and joints
+   act inside the system. Hence ``dP/dt = f`` and ``dL/dt = u + (x_b - O) x f``.
+2. Requirement (c) holds over the whole run: ``|x_b - O| <= b``, so ``|dL/dt| <= tau + b F``: the
+   thrusters' moment about ``O`` is at most their force times how far (c) lets the base move.
+3. At ``t_c`` the chaser is at rest (its base still, its arm holding) and the target moves relative to
+   it within (b): speed ``<= v``, spin ``<= w``. The requirements do not name the chaser's own velocity;
+   this reads (b)-(e) as the paper's stable state, a still chaser holding the target. What the thresholds
+   let remain is not demanded: ``|P(t_c)| <= m_t v`` and ``|L(t_c)| <= I_t w + rho |P(t_c)|``, with ``rho``
+   the farthest the target's centre can be from ``O`` while the plate holds it (a): ``b`` + joint 1's
+   mount + the links + the slider (at its rest offset: the plate only pushes) + the plate + (a)'s
+   distance + the target's half-diagonal.
 
-Not a condition, but printed beside them: ``friction_needed``, the least friction coefficient with which
-the plate alone can remove the target's motion across its face, ``(|v_t| - v_b) / (|v_n| + v_b)`` (``v_n``,
-``v_t``: the target's velocity relative to the base along and across the face's normal; ``v_b``: the
-speed requirement (b) allows), if the face keeps its initial direction and the base ends at rest. The
-face may turn and the base may move within (c), so it does not decide ``feasible``; where the contact's
-friction is below it, no capture that holds the face square is possible.
+Then, from ``|P(0)| - |P(t_c)| <= |integral of f| <= F t_c``:
+
+    ``t_c >= t_P = max(0, |P(0)| - m_t v) / F``                                    (linear_time)
+
+and from ``|L(0)| <= |L(t_c)| + (tau + b F) t_c`` with ``|P(t_c)| <= min(m_t v, |P(0)| + F t_c)``:
+
+    ``t_c >= t_L``, the least ``t >= 0`` with
+    ``I_t w + rho min(m_t v, |P(0)| + F t) + (tau + b F) t >= |L(0)|``             (angular_time)
+
+(the target's own spin ``I_t w0`` is part of ``L(0)``). ``min_time = max(t_P, t_L)``; ``feasible`` is
+false only when ``min_time > T - S``: then no controller can meet the five requirements. Unlimited
+actuators make no time. The two bounds share the thrusters' force (a force removing ``P`` can at once
+have its full moment), so their maximum is all they give together. A feasible scenario may still be
+beyond every controller: the bound knows nothing of the arm's reach, Eq. 26 or the friction.
+
+Beside it (not conditions)
+--------------------------
+``plan_time``: an achievable estimate, not a bound: ``max(|P(0)| / F, |L_b| / tau)`` with ``L_b`` the
+angular momentum about the base's centre of mass, the time the full thrust and wheel torque take with
+the base held at its start (the thrusters then give no moment, and the thresholds are not subtracted).
+
+``friction_needed``: the least friction coefficient with which the plate alone can remove the target's
+motion across its face, ``(|v_t| - v) / (|v_n| + v)`` (``v_n``, ``v_t``: the target's velocity relative
+to the base along and across the face's normal), if the face keeps its initial direction and the base
+ends at rest: the plate only pushes, so the impulse across the face is at most the friction coefficient
+times the impulse along it, at most ``m_t (|v_n| + v)``. The face may turn and the base may move within
+(c), so it does not decide ``feasible``; a plan that decelerates the target uniformly along its
+velocity needs ``tan`` of the approach angle, more than this.
 """
 
 from __future__ import annotations
@@ -40,47 +66,77 @@ from typing import Any
 
 import numpy as np
 
+from .errors import ScenarioError
 from .plant.plant import MujocoPlant
 from .scenario import Scenario
 
-__all__ = ["feasibility"]
+__all__ = ["feasibility", "least_times"]
+
+_UNITS = {"min_time": "s", "linear_time": "s", "angular_time": "s", "plan_time": "s", "momentum": "N*s",
+          "angular_momentum": "N*m*s", "thrust_moment": "N*m",
+          "target_reach": "m", "window": "s", "friction_needed": "1"}  # fmt: skip
 
 
 def _system(plant: MujocoPlant) -> dict[str, float]:
-    """Mass, inertia about the centre of mass, momentum (the angular about the base's centre of mass) and
-    the target's share, at the initial state."""
+    """|P| and |L| about the base's starting centre of mass ``O`` at the initial state; the base's centre
+    of mass is ``O`` then, so ``L`` is also the angular momentum about the base's centre of mass."""
     import mujoco
 
     model, data = plant.model, plant.data
     mujoco.mj_forward(model, data)
     mujoco.mj_subtreeVel(model, data)
     com = data.subtree_com[0]
-    mass = float(model.body_subtreemass[0])
-    inertia = 0.0
-    for body in range(1, model.nbody):
-        offset = data.xipos[body][:2] - com[:2]
-        inertia += float(model.body_inertia[body][2] + model.body_mass[body] * offset @ offset)
-    target = plant.scenario.target
-    t_body = model.nbody - 1  # the target is the scene's last body
-    r_t = data.xipos[t_body][:2] - com[:2]
-    P = mass * data.subtree_linvel[0][:2]
-    arm = com[:2] - data.xipos[model.body("base").id][:2]  # L_base = L_com + (com - base) x P
-    return {
-        "mass": mass, "inertia": inertia, "momentum": float(np.hypot(*P)),
-        "angular_momentum": abs(float(data.subtree_angmom[0][2] + arm[0] * P[1] - arm[1] * P[0])),
-        "target_inertia": float(target.inertia + target.mass * r_t @ r_t),
-    }  # fmt: skip
+    P = float(model.body_subtreemass[0]) * data.subtree_linvel[0][:2]
+    arm = com[:2] - data.xipos[model.body("base").id][:2]  # L_O = L_com + (com - O) x P
+    L = float(data.subtree_angmom[0][2] + arm[0] * P[1] - arm[1] * P[0])
+    return {"momentum": math.hypot(*P), "angular_momentum": abs(L)}
 
 
-def _reach(plant: MujocoPlant) -> tuple[float, float]:
-    """(the distance from the contact face to joint 1, the sum of the joints' ranges of Eq. 26)."""
-    scenario = plant.scenario
-    face = plant.sensor("face_pos")[:2]
-    base = plant.data.qpos[plant.layout.base]
-    mount = base[:2] + scenario.chaser.base.mount * np.array([math.cos(base[2]), math.sin(base[2])])
-    limits = scenario.control.joint_angle_limits or ()
-    swing = float(sum(hi - lo for lo, hi in limits))
-    return float(np.linalg.norm(face - mount)), swing
+def _target_reach(scenario: Scenario) -> float:
+    """``rho``: the farthest the target's centre can be from the base's starting centre of mass while the
+    plate holds it within requirement (a) and the base is within (c) (module docstring, assumption 3)."""
+    chaser, req = scenario.chaser, scenario.requirements
+    ee = chaser.end_effector
+    face = chaser.base.mount + sum(link.length for link in chaser.links) + ee.slider.length + ee.plate.length
+    half_diagonal = math.hypot(*scenario.target.size) / 2
+    return req.base_position + face + req.distance + half_diagonal
+
+
+def least_times(momentum: float, angular_momentum: float, scenario: Scenario) -> tuple[float, float]:
+    """``(t_P, t_L)`` [s]: the least times in which the actuators can remove the linear momentum
+    ``momentum`` [N*s] and the angular momentum ``angular_momentum`` [N*m*s] about the base's starting
+    centre of mass down to what the requirements let remain (module docstring); 0 where unlimited."""
+    act, req, target = scenario.chaser.actuators, scenario.requirements, scenario.target
+    force = math.inf if act.base_force is None else act.base_force
+    torque = math.inf if act.base_torque is None else act.base_torque
+    residual = target.mass * req.velocity  # the most |P| the target may keep at t_c
+    linear = max(0.0, momentum - residual) / force
+    if math.isinf(force) or math.isinf(torque):  # an unlimited moment: b > 0 by the schema
+        return linear, 0.0
+    rho, rate = _target_reach(scenario), torque + req.base_position * force
+    excess = angular_momentum - target.inertia * req.angular_velocity
+    if excess <= rho * min(residual, momentum):
+        return linear, 0.0
+    if momentum < residual:  # |P(t_c)| may still grow at F: I_t w + rho (|P0| + F t) + rate t
+        early = (excess - rho * momentum) / (rate + rho * force)
+        if momentum + force * early <= residual:
+            return linear, early
+    return linear, (excess - rho * residual) / rate
+
+
+def _finite(values: dict[str, float], scenario: Scenario) -> None:
+    """A clear error where an intermediate value is not a finite number (inputs whose products overflow a
+    double), naming the scenario's fields it is made of."""
+    bad = [f"{k} = {v}" for k, v in values.items() if not math.isfinite(v)]
+    if not bad:
+        return
+    t, act = scenario.initial.target, scenario.chaser.actuators
+    fields = (f"initial.target.speed = {t.speed:g} m/s, initial.target.spin = {t.spin:g} rad/s, "
+              f"initial.base_twist = {list(scenario.initial.base_twist)}, target.mass = "
+              f"{scenario.target.mass:g} kg, target.inertia = {scenario.target.inertia:g} kg*m^2, "
+              f"chaser.actuators.base_force = {act.base_force}, base_torque = {act.base_torque}")  # fmt: skip
+    raise ScenarioError(f"feasibility: {', '.join(bad)} overflow a double, from {fields}; allowed: values "
+                        "whose products stay finite (below 1.8e308)")  # fmt: skip
 
 
 def _friction_needed(plant: MujocoPlant) -> float:
@@ -97,38 +153,42 @@ def _friction_needed(plant: MujocoPlant) -> float:
 
 
 def feasibility(scenario: Scenario, duration: float | None = None) -> dict[str, Any]:
-    """The necessary conditions of a capture of ``scenario`` within ``duration`` (default the scenario's):
-    ``min_time`` [s], ``feasible`` and the bounds each condition compares (module docstring)."""
+    """The necessary condition of a capture of ``scenario`` within ``duration`` (default the scenario's).
+
+    ``min_time`` [s] is a lower bound on the capture time (the start of the final stable state) that no
+    controller can beat: the larger of ``linear_time``, the thrusters' time for the linear momentum, and
+    ``angular_time``, the wheels' and the thrusters' moment's time for the angular momentum about the
+    base's starting centre of mass, each less what the requirements let remain (the derivation and its
+    assumptions are in :mod:`spacecapture.feasibility`). ``feasible`` is false, with ``reasons``, only
+    when ``min_time`` exceeds ``window`` (the duration less requirement (e)'s stable time). Beside it,
+    not conditions: ``plan_time``, an achievable estimate, and ``friction_needed``.
+
+    Raises
+    ------
+    ScenarioError
+        Where the scenario's values make an intermediate value overflow (not a finite number).
+    """
     duration = scenario.simulation.duration if duration is None else duration
     plant = MujocoPlant(scenario)
     s = _system(plant)
     act, req = scenario.chaser.actuators, scenario.requirements
-    force = act.base_force if act.base_force is not None else math.inf
-    torque = act.base_torque if act.base_torque is not None else math.inf
-    linear_time, angular_time = s["momentum"] / force, s["angular_momentum"] / torque
-    travel = s["momentum"] ** 2 / (2 * s["mass"] * force)
-    least_travel = max(0.0, s["mass"] / scenario.target.mass * (travel - req.base_position))
-    turn = s["angular_momentum"] ** 2 / (2 * s["inertia"] * torque)
-    least_swing = max(0.0, s["inertia"] / s["target_inertia"] * (turn - req.base_attitude))
-    reach, swing = _reach(plant)
-    window = duration - req.stable_time
+    force = math.inf if act.base_force is None else act.base_force
+    torque = math.inf if act.base_torque is None else act.base_torque
+    friction = _friction_needed(plant)
+    _finite(s | {"friction_needed": friction}, scenario)
+    linear, angular = least_times(s["momentum"], s["angular_momentum"], scenario)
+    plan = max(s["momentum"] / force, s["angular_momentum"] / torque)
+    window, least = duration - req.stable_time, max(linear, angular)
+    _finite({"min_time": least, "plan_time": plan}, scenario)
     reasons = []
-    if max(linear_time, angular_time) > window:
-        reasons.append(f"removing the momentum takes at least {max(linear_time, angular_time):.3g} s, "
-                       f"more than the {window:.3g} s before the stable window")  # fmt: skip
-    if least_travel > reach:
-        reasons.append(f"the target must travel {least_travel:.3g} m relative to the base, more than the "
-                       f"{reach:.3g} m from the contact face to joint 1")  # fmt: skip
-    if least_swing > swing:
-        reasons.append(f"the target must swing {math.degrees(least_swing):.3g} deg about the base, more "
-                       f"than the joints' {math.degrees(swing):.3g} deg")  # fmt: skip
+    if least > window:
+        reasons.append(f"removing the momentum takes at least {least:.3g} s, more than the {window:.3g} s "
+                       "before the stable window")  # fmt: skip
     return {
-        "feasible": not reasons, "reasons": reasons, "min_time": max(linear_time, angular_time),
-        "linear_time": linear_time, "angular_time": angular_time, "momentum": s["momentum"],
-        "angular_momentum": s["angular_momentum"], "least_travel": least_travel, "reach": reach,
-        "rigid_turn": turn, "least_swing": least_swing, "joint_range": swing, "window": window,
-        "friction_needed": _friction_needed(plant),
-        "units": {"min_time": "s", "linear_time": "s", "angular_time": "s", "momentum": "N*s",
-                  "angular_momentum": "N*m*s", "least_travel": "m", "reach": "m", "rigid_turn": "rad",
-                  "least_swing": "rad", "joint_range": "rad", "window": "s", "friction_needed": "1"},
+        "feasible": not reasons, "reasons": reasons, "min_time": least, "linear_time": linear,
+        "angular_time": angular, "plan_time": plan, "momentum": s["momentum"],
+        "angular_momentum": s["angular_momentum"],
+        "thrust_moment": None if math.isinf(force) else req.base_position * force,
+        "target_reach": _target_reach(scenario), "window": window, "friction_needed": friction,
+        "units": dict(_UNITS),
     }  # fmt: skip

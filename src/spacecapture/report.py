@@ -355,6 +355,28 @@ def _success_table(summary: dict) -> str:
     )
 
 
+def _outcome_table(summary: dict) -> str:
+    """Every scenario per strategy: captured, impossible by the bound, unexplained (``summary.outcomes``)."""
+    rows = []
+    for strategy, o in summary["outcomes"].items():
+        cells = "".join(f"<td>{o[k]} <span class='meta'>({100 * o[k + '_share']:.0f} %)</span></td>"
+                        for k in ("captured", "impossible", "unexplained"))  # fmt: skip
+        broken = o["captured_although_impossible"]
+        rows.append(
+            f"<tr><td>{html.escape(strategy)}</td><td>{o['scenarios']}</td>{cells}<td>{broken}</td></tr>"
+        )
+    return (
+        "<p>Each scenario of each strategy: captured (all five met), impossible by the bound (not captured, "
+        "and <code>min_time</code> of <code>spacecapture.feasibility</code>, the least capture time no "
+        "controller can beat, leaves no room for the stable window) or unexplained (not captured although "
+        "the bound allows it). The last column counts captures the bound calls impossible: 0 where it "
+        "holds.</p><table><tr><th>strategy</th><th>scenarios</th><th>captured</th><th>impossible by the "
+        "bound</th><th>unexplained</th><th>captured although impossible</th></tr>"
+        + "".join(rows)
+        + "</table>"
+    )
+
+
 def _paired_table(summary: dict) -> str:
     if not summary.get("paired"):
         return "<p>One strategy: nothing to pair.</p>"
@@ -389,10 +411,13 @@ def _worst_runs(summary: dict) -> str:
 
 
 def campaign_report(path: Path, campaign, summary: dict) -> Path:
-    """The report of ``spacecapture campaign``: success rates, the paired comparison, success maps, margin
+    """The report of ``spacecapture campaign``: success rates, each strategy's scenarios sorted into
+    captured, impossible by the bound and unexplained, the paired comparison, success maps, margin
     histograms and the worst runs with the command that reproduces each."""
-    sections = ["<h2>Success per strategy</h2>", _success_table(summary),
-                "<h2>Paired comparison</h2>", _paired_table(summary)]  # fmt: skip
+    sections = ["<h2>Success per strategy</h2>", _success_table(summary)]
+    if summary.get("outcomes"):
+        sections += ["<h2>Captured, impossible, unexplained</h2>", _outcome_table(summary)]
+    sections += ["<h2>Paired comparison</h2>", _paired_table(summary)]
     if summary.get("success_map"):
         sections += ["<h2>Success maps</h2>", _embed(Path(summary["success_map"]))]
     if summary.get("margins"):

@@ -13,7 +13,7 @@ from ..requirements import REQUIREMENT_KEYS
 from .spec import Campaign, apply_values, option_keys, option_tables
 from .statistics import paired_counts, wilson_interval
 
-__all__ = ["summarize"]
+__all__ = ["outcomes", "row_scenario", "summarize"]
 
 
 def _rate(passed: Any) -> dict[str, Any]:
@@ -82,6 +82,7 @@ def summarize(table: Any, campaign: Campaign, out: str | Path, worst: int = 5) -
     summary["paired"] = paired_counts(table) if "scenario" in table and len(summary["success"]) > 1 else []
     if "feasible" in table:
         summary["feasible"] = _feasible(table)
+        summary["outcomes"] = outcomes(table)
     from ..plotting.campaign import margin_histograms, success_maps
 
     numeric = [v.key for v in campaign.vary if v.options is None]
@@ -112,15 +113,44 @@ def _feasible(table: Any) -> dict[str, Any]:
     return out
 
 
-def _write_case(campaign: Campaign, row: dict, path: Path) -> None:
-    import tomlkit
+def outcomes(table: Any) -> dict[str, dict[str, Any]]:
+    """Every scenario, per strategy, sorted into ``captured`` (its run met all five), ``impossible`` (not
+    captured, and the run's scenario fails the necessary condition of :mod:`spacecapture.feasibility`:
+    ``feasible`` false) and ``unexplained`` (not captured although the bound allows it, or the bound was
+    not computed); each with its share of the strategy's scenarios. ``captured_although_impossible``
+    counts runs that met all five where the bound says none can: a broken bound, 0 if it holds."""
+    captured = table["all_passed"].fillna(False).astype(bool)
+    impossible = table["feasible"].eq(False)  # a row without the bound (an error before it) is not
+    out: dict[str, dict[str, Any]] = {}
+    for strategy in table["strategy"].unique():
+        mine = table["strategy"] == strategy
+        n = int(mine.sum())
+        counts = {
+            "captured": int((mine & captured).sum()),
+            "impossible": int((mine & ~captured & impossible).sum()),
+            "unexplained": int((mine & ~captured & ~impossible).sum()),
+        }
+        shares = {f"{k}_share": v / n for k, v in counts.items()}
+        broken = int((mine & captured & impossible).sum())
+        out[str(strategy)] = {"scenarios": n, **counts, **shares, "captured_although_impossible": broken}
+    return out
 
+
+def row_scenario(campaign: Campaign, row: dict) -> dict:
+    """The scenario data of a campaign row (its ``value:`` columns, its options and its strategy's
+    variant), as :func:`~spacecapture.campaign.spec.run_specs` builds it."""
     chosen = {k.removeprefix("value:"): v for k, v in row.items() if k.startswith("value:")}
     options = {k: str(v) for k, v in chosen.items() if k in option_keys(campaign)}
     values = {k: float(v) for k, v in chosen.items() if k not in options}
     variant = campaign.campaign.variants.get(str(row["strategy"]))
-    data = apply_values(campaign.base, values, option_tables(campaign, options),
+    return apply_values(campaign.base, values, option_tables(campaign, options),
                         None if variant is None else variant.scenario)  # fmt: skip
+
+
+def _write_case(campaign: Campaign, row: dict, path: Path) -> None:
+    import tomlkit
+
+    data = row_scenario(campaign, row)
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(
         f"# campaign run {int(row['index'])} ({row['strategy']}): {row['status']}\n" + tomlkit.dumps(data)

@@ -114,6 +114,10 @@ def least_times(momentum: float, angular_momentum: float, scenario: Scenario) ->
     if math.isinf(force) or math.isinf(torque):  # an unlimited moment: b > 0 by the schema
         return linear, 0.0
     rho, rate = _target_reach(scenario), torque + req.base_position * force
+    _finite({"target_reach": rho, "base_torque + thrust_moment": rate},
+            {"requirements.base_position": req.base_position, "requirements.distance": req.distance,
+             "chaser.actuators.base_force": force, "chaser.actuators.base_torque": torque,
+             "target.size": list(target.size)})  # fmt: skip
     excess = angular_momentum - target.inertia * req.angular_velocity
     if excess <= rho * min(residual, momentum):
         return linear, 0.0
@@ -124,19 +128,28 @@ def least_times(momentum: float, angular_momentum: float, scenario: Scenario) ->
     return linear, (excess - rho * residual) / rate
 
 
-def _finite(values: dict[str, float], scenario: Scenario) -> None:
+def _finite(values: dict[str, float], fields: dict[str, Any]) -> None:
     """A clear error where an intermediate value is not a finite number (inputs whose products overflow a
-    double), naming the scenario's fields it is made of."""
+    double), naming the scenario's ``fields`` it is made of."""
     bad = [f"{k} = {v}" for k, v in values.items() if not math.isfinite(v)]
-    if not bad:
-        return
-    t, act = scenario.initial.target, scenario.chaser.actuators
-    fields = (f"initial.target.speed = {t.speed:g} m/s, initial.target.spin = {t.spin:g} rad/s, "
-              f"initial.base_twist = {list(scenario.initial.base_twist)}, target.mass = "
-              f"{scenario.target.mass:g} kg, target.inertia = {scenario.target.inertia:g} kg*m^2, "
-              f"chaser.actuators.base_force = {act.base_force}, base_torque = {act.base_torque}")  # fmt: skip
-    raise ScenarioError(f"feasibility: {', '.join(bad)} overflow a double, from {fields}; allowed: values "
-                        "whose products stay finite (below 1.8e308)")  # fmt: skip
+    if bad:
+        named = ", ".join(f"{k} = {'unlimited' if v is None else v}" for k, v in fields.items())
+        raise ScenarioError(f"feasibility: {', '.join(bad)} overflow a double, from {named}; allowed: "
+                            "values whose products stay finite (below 1.8e308)")  # fmt: skip
+
+
+def _state_fields(scenario: Scenario) -> dict[str, Any]:
+    """The scenario's fields the momentum is made of, with their units, for :func:`_finite`."""
+    t, target, act = scenario.initial.target, scenario.target, scenario.chaser.actuators
+    return {
+        "initial.target.speed": f"{t.speed:g} m/s",
+        "initial.target.spin": f"{t.spin:g} rad/s",
+        "initial.base_twist": list(scenario.initial.base_twist),
+        "target.mass": f"{target.mass:g} kg",
+        "target.inertia": f"{target.inertia:g} kg*m^2",
+        "chaser.actuators.base_force": act.base_force,
+        "chaser.actuators.base_torque": act.base_torque,
+    }
 
 
 def _friction_needed(plant: MujocoPlant) -> float:
@@ -175,11 +188,11 @@ def feasibility(scenario: Scenario, duration: float | None = None) -> dict[str, 
     force = math.inf if act.base_force is None else act.base_force
     torque = math.inf if act.base_torque is None else act.base_torque
     friction = _friction_needed(plant)
-    _finite(s | {"friction_needed": friction}, scenario)
+    _finite(s | {"friction_needed": friction}, _state_fields(scenario))
     linear, angular = least_times(s["momentum"], s["angular_momentum"], scenario)
     plan = max(s["momentum"] / force, s["angular_momentum"] / torque)
     window, least = duration - req.stable_time, max(linear, angular)
-    _finite({"min_time": least, "plan_time": plan}, scenario)
+    _finite({"min_time": least, "plan_time": plan}, _state_fields(scenario))
     reasons = []
     if least > window:
         reasons.append(f"removing the momentum takes at least {least:.3g} s, more than the {window:.3g} s "

@@ -1,6 +1,6 @@
 """What is possible at all: a necessary condition on a capture from the momentum the system brings, the
-actuators' limits and the requirements' thresholds, whatever the controller; beside it an achievable
-estimate and the friction the plate needs.
+actuators' limits and the requirements' thresholds, whatever the controller; beside it an estimate for
+a plan and the friction the plate needs.
 
 The bound (``min_time``), derived
 ---------------------------------
@@ -46,9 +46,10 @@ beyond every controller: the bound knows nothing of the arm's reach, Eq. 26 or t
 
 Beside it (not conditions)
 --------------------------
-``plan_time``: an achievable estimate, not a bound: ``max(|P(0)| / F, |L_b| / tau)`` with ``L_b`` the
+``plan_time``: an estimate for a plan, not a bound: ``max(|P(0)| / F, |L_b| / tau)`` with ``L_b`` the
 angular momentum about the base's centre of mass, the time the full thrust and wheel torque take with
-the base held at its start (the thrusters then give no moment, and the thresholds are not subtracted).
+the base held at its start (the thrusters then give no moment, and the thresholds are not subtracted);
+the earlier ``min_time``.
 
 ``friction_needed``: the least friction coefficient with which the plate alone can remove the target's
 motion across its face, ``(|v_t| - v) / (|v_n| + v)`` (``v_n``, ``v_t``: the target's velocity relative
@@ -174,7 +175,7 @@ def feasibility(scenario: Scenario, duration: float | None = None) -> dict[str, 
     base's starting centre of mass, each less what the requirements let remain (the derivation and its
     assumptions are in :mod:`spacecapture.feasibility`). ``feasible`` is false, with ``reasons``, only
     when ``min_time`` exceeds ``window`` (the duration less requirement (e)'s stable time). Beside it,
-    not conditions: ``plan_time``, an achievable estimate, and ``friction_needed``.
+    not conditions: ``plan_time``, an estimate for a plan, and ``friction_needed``.
 
     Raises
     ------

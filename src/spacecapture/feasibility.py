@@ -74,8 +74,15 @@ from .scenario import Scenario
 __all__ = ["feasibility", "least_times"]
 
 _UNITS = {"min_time": "s", "linear_time": "s", "angular_time": "s", "plan_time": "s", "momentum": "N*s",
-          "angular_momentum": "N*m*s", "thrust_moment": "N*m",
-          "target_reach": "m", "window": "s", "friction_needed": "1"}  # fmt: skip
+          "angular_momentum": "N*m*s", "thrust_moment": "N*m", "target_reach": "m", "window": "s",
+          "friction_needed": "1"}  # fmt: skip
+
+
+def _limits(scenario: Scenario) -> tuple[float, float]:
+    """(the thrusters' force bound [N], the base torque bound [N*m]); inf where unlimited."""
+    act = scenario.chaser.actuators
+    return (math.inf if act.base_force is None else act.base_force,
+            math.inf if act.base_torque is None else act.base_torque)  # fmt: skip
 
 
 def _system(plant: MujocoPlant) -> dict[str, float]:
@@ -107,9 +114,8 @@ def least_times(momentum: float, angular_momentum: float, scenario: Scenario) ->
     """``(t_P, t_L)`` [s]: the least times in which the actuators can remove the linear momentum
     ``momentum`` [N*s] and the angular momentum ``angular_momentum`` [N*m*s] about the base's starting
     centre of mass down to what the requirements let remain (module docstring); 0 where unlimited."""
-    act, req, target = scenario.chaser.actuators, scenario.requirements, scenario.target
-    force = math.inf if act.base_force is None else act.base_force
-    torque = math.inf if act.base_torque is None else act.base_torque
+    req, target = scenario.requirements, scenario.target
+    force, torque = _limits(scenario)
     residual = target.mass * req.velocity  # the most |P| the target may keep at t_c
     linear = max(0.0, momentum - residual) / force
     if math.isinf(force) or math.isinf(torque):  # an unlimited moment: b > 0 by the schema
@@ -185,9 +191,7 @@ def feasibility(scenario: Scenario, duration: float | None = None) -> dict[str, 
     duration = scenario.simulation.duration if duration is None else duration
     plant = MujocoPlant(scenario)
     s = _system(plant)
-    act, req = scenario.chaser.actuators, scenario.requirements
-    force = math.inf if act.base_force is None else act.base_force
-    torque = math.inf if act.base_torque is None else act.base_torque
+    req, (force, torque) = scenario.requirements, _limits(scenario)
     friction = _friction_needed(plant)
     _finite(s | {"friction_needed": friction}, _state_fields(scenario))
     linear, angular = least_times(s["momentum"], s["angular_momentum"], scenario)
@@ -196,8 +200,9 @@ def feasibility(scenario: Scenario, duration: float | None = None) -> dict[str, 
     _finite({"min_time": least, "plan_time": plan}, _state_fields(scenario))
     reasons = []
     if least > window:
-        reasons.append(f"removing the momentum takes at least {least:.3g} s, more than the {window:.3g} s "
-                       "before the stable window")  # fmt: skip
+        which = "linear" if linear >= angular else "angular"
+        reasons.append(f"removing the {which} momentum takes at least {least:.3g} s, more than the "
+                       f"{window:.3g} s before the stable window")  # fmt: skip
     return {
         "feasible": not reasons, "reasons": reasons, "min_time": least, "linear_time": linear,
         "angular_time": angular, "plan_time": plan, "momentum": s["momentum"],

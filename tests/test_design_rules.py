@@ -35,11 +35,11 @@ def _chaser_mass(scenario) -> float:
         ee.plate.mass  # fmt: skip
 
 
-def test_the_hold_asks_a_quarter_of_the_thrust_at_half_the_threshold():
+def test_the_hold_asks_the_whole_thrust_at_half_the_threshold():
     scenario = _scenario()
     got = design(scenario, _first(scenario)).settings
-    # x: M w^2 (b / sqrt 2) / 2 = (F / sqrt 2) / 4, M the whole chaser's mass: w^2 = F / (2 M b)
-    w2 = 22.0 / (2 * _chaser_mass(scenario) * 0.05)
+    # x: M w^2 (b / sqrt 2) / 2 = F / sqrt 2, M the whole chaser's mass: w^2 = 2 F / (M b)
+    w2 = 2 * 22.0 / (_chaser_mass(scenario) * 0.05)
     assert got["base_kp"][:2] == pytest.approx((w2, w2), rel=1e-9)
     assert got["base_kd"][0] == pytest.approx(2 * math.sqrt(w2), rel=1e-9)  # critically damped
     # no sensor errors: no filters, the measured base pose in the arm
@@ -52,9 +52,20 @@ def test_the_navigation_error_caps_the_hold():
     scenario = _scenario(sensing={"base_pose": {"markov": ["2 cm", "2 cm", 0.0]}})
     got = design(scenario, _first(scenario)).settings
     w2 = 0.1 * (22.0 / math.sqrt(2)) / (_chaser_mass(scenario) * 0.02)
-    assert w2 < 22.0 / (2 * _chaser_mass(scenario) * 0.05)
+    authority = 2 * 22.0 / (_chaser_mass(scenario) * 0.05)
+    assert w2 < authority and w2 < math.sqrt(authority)  # below the authority and the correlation cap
     assert got["base_kp"][0] == pytest.approx(w2, rel=1e-9)
     assert got["held_base_kinematics"] is True
+
+
+def test_the_hold_is_slower_than_a_correlated_navigation_error():
+    # 1 mm over 10 s: the noise cap does not bind; the slow pole kp / kd at half the error's rate does
+    scenario = _scenario(sensing={"base_pose": {"markov": ["1 mm", "1 mm", 0.0], "markov_time": "10 s"}})
+    got = design(scenario, _first(scenario)).settings
+    kd = 2 * math.sqrt(2 * 22.0 / (_chaser_mass(scenario) * 0.05))
+    assert got["base_kd"][0] == pytest.approx(kd, rel=1e-9)
+    assert got["base_kp"][0] == pytest.approx(kd / (2 * 10.0), rel=1e-9)
+    assert got["base_kp"][2] == pytest.approx(got["base_kd"][2] ** 2 / 4, rel=1e-9)  # no error on the angle
 
 
 def test_the_estimators_follow_the_sensors():
@@ -92,10 +103,11 @@ def test_the_plan_says_when_the_friction_is_too_low():
 
 
 def test_set_keys_are_kept_and_the_rules_can_be_switched_off():
-    scenario = _scenario(control={"joint_filter": "5 ms", "base_kp": [2, 2, 2]},
+    scenario = _scenario(control={"joint_filter": "5 ms", "base_kp": [2, 2, 2], "contact_twist": False},
                          sensing={"joint_angles": {"white": "0.005 deg"}})  # fmt: skip
     designed, made = designed_scenario(scenario, _first(scenario))
     assert made is not None and "joint_filter" not in made.settings and "base_kp" not in made.settings
+    assert designed.control.contact_twist is False  # set to what is also the others' default: kept
     assert designed.control.joint_filter == 0.005 and designed.control.base_kp == (2.0, 2.0, 2.0)
     assert designed.control.base_kd == made.settings["base_kd"]  # the unset one derived
     off = _scenario(control={"design_rules": False})

@@ -12,12 +12,15 @@ H. **The base's hold** (Eq. 9). The allocation realizes the PD's acceleration th
    base block ``H_bb(q0)`` (its mass for x and y, its inertia about the base's centre of mass for the
    attitude). With ``u_i`` the actuator's bound on that axis (``F_max / sqrt 2`` per axis of the force's
    circle, ``tau_max``) and ``e_i`` requirement (c)'s threshold on it (``b / sqrt 2`` per axis, ``theta_b``):
-   - authority: an error of half the threshold asks a quarter of the bound,
-     ``M_i w_i^2 e_i / 2 = u_i / 4``;
+   - authority: the whole bound at half the threshold, ``w_i^2 = 2 u_i / (M_i e_i)``, the other half
+     left for the overshoot; ``kd_i = 2 w_i`` (critically damped) and ``kp_i = w_i^2``, each capped below;
    - navigation: the base pose's error (``s_i``, its white, Gauss-Markov and bias sigmas added in
-     quadrature) asks at most a tenth of the bound, ``M_i w_i^2 s_i <= u_i / 10``, and its twist's error
-     through the damping the same, ``M_i 2 w_i s'_i <= u_i / 10``;
-   - ``kp_i = w_i^2``, ``kd_i = 2 w_i`` (critically damped), ``w_i`` the least of the three.
+     quadrature) asks at most a tenth of the bound, ``M_i kp_i s_i <= u_i / 10``, and its twist's error
+     through the damping the same, ``M_i kd_i s'_i <= u_i / 10``;
+   - correlation: where the base pose's error is Gauss-Markov with time ``tau``, the loop's slow pole
+     ``kp_i / kd_i`` at most half its rate, ``kp_i <= kd_i / (2 tau)``: a filter cannot remove an error
+     correlated over seconds, and a hold that follows it moves the base, and the captured target with it
+     relative to the plate; slower than the error, the hold averages it (the rate, accurate, still damps).
    Without a bound on an axis the paper's gains stand (nothing limits them: the ideal ceiling).
 J. **The joints' estimator**: encoders with any error get a first-order filter at a fifth of the joint
    loop's bandwidth, ``T_j = 1 / (5 sqrt(joint_kp))`` (11 deg of phase at the loop's crossover).
@@ -27,13 +30,15 @@ V. **The target's relative twist**: with any error on it, a first-order filter a
    navigation's update periods, so that its held steps are smoothed.
 B. **The base's navigation in the arm**: with any error on the base's pose, the arm's kinematics at the
    pose the PD holds (``held_base_kinematics``), so that the base's navigation reaches the base PD alone.
-S. **The springs after contact**: with any error, rate or latency on the target's twist, the twist is
-   the plate's while the spring-sensed force says the plate touches the target (``contact_twist``): the
-   paper's own sensing, which sees the target through the contact far better than a camera does.
+S. **The springs after contact**: with any error, rate or latency on the target's twist, the capture
+   profile's force law follows the plate's twist while the spring-sensed force says the plate touches
+   the target (``contact_twist``): the paper's own sensing, which sees the target's normal motion through
+   the contact far better than a camera does (the reference of Eq. 25 keeps the navigation's: fed the
+   plate's own velocity it would push the plate on).
 P. **The capture plan** (``momentum_budget`` and the plan recorded in the run's metadata): the wheels'
-   torque is shared by the hold (a quarter, rule H), a margin for the navigation's share (a tenth) and
-   the capture profile: ``eta = 0.65``. The plan's time is ``T = |L| / (eta tau_max)`` with ``L`` the
-   angular momentum the target brings about the base's centre of mass, its spin included
+   torque is shared by the hold's corrections (a quarter kept back), a margin for the navigation's share
+   (a tenth) and the capture profile: ``eta = 0.65``. The plan's time is ``T = |L| / (eta tau_max)`` with
+   ``L`` the angular momentum the target brings about the base's centre of mass, its spin included
    (``m_t r x v + I_t w``, from the first measurement). The plan is checked against the run: the contact
    (``t_c``: the gap over the approach speed) plus ``T`` plus the profile's handback plus requirement
    (e)'s stable time must end within the duration (else ``eta`` is raised up to the 0.75 the hold leaves,
@@ -59,7 +64,7 @@ from ..scenario.schema import Control
 
 __all__ = ["Design", "Plan", "design", "designed_scenario"]
 
-#: Rule H: the share of an axis's bound an error of half the threshold asks, and the share the
+#: Rule P: the share of the wheels kept for the hold's corrections; rules H and P: the share the
 #: navigation's error may ask.
 HOLD_SHARE, NOISE_SHARE = 0.25, 0.10
 #: Rule P: the wheels' share the profile plans with, and the most it may take.
@@ -111,11 +116,15 @@ def _hold(scenario: Scenario, H: np.ndarray) -> tuple[tuple[float, ...], tuple[f
     threshold = np.array([req.base_position / math.sqrt(2)] * 2 + [req.base_attitude])
     mass = np.diag(H)[:3]
     pose, twist = _sigma(sensing, "base_pose"), _sigma(sensing, "base_twist")
-    w2 = bound * HOLD_SHARE * 2 / (mass * threshold)
-    with np.errstate(divide="ignore"):
-        w2 = np.minimum(w2, np.where(pose > 0, NOISE_SHARE * bound / (mass * pose), np.inf))
-        w = np.minimum(np.sqrt(w2), np.where(twist > 0, NOISE_SHARE * bound / (2 * mass * twist), np.inf))
-    return tuple(float(x) for x in w**2), tuple(float(x) for x in 2 * w)
+    authority = 2 * bound / (mass * threshold)  # w^2: the whole bound at half the threshold
+    with np.errstate(divide="ignore", invalid="ignore"):
+        kd = np.minimum(
+            2 * np.sqrt(authority), np.where(twist > 0, NOISE_SHARE * bound / (mass * twist), np.inf)
+        )
+        kp = np.minimum(authority, np.where(pose > 0, NOISE_SHARE * bound / (mass * pose), np.inf))
+        correlated = np.broadcast_to(np.asarray(sensing.base_pose.markov, dtype=float), (3,)) > 0
+        kp = np.where(correlated, np.minimum(kp, kd / (2 * sensing.base_pose.markov_time)), kp)
+    return tuple(float(x) for x in kp), tuple(float(x) for x in kd)
 
 
 def _plan(scenario: Scenario, first: Measurement, dyn: ChaserDynamics, budget: float,
@@ -155,8 +164,8 @@ def _plan(scenario: Scenario, first: Measurement, dyn: ChaserDynamics, budget: f
 
 #: The rule behind each derived key (module docstring).
 RULES = {
-    "base_kp": "H: a quarter of the bound at half of (c), the navigation's error a tenth",
-    "base_kd": "H: critically damped",
+    "base_kp": "H: the whole bound at half of (c), the navigation's error a tenth, slower than its drift",
+    "base_kd": "H: critically damped at the authority, the navigation's rate error a tenth",
     "joint_filter": "J: a fifth of the joint loop's bandwidth, where the encoders have errors",
     "relative_twist_filter": "V: the admittance's natural period, at least two navigation updates",
     "held_base_kinematics": "B: where the base's navigation has errors",
@@ -191,28 +200,31 @@ def design(scenario: Scenario, first: Measurement, dyn: ChaserDynamics | None = 
         settings["base_kp"], settings["base_kd"] = gains
     settings.update(_estimator(scenario))
     given = scenario.control.momentum_budget  # a budget the scenario sets is the plan's (rule P checks it)
-    plan = _plan(scenario, first, dyn, given if given > 0 else PLAN_BUDGET, adjustable=given <= 0)
+    plan = _plan(scenario, first, dyn, PLAN_BUDGET if given is None else given, adjustable=given is None)
     settings["momentum_budget"] = plan.budget if scenario.chaser.actuators.base_torque is not None else 0.0
     return Design(settings, plan, {key: RULES[key] for key in settings})
 
 
-def _at_default(control: Control, key: str, paper: Control) -> bool:
-    return getattr(control, key) == getattr(paper, key)
+def _unset(control: Control, key: str, paper: Control) -> bool:
+    """Whether ``key`` was left to the rules: unset, or for the base gains (resolved on load) the paper's."""
+    if key in ("base_kp", "base_kd"):
+        return bool(getattr(control, key) == getattr(paper, key))
+    return getattr(control, key) is None
 
 
 def designed_scenario(scenario: Scenario, first: Measurement,
                       dyn: ChaserDynamics | None = None) -> tuple[Scenario, Design | None]:  # fmt: skip
     """``scenario`` with the control keys still at their defaults replaced by the design rules' values
-    (none when ``control.design_rules`` is off), and the design. A key set to its default's very value
-    reads as left at its default; so do the base gains, compared with the paper's through the chaser the
-    controller believes in (with an error in the base's believed mass, the paper's gains read as set)."""
+    (none when ``control.design_rules`` is off), and the design. The keys the rules derive are unset by
+    default; the base gains, resolved on load, read as unset when they are the paper's through the chaser
+    the controller believes in (with an error in the base's believed mass, the paper's gains read as set)."""
     if not scenario.control.design_rules:
         return scenario, None
     result = design(scenario, first, dyn)
     from ..scenario import scenario_from_dict
 
     paper = scenario_from_dict({"chaser": scenario.chaser.model_dump()}).control  # the defaults, this chaser
-    update = {k: v for k, v in result.settings.items() if _at_default(scenario.control, k, paper)}
+    update = {k: v for k, v in result.settings.items() if _unset(scenario.control, k, paper)}
     control = scenario.control.model_copy(update=update)
     return scenario.model_copy(update={"control": control}), Design(update, result.plan, {
         k: result.rules[k] for k in update})  # fmt: skip

@@ -169,9 +169,10 @@ static int allocate(int n, const double *M, const double *h, const double *wante
 }
 
 /* The capture profile (spacecapture/control/profile.py, CaptureProfile.step and _drive, line for line):
- * 1 when it drove the admittance this sample (ref is then the admittance's pose), 0 otherwise. */
+ * 1 when it drove the admittance this sample (ref is then the admittance's pose), 0 otherwise. twist: the
+ * navigation's, for the plan at the first contact; sensed: the twist the force law follows after it. */
 static int profile(const double *cp, double *mem, double dt, const double *pose, const double *wrench,
-                   const double *target_pose, const double *twist) {
+                   const double *target_pose, const double *twist, const double *sensed) {
     const double budget = cp[CP_MOMENTUM_BUDGET];
     if (budget <= 0) return 0;
     double *clock = mem + MEM_CLOCK, *stage = mem + MEM_STAGE, *t_c = mem + MEM_CONTACT_TIME;
@@ -204,7 +205,7 @@ static int profile(const double *cp, double *mem, double dt, const double *pose,
     }
     const double n0 = axis[0], n1 = axis[1];
     const double to_go = fmax(*T - elapsed, cp[CP_PROFILE_END]);
-    const double v_n = twist[0] * n0 + twist[1] * n1;
+    const double v_n = sensed[0] * n0 + sensed[1] * n1;
     const double push = -(wrench[0] * n0 + wrench[1] * n1);
     const double wanted = m_t * fmax(0.0, -v_n) / to_go;
     const double rate_n = xcd[0] * n0 + xcd[1] * n1, rate_t = -xcd[0] * n1 + xcd[1] * n0;
@@ -281,18 +282,22 @@ void impedance_capture(const double *restrict q_in, const double *restrict qd_in
         for (int i = 0; i < 3; ++i) twist[i] = twist[i] + alpha * (rel[i] - twist[i]);
         rel = twist;
     }
-    /* in contact (control.contact_twist): the target's relative twist is the plate's, from the joints and
-     * the springs, which see the target better than the navigation does */
+    /* in contact (control.contact_twist): the target's relative twist the profile's force law follows is
+     * the plate's, from the joints and the springs, which see the target better than the navigation does
+     * (the profile plans at the first contact with the navigation's: the plate has not yet the target's
+     * velocity then; the paper's reference keeps the navigation's: fed the plate's own velocity, Eq. 25's
+     * shift would push the plate on) */
     double plate[3];
+    const double *sensed = rel;
     if (cp[CP_CONTACT_TWIST] != 0.0 && hypot(wrench[0], wrench[1]) > cp[CP_CONTACT_THRESHOLD]) {
         for (int i = 0; i < 3; ++i) {
             double s = -qd[i];
             for (int k = 0; k < n; ++k) s += J[i * n + k] * qd[k];
             plate[i] = s;
         }
-        rel = plate;
+        sensed = plate;
     }
-    if (!profile(cp, mem, dt, pose, wrench, target_pose, rel)) {
+    if (!profile(cp, mem, dt, pose, wrench, target_pose, rel, sensed)) {
         /* the reference (Eq. 23, 25), keyed on the target's velocity relative to the base */
         const double speed = hypot(rel[0], rel[1]), spin_rate = fabs(rel[2]);
         const double shift = speed >= eps ? lam * expm1(fmin(speed, 700.0)) : 0.0;

@@ -91,8 +91,12 @@ class CaptureProfile:
         self.travel = 0.0
 
     def step(self, dt: float, pose: np.ndarray, wrench: np.ndarray, target_pose: np.ndarray,
-             twist: np.ndarray, admittance: Admittance, reference: ReferenceTrajectory) -> bool:  # fmt: skip
-        """One sample; True when the profile drove the admittance (the reference is then its pose)."""
+             twist: np.ndarray, admittance: Admittance, reference: ReferenceTrajectory, *,
+             sensed: np.ndarray | None = None) -> bool:  # fmt: skip
+        """One sample; True when the profile drove the admittance (the reference is then its pose).
+        ``twist``: the target's relative twist from the navigation, which plans at the first contact;
+        ``sensed``: the one the force law follows after it (default the same; control.contact_twist: the
+        plate's in contact)."""
         if self.budget <= 0:
             return False
         self.clock += dt
@@ -105,7 +109,7 @@ class CaptureProfile:
             self.stage = OFF
             reference.reset(pose)
             return False
-        self._drive(dt, elapsed, wrench, twist, admittance)
+        self._drive(dt, elapsed, wrench, twist if sensed is None else sensed, admittance)
         reference.value = admittance.pose.copy()
         return True
 

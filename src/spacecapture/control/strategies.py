@@ -110,13 +110,13 @@ class ImpedanceCapture:
                        np.full(N, -1.0) if joint_limits is None else np.array(joint_limits))  # fmt: skip
         self.allocation_weights = np.array(ctrl.allocation_weights)
         self.allocation_effort = ctrl.allocation_effort
-        self.twist_filter = ctrl.relative_twist_filter
+        self.twist_filter = ctrl.relative_twist_filter or 0.0  # unset: none (allocated's rules set it)
         self.twist: np.ndarray = np.zeros(3)
-        self.joint_filter, self.held_base = ctrl.joint_filter, ctrl.held_base_kinematics
-        self.contact_twist = ctrl.contact_twist
+        self.joint_filter, self.held_base = ctrl.joint_filter or 0.0, bool(ctrl.held_base_kinematics)
+        self.contact_twist = bool(ctrl.contact_twist)
         self.joint_estimate: tuple[np.ndarray, np.ndarray] = (np.zeros(N), np.zeros(N))
         self.profile = CaptureProfile((scenario.target.mass, scenario.target.inertia), self.limits[1],
-                                      ctrl.momentum_budget,
+                                      ctrl.momentum_budget or 0.0,
                                       ctrl.profile_engage, ctrl.profile_end, ctrl.profile_handback,
                                       ctrl.contact_threshold)  # fmt: skip
         self.layout = self.dyn.layout
@@ -194,12 +194,17 @@ class ImpedanceCapture:
         pose = dyn.ee_pose(q)
         wrench = self.sensor.wrench(m.spring_offsets, m.spring_rates, pose[2] - q[self.layout.torsional])
 
-        # the reference (Eq. 23, 25) keyed on the target's velocity relative to the chaser base: the
-        # navigation's, or in contact (control.contact_twist) the plate's, from the joints and springs
+        # the reference (Eq. 23, 25) keyed on the target's velocity relative to the chaser base, the
+        # navigation's; the capture profile's force law, in contact (control.contact_twist), on the
+        # plate's, from the joints and springs (it plans at the first contact with the navigation's: the
+        # plate has not yet the target's velocity then; fed to Eq. 25 the plate's own velocity would
+        # shift the reference ahead of the plate and push it on)
         relative = self._filtered(m.target_twist)
+        sensed = relative
         if self.contact_twist and np.hypot(wrench[0], wrench[1]) > self.profile.threshold:
-            relative = J @ qd - qd[self.layout.base]
-        if self.profile.step(dt, pose, wrench, m.target_pose, relative, self.admittance, self.reference):
+            sensed = J @ qd - qd[self.layout.base]
+        if self.profile.step(dt, pose, wrench, m.target_pose, relative, self.admittance, self.reference,
+                             sensed=sensed):  # fmt: skip
             self.ee_ref = self.reference.value.copy()
         else:
             self.ee_ref = self.reference.update(pose, relative[:2], relative[2]).copy()

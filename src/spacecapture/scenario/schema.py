@@ -573,31 +573,36 @@ class Control(_Section):
     allocation_effort: NonNegNumber = Field(
         0.0, description="allocated: weight of the squared command |u|^2 in the allocation (0: none)"
     )
-    relative_twist_filter: NonNegTime = Field(
-        0.0,
+    # unset (None): derived by allocated's design rules (spacecapture.control.design), off for the others
+    relative_twist_filter: NonNegTime | None = Field(
+        None,
         description="time constant of a first-order low-pass filter on the target's measured relative "
-        "twist before the reference of Eq. 23-25 uses it (an estimator for noisy navigation; 0: none)",
+        "twist before the reference of Eq. 23-25 uses it (an estimator for noisy navigation; 0: none; "
+        "unset: allocated's design rule, none for the others)",
     )
-    joint_filter: NonNegTime = Field(
-        0.0,
+    joint_filter: NonNegTime | None = Field(
+        None,
         description="time constant of a first-order low-pass filter on the measured joint angles and rates "
-        "before the impedance capture uses them (an estimator for noisy encoders; 0: none)",
+        "before the impedance capture uses them (an estimator for noisy encoders; 0: none; unset: "
+        "allocated's design rule, none for the others)",
     )
-    held_base_kinematics: bool = Field(
-        False,
+    held_base_kinematics: bool | None = Field(
+        None,
         description="impedance capture: the arm's kinematics and model at the base pose the PD holds instead "
-        "of the measured one, so that the base's navigation noise reaches only the base PD (false: measured)",
+        "of the measured one, so that the base's navigation noise reaches only the base PD (false: measured; "
+        "unset: allocated's design rule, false for the others)",
     )
-    contact_twist: bool = Field(
-        False,
+    contact_twist: bool | None = Field(
+        None,
         description="impedance capture: in contact (the spring-sensed force above contact_threshold), the "
-        "target's relative twist taken as the plate's, from the joints and springs, not the navigation's",
+        "target's relative twist the capture profile's force law follows taken as the plate's, from the "
+        "joints and springs, not the navigation's (unset: allocated's design rule, false for the others)",
     )
-    momentum_budget: Fraction = Field(
-        0.0,
+    momentum_budget: Fraction | None = Field(
+        None,
         description="impedance capture: the share of the wheels' torque the capture profile plans to use "
         "removing the target's angular momentum (spacecapture.control.profile; 0: no profile, the paper's "
-        "reference throughout)",
+        "reference throughout; unset: allocated's design rule, 0 for the others)",
     )
     profile_engage: NonNegTime = Field(
         0.5, description="the capture profile engages when the wheels need longer than this to remove it"

@@ -158,6 +158,7 @@ IMPEDANCE_STATE = Buffer("MEM", (
     Field("tangential_speed", 1, "the target's speed across the face at contact [m/s]"),
     Field("contact_pose", 3, "the admittance's pose at contact"),
     Field("travel", 1, "the profile's travel across the face since contact [m]"),
+    Field("last_contact", 1, "its clock when the springs last sensed the contact [s]"),
 ))  # fmt: skip
 
 #: The outputs of the impedance capture's compiled law (``out``): the command, then the declared channels.

@@ -178,11 +178,13 @@ static int profile(const double *cp, double *mem, double dt, const double *pose,
     double *clock = mem + MEM_CLOCK, *stage = mem + MEM_STAGE, *t_c = mem + MEM_CONTACT_TIME;
     double *T = mem + MEM_PROFILE_TIME, *axis = mem + MEM_AXIS, *v_tc = mem + MEM_TANGENTIAL_SPEED;
     double *p0 = mem + MEM_CONTACT_POSE, *travel = mem + MEM_TRAVEL, *ref = mem + MEM_REF;
+    double *last = mem + MEM_LAST_CONTACT;
     double *xc = mem + MEM_ADM_POSE, *xcd = mem + MEM_ADM_RATE;
     const double *am = cp + CP_ADM_M, *ab = cp + CP_ADM_B, *ak = cp + CP_ADM_K;
     const double m_t = cp[CP_TARGET_MASS], wheel = cp[CP_BASE_TORQUE_LIMIT];
     *clock += dt;
-    if (*stage == 0.0 && hypot(wrench[0], wrench[1]) > cp[CP_CONTACT_THRESHOLD]) { /* the first contact */
+    const double felt = hypot(wrench[0], wrench[1]);
+    if (*stage == 0.0 && felt > cp[CP_CONTACT_THRESHOLD]) { /* the first contact */
         /* about the base's centre of mass: the target's translation and its spin */
         const double momentum = m_t * (target_pose[0] * twist[1] - target_pose[1] * twist[0]) +
                                 cp[CP_TARGET_INERTIA] * twist[2];
@@ -197,8 +199,10 @@ static int profile(const double *cp, double *mem, double dt, const double *pose,
         *travel = 0.0;
     }
     if (*stage != 1.0) return 0;
+    if (felt > 0.1 * cp[CP_CONTACT_THRESHOLD]) *last = *clock; /* profile.py's LEFT */
     const double elapsed = *clock - *t_c;
-    if (elapsed > *T + cp[CP_PROFILE_HANDBACK]) { /* handed back to the paper's reference */
+    /* handed back to the paper's reference after its time, or once the target has left the plate */
+    if (elapsed > *T + cp[CP_PROFILE_HANDBACK] || *clock - *last > cp[CP_PROFILE_END]) {
         *stage = 2.0;
         for (int i = 0; i < 3; ++i) ref[i] = pose[i];
         return 0;

@@ -18,7 +18,9 @@ reference and admittance of Eq. 15-25 by a profile of the target's deceleration 
   that stops the target at ``T``, and otherwise follows the target's measured normal velocity (Bc);
 - the plate's angle: the admittance of Eq. 15 about the angle at contact.
 
-``control.profile_handback`` after ``T``, the paper's reference takes over again from the pose then. The
+``control.profile_handback`` after ``T``, or once the springs have not sensed a tenth of
+``control.contact_threshold`` for ``control.profile_end`` (the target has left the plate: a swing planned for it would carry the arm on alone), the
+paper's reference takes over again from the pose then. The
 normal push keeps the friction that the tangential deceleration needs as long as the contact's friction
 exceeds the approach's slope (``friction_needed`` of the feasibility). The compiled law does the same in
 ``impedance_capture.c`` (``profile``).
@@ -38,6 +40,9 @@ __all__ = ["CaptureProfile"]
 #: Stages: waiting for the first contact, the profile driving the admittance, and off (not needed, or
 #: handed back to the paper's reference).
 WAITING, ENGAGED, OFF = 0.0, 1.0, 2.0
+#: The share of control.contact_threshold below which the springs no longer feel the target (the push
+#: the profile's force law holds is a few newtons, below the threshold that marks the first impact).
+LEFT = 0.1
 
 
 class CaptureProfile:
@@ -61,20 +66,22 @@ class CaptureProfile:
         self.budget = budget
         self.engage, self.end, self.handback, self.threshold = engage, end, handback, threshold
         self.clock = self.stage = self.contact_time = self.duration = self.tangential_speed = 0.0
-        self.travel = 0.0
+        self.travel = self.last_contact = 0.0
         self.axis, self.contact_pose = np.array([1.0, 0.0]), np.zeros(3)
 
     def state(self) -> dict[str, np.ndarray | float]:
         """The state, by the names of the compiled law's state buffer."""
         return {"clock": self.clock, "stage": self.stage, "contact_time": self.contact_time,
                 "profile_time": self.duration, "axis": self.axis, "tangential_speed": self.tangential_speed,
-                "contact_pose": self.contact_pose, "travel": self.travel}  # fmt: skip
+                "contact_pose": self.contact_pose, "travel": self.travel,
+                "last_contact": self.last_contact}  # fmt: skip
 
     def set_state(self, state: dict[str, np.ndarray]) -> None:
         self.clock, self.stage = float(state["clock"][0]), float(state["stage"][0])
         self.contact_time, self.duration = float(state["contact_time"][0]), float(state["profile_time"][0])
         self.axis, self.contact_pose = state["axis"].copy(), state["contact_pose"].copy()
         self.tangential_speed, self.travel = float(state["tangential_speed"][0]), float(state["travel"][0])
+        self.last_contact = float(state["last_contact"][0])
 
     def _contact(self, pose: np.ndarray, target_pose: np.ndarray, twist: np.ndarray,
                  admittance: Admittance) -> None:  # fmt: skip
@@ -100,12 +107,17 @@ class CaptureProfile:
         if self.budget <= 0:
             return False
         self.clock += dt
-        if self.stage == WAITING and math.hypot(wrench[0], wrench[1]) > self.threshold:
+        sensed = math.hypot(wrench[0], wrench[1])
+        if self.stage == WAITING and sensed > self.threshold:
             self._contact(pose, target_pose, twist, admittance)
         if self.stage != ENGAGED:
             return False
+        if sensed > LEFT * self.threshold:
+            self.last_contact = self.clock
         elapsed = self.clock - self.contact_time
-        if elapsed > self.duration + self.handback:
+        # handed back after its time, or once the springs have not felt the target for profile_end: the
+        # target has left the plate, and a swing planned for it would carry the arm on alone
+        if elapsed > self.duration + self.handback or self.clock - self.last_contact > self.end:
             self.stage = OFF
             reference.reset(pose)
             return False

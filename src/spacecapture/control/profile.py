@@ -19,8 +19,8 @@ reference and admittance of Eq. 15-25 by a profile of the target's deceleration 
 - the plate's angle: the admittance of Eq. 15 about the angle at contact.
 
 ``control.profile_handback`` after ``T``, or once the springs have not sensed a tenth of
-``control.contact_threshold`` for ``control.profile_end`` (the target has left the plate: a swing planned for it would carry the arm on alone), the
-paper's reference takes over again from the pose then. The
+``control.contact_threshold`` for ``control.profile_end`` (the target has left the plate: a swing planned
+for it would carry the arm on alone), the paper's reference takes over again from the pose then. The
 normal push keeps the friction that the tangential deceleration needs as long as the contact's friction
 exceeds the approach's slope (``friction_needed`` of the feasibility). The compiled law does the same in
 ``impedance_capture.c`` (``profile``).
@@ -107,12 +107,12 @@ class CaptureProfile:
         if self.budget <= 0:
             return False
         self.clock += dt
-        sensed = math.hypot(wrench[0], wrench[1])
-        if self.stage == WAITING and sensed > self.threshold:
+        felt = math.hypot(wrench[0], wrench[1])
+        if self.stage == WAITING and felt > self.threshold:
             self._contact(pose, target_pose, twist, admittance)
         if self.stage != ENGAGED:
             return False
-        if sensed > LEFT * self.threshold:
+        if felt > LEFT * self.threshold:
             self.last_contact = self.clock
         elapsed = self.clock - self.contact_time
         # handed back after its time, or once the springs have not felt the target for profile_end: the

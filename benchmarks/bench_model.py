@@ -19,7 +19,7 @@ import numpy as np
 
 from spacecapture import load_scenario
 from spacecapture.model import ChaserDynamics
-from spacecapture.plant import chaser_mjcf
+from spacecapture.plant import chaser_model
 
 
 def per_call_us(fn, number: int = 20000, repeat: int = 5) -> float:
@@ -37,7 +37,7 @@ def main() -> None:
         dyn = ChaserDynamics(scenario.chaser)
         warm = time.perf_counter() - t0
 
-        model = mujoco.MjModel.from_xml_string(chaser_mjcf(scenario))
+        model = chaser_model(scenario)
         data = mujoco.MjData(model)
         rng = np.random.default_rng(0)
         q = np.concatenate([[0.1, -0.2, 0.3], scenario.initial.arm_angles, [0.01, 0.02]])

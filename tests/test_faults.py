@@ -651,12 +651,16 @@ def test_a_mujoco_error_mid_run_is_an_error_with_the_rows_before_it_in_both_loop
     """MuJoCo's own error (here its stack overflowing when the contact appears, with a scene given too
     little memory) ends the run as ``error`` with MuJoCo's message, the rows before it kept and the process
     alive, in the loop in C (its own handler for the call) as in Python (the bindings' exception)."""
-    from spacecapture.plant import plant as plant_module
+    from spacecapture.plant import scene as scene_module
     from spacecapture.plant.stepper import c_loop_available
 
-    scene = plant_module.scene_mjcf
-    monkeypatch.setattr(plant_module, "scene_mjcf", lambda scenario: scene(scenario).replace(
-        "<worldbody>", '<size memory="20K" />\n  <worldbody>', 1))  # fmt: skip
+    def small(scenario):
+        spec = scene(scenario)
+        spec.memory = 20 * 1024  # MJCF's <size memory="20K"/>
+        return spec
+
+    scene = scene_module.scene_spec
+    monkeypatch.setattr(scene_module, "scene_spec", small)
     implementations = ["python", "c"] if c_loop_available() else ["python"]
     results = [simulate(load_scenario(), "combined", duration=1.0, progress=False, implementation=which)
                for which in implementations]  # fmt: skip
@@ -675,7 +679,7 @@ def test_a_mujoco_error_mid_run_is_an_error_with_the_rows_before_it_in_both_loop
     # the handler is MuJoCo's again: an error outside the loop is the bindings' exception as before
     import mujoco
 
-    model = mujoco.MjModel.from_xml_string(plant_module.scene_mjcf(load_scenario()))
+    model = scene_module.build_scene(load_scenario()).model
     data = mujoco.MjData(model)
     mujoco.mj_resetDataKeyframe(model, data, 0)
     with pytest.raises(mujoco.FatalError, match="mj_stackAlloc"):

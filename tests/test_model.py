@@ -10,7 +10,7 @@ from scipy.integrate import solve_ivp
 
 from spacecapture.model import ChaserDynamics, parameter_vector
 from spacecapture.model.symbolic import bias_by_eq8, derive_chain
-from spacecapture.plant import chaser_mjcf
+from spacecapture.plant import chaser_model
 
 from .helpers import random_state, scenario_with_links
 
@@ -24,7 +24,7 @@ def setup(request):
 
 
 def _engine(scenario):
-    model = mujoco.MjModel.from_xml_string(chaser_mjcf(scenario))
+    model = chaser_model(scenario)
     return model, mujoco.MjData(model)
 
 

@@ -10,7 +10,7 @@ import pytest
 from spacecapture import Command, Result, ScenarioError, Status, load_scenario, simulate
 from spacecapture.control import register_strategy
 from spacecapture.plant import MujocoPlant, initial_scene
-from spacecapture.plant.mjcf import contact_solref
+from spacecapture.plant.scene import contact_solref
 from spacecapture.scenario import scenario_from_dict
 
 

@@ -587,13 +587,14 @@ def view(
 @_user_errors
 def mjcf(scenario: ScenarioOption = None) -> None:
     """Print the MuJoCo scene (MJCF) of a scenario, to open in MuJoCo's own viewer: it opens at the initial
-    state (the plant's scene with each joint's reference at its initial value), lit."""
+    state (the plant's scene with each joint's reference at its initial value), lit: MuJoCo's to_xml of the
+    scene's spec."""
     from .plant import MujocoPlant, viewer_mjcf
     from .scenario import load_scenario
 
     scn = load_scenario(scenario)
-    MujocoPlant(scn)  # the scene's checks (the target outside the plate)
-    typer.echo(viewer_mjcf(scn))
+    plant = MujocoPlant(scn)  # the scene's checks (the target outside the plate)
+    typer.echo(viewer_mjcf(scn, plant.scene))
 
 
 @scenario_app.command("show")

@@ -41,6 +41,7 @@ from typing import Any
 import numpy as np
 
 from .plant.plant import MujocoPlant
+from .plant.scene import Scene
 from .scenario import Scenario
 
 __all__ = ["feasibility"]
@@ -96,11 +97,14 @@ def _friction_needed(plant: MujocoPlant) -> float:
     return max(0.0, v_t - allowed) / (v_n + allowed)
 
 
-def feasibility(scenario: Scenario, duration: float | None = None) -> dict[str, Any]:
+def feasibility(
+    scenario: Scenario, duration: float | None = None, *, scene: Scene | None = None
+) -> dict[str, Any]:
     """The necessary conditions of a capture of ``scenario`` within ``duration`` (default the scenario's):
-    ``min_time`` [s], ``feasible`` and the bounds each condition compares (module docstring)."""
+    ``min_time`` [s], ``feasible`` and the bounds each condition compares (module docstring). ``scene``:
+    the scenario's scene already built (:func:`~spacecapture.plant.scene.build_scene`), else built here."""
     duration = scenario.simulation.duration if duration is None else duration
-    plant = MujocoPlant(scenario)
+    plant = MujocoPlant(scenario, scene)
     s = _system(plant)
     act, req = scenario.chaser.actuators, scenario.requirements
     force = act.base_force if act.base_force is not None else math.inf

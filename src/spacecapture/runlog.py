@@ -11,8 +11,8 @@ import numpy as np
 from .errors import ScenarioError
 from .interface import Channel
 from .layout import TARGET_COORDINATES, TASK_COORDINATES, TASK_UNITS, WRENCH_LABELS, WRENCH_UNITS
-from .plant.mjcf import SENSORS
 from .plant.plant import MujocoPlant, compressive_force
+from .plant.scene import SENSORS
 
 __all__ = ["MAX_LOG_BYTES", "LogLayout", "allocate_log", "applied_contact_wrench"]
 

@@ -27,6 +27,7 @@ from .control.registry import strategy_label
 from .errors import CommandError, ScenarioError
 from .interface import Channel, Controller, Measurement, check_command
 from .plant.plant import MujocoPlant, engine_warnings
+from .plant.scene import Scene
 from .plant.stepper import CLoop, Code, c_loop_available
 from .result import Result, Status
 from .runlog import MAX_LOG_BYTES, LogLayout, allocate_log, applied_contact_wrench
@@ -237,6 +238,7 @@ def simulate(
     progress: bool = True,
     allow_large: bool = False,
     implementation: Implementation | None = None,
+    scene: Scene | None = None,
 ) -> Result:
     """Run the capture: the plant steps at ``simulation.physics_step``, the controller is sampled every
     ``simulation.control_period`` (zero-order hold), channels are logged every ``simulation.log_period``.
@@ -257,6 +259,9 @@ def simulate(
         The loop and the built-in control laws in C ("c"; "auto": where a compiler is found) or the
         readable Python references ("python"); default ``$SPACECAPTURE_IMPLEMENTATION``, else "auto".
         A controller object's own ``compiled`` attribute, where it has one set, is respected.
+    scene : Scene, optional
+        The scenario's scene already built (:func:`~spacecapture.plant.scene.build_scene`; a campaign run
+        shares it with ``feasibility``); default: built here.
 
     Returns
     -------
@@ -284,7 +289,7 @@ def simulate(
     controller = make_controller(strategy)
     if chosen == "python" and getattr(controller, "compiled", False) is None:
         controller.compiled = False  # type: ignore[attr-defined]
-    plant = MujocoPlant(scenario)
+    plant = MujocoPlant(scenario, scene)
     sensing = sensing_plan(scenario, plant.layout, n_steps // k_ctrl + 1)
     controller.reset(scenario.believed(), _first_measurement(plant, sensing))
     layout = LogLayout(plant, _declared_channels(controller, name), measured=sensing is not None)

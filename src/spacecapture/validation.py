@@ -128,9 +128,8 @@ def validate_model(
     """
     import mujoco
 
-    from .plant.chain import chaser_mjcf
-    from .plant.initial import initial_chaser_state
     from .plant.plant import engine_warnings
+    from .plant.scene import chaser_model, initial_chaser_state
 
     n_links = scenario.chaser.n_links
     given = joint_torques if joint_torques is not None else scenario.validation.joint_torques
@@ -146,7 +145,7 @@ def validate_model(
         raise ScenarioError(f"duration = {duration}: must be a positive number of seconds")
 
     dyn = dynamics or ChaserDynamics(scenario.chaser)
-    model = mujoco.MjModel.from_xml_string(chaser_mjcf(scenario))
+    model = chaser_model(scenario)
     data = mujoco.MjData(model)
     q0, qd0 = initial_chaser_state(scenario)
     data.qpos[:] = q0

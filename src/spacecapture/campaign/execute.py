@@ -67,12 +67,15 @@ def run_one(spec: RunSpec, base: dict, duration: float | None) -> dict:
     start = time.perf_counter()
     try:
         from ..feasibility import feasibility
+        from ..plant.scene import build_scene
 
         data = apply_values(base, spec.values, spec.overrides, spec.variant)
         scenario = scenario_from_dict(data, source=f"run {spec.index}")
-        possible = feasibility(scenario, duration)
+        scene = build_scene(scenario)  # compiled once, for both
+        possible = feasibility(scenario, duration, scene=scene)
         row.update({"feasible": possible["feasible"], "min_time": possible["min_time"]})
-        result = simulate(scenario, spec.runs or spec.strategy, duration=duration, progress=False)
+        strategy = spec.runs or spec.strategy
+        result = simulate(scenario, strategy, duration=duration, progress=False, scene=scene)
         evaluation = evaluate(result, scenario)
         row.update({"status": result.status.value, "message": result.message})
         if "traceback" in result.metadata:  # the controller's own fault, with where it happened

@@ -1,17 +1,27 @@
-"""The independent plant: the MuJoCo scene generated from the scenario, and the object that steps it."""
+"""The independent plant: the MuJoCo scene built from the scenario as one spec (:mod:`.scene`), and the
+object that steps it (:mod:`.plant`)."""
 
-from .chain import chaser_mjcf
-from .initial import InitialScene, initial_chaser_state, initial_scene
-from .mjcf import scene_mjcf, viewer_mjcf
 from .plant import MujocoPlant, compressive_force
+from .scene import (
+    InitialScene,
+    Scene,
+    build_scene,
+    chaser_model,
+    chaser_spec,
+    initial_chaser_state,
+    initial_scene,
+    viewer_mjcf,
+)
 
 __all__ = [
     "InitialScene",
     "MujocoPlant",
-    "chaser_mjcf",
+    "Scene",
+    "build_scene",
+    "chaser_model",
+    "chaser_spec",
     "compressive_force",
     "initial_chaser_state",
     "initial_scene",
-    "scene_mjcf",
     "viewer_mjcf",
 ]

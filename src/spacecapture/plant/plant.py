@@ -12,7 +12,7 @@ from ..errors import ScenarioError
 from ..interface import Command, Measurement
 from ..layout import ChainLayout
 from ..scenario import Scenario
-from .mjcf import SENSORS, scene_mjcf
+from .scene import SENSORS, Scene, build_scene
 
 __all__ = ["ActuatorLimits", "MujocoPlant", "compressive_force", "engine_warnings"]
 
@@ -65,19 +65,22 @@ class ActuatorLimits:
 
 
 class MujocoPlant:
-    """The capture scene in MuJoCo, built from the scenario.
+    """The capture scene in MuJoCo, built from the scenario (:func:`~spacecapture.plant.scene.build_scene`).
 
     Parameters
     ----------
     scenario : Scenario
+    scene : Scene, optional
+        The scenario's scene, already built (a campaign run builds it once for ``feasibility`` and
+        ``simulate``); the plant then steps a data of its own on that scene's model. Default: built here.
 
     Raises
     ------
     ScenarioError
-        If the target starts inside the plate.
+        If the target starts inside the plate, or MuJoCo's compiler refuses the scene.
     """
 
-    def __init__(self, scenario: Scenario) -> None:
+    def __init__(self, scenario: Scenario, scene: Scene | None = None) -> None:
         import mujoco
 
         self._mj = mujoco
@@ -85,13 +88,13 @@ class MujocoPlant:
         self.layout = ChainLayout(scenario.chaser.n_links)
         self.n_links = self.layout.n_links
         self.n = self.layout.n
-        self.xml = scene_mjcf(scenario)
-        try:
-            self.model = mujoco.MjModel.from_xml_string(self.xml)
-        except ValueError as exc:  # what MuJoCo's compiler refuses (a mass below its mjMINVAL = 1e-15)
-            said = " ".join(str(exc).removeprefix("Error: ").split())
-            raise ScenarioError(f"the scenario's scene does not compile in MuJoCo: {said}; give masses and "
-                                "inertias above 1e-15 (MuJoCo's mjMINVAL)") from None  # fmt: skip
+        if scene is None:
+            scene = build_scene(scenario)
+        elif scene.scenario != scenario:
+            raise ValueError("scene: built from another scenario than the plant's")
+        #: The scene: its spec, its compiled model (``model``) and the initial state computed on it.
+        self.scene = scene
+        self.model = scene.model
         self.data = mujoco.MjData(self.model)
         self.state_spec = int(
             mujoco.mjtState.mjSTATE_TIME | mujoco.mjtState.mjSTATE_QPOS | mujoco.mjtState.mjSTATE_QVEL

@@ -101,15 +101,17 @@ def render_video(result: Result, path: str | Path, *, scenario: Scenario | None 
     """
     import mujoco
 
-    from ..plant.plant import MujocoPlant
+    from ..plant.scene import build_scene
 
     path = Path(path)
     if path.suffix.lower() not in (".mp4", ".gif"):
         raise ValueError(f"out = {str(path)!r}: the video is written as .mp4 or .gif")
     if scenario is None:
         scenario = Scenario.model_validate(result.metadata["scenario"])
-    plant = MujocoPlant(scenario)
-    model, data = plant.model, plant.data
+    model = build_scene(scenario).model  # the plant's scene; each frame sets its pose
+    data = mujoco.MjData(model)
+    mujoco.mj_resetDataKeyframe(model, data, 0)
+    mujoco.mj_forward(model, data)  # the light's and the camera's placement too, which frames keep
     renderer = _renderer(model, width, height)
     for flag in ("mjRND_SHADOW", "mjRND_REFLECTION", "mjRND_SKYBOX"):  # a plane seen from above: none needed,
         renderer.scene.flags[getattr(mujoco.mjtRndFlag, flag)] = False  # and each costs a pass in software GL

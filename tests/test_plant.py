@@ -210,3 +210,14 @@ def test_a_diverging_run_stops_with_its_status_and_keeps_the_data():
     assert result.status is Status.DIVERGED and "mechanical energy" in result.message
     assert 0 < result.t[-1] < 20.0 and np.isfinite(result["q"]).all()
     assert len(result.t) == len(result["contact_force"])
+
+
+@pytest.mark.parametrize(
+    "tiny", [{"chaser": {"base": {"mass": 1e-20}}}, {"target": {"inertia": 1e-20}}], ids=["base", "target"]
+)
+def test_a_scene_mujoco_refuses_is_a_scenario_error_naming_the_body(tiny):
+    """The one compile (the chaser's bodies too, which the chaser's own compile once raised as MuJoCo's bare
+    ValueError) refused as a ScenarioError that names the body and MuJoCo's least value."""
+    body = "base" if "chaser" in tiny else "target"
+    with pytest.raises(ScenarioError, match=f"does not compile in MuJoCo: .*'{body}'.*mjMINVAL"):
+        MujocoPlant(scenario_from_dict(tiny))

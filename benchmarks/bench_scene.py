@@ -10,7 +10,8 @@ timed is what the code does before the loop starts:
 - a campaign run: the plant ``feasibility`` builds and the plant ``simulate`` builds (before: two plants
   from the scenario, four compiles; now: ``build_scene`` once, both plants on it).
 
-Each figure is the least of several repeats (the machine is shared). Run from the repository:
+Each figure is the least of several repeats, in rounds that alternate the two trees (the machine is
+shared). Run from the repository:
 ``python benchmarks/bench_scene.py [--before REV]``.
 """
 
@@ -70,11 +71,17 @@ def _checkout(rev: str, into: Path) -> Path:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--before", default="237d4e1", help="the revision to compare with (default 237d4e1)")
+    parser.add_argument("--rounds", type=int, default=3, help="alternated rounds of each (default 3)")
     args = parser.parse_args()
+    before: dict[str, float] = {}
+    now: dict[str, float] = {}
     with tempfile.TemporaryDirectory() as folder:
-        before = _timed(_checkout(args.before, Path(folder)))
-    now = _timed(ROOT / "src")
-    print(f"building the scene, {args.before} -> this tree (least of 7 x 20 builds each)")
+        src = _checkout(args.before, Path(folder))
+        for _ in range(args.rounds):  # alternated, so that a change of the machine's load hits both
+            for into, tree in ((before, src), (now, ROOT / "src")):
+                for key, seconds in _timed(tree).items():
+                    into[key] = min(seconds, into.get(key, seconds))
+    print(f"building the scene, {args.before} -> this tree (least of {args.rounds} x 7 x 20 builds each)")
     print(f"{'':24s} {'before ms':>10s} {'now ms':>10s} {'now/before':>11s}")
     for key, seconds in before.items():
         print(f"{key:24s} {seconds * 1e3:10.3f} {now[key] * 1e3:10.3f} {now[key] / seconds:11.3f}")

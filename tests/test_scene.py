@@ -96,15 +96,18 @@ def _mains_scene(name: str) -> Scene:
                  build_scene(scenario).initial)  # fmt: skip
 
 
-@pytest.mark.parametrize("name", ["paper", "realistic"])
-def test_the_same_runs_as_on_mains_scene(name):
+@pytest.mark.parametrize(("name", "implementation"), [("paper", "auto"), ("realistic", "auto"),
+                                                       ("paper", "python")])  # fmt: skip
+def test_the_same_runs_as_on_mains_scene(name, implementation):
     """Every channel of every registered strategy through the first contact (0.5 s), on the spec's scene
-    and on main's MJCF: equal bit for bit, status and message too."""
+    (its plant on the data the initial state was computed on) and on main's MJCF (a new data): equal bit
+    for bit, status and message too."""
     scenario = scenario_of(name)
     main = _mains_scene(name)
     for strategy in strategy_names():
-        ours = simulate(scenario, strategy, duration=0.5, progress=False)
-        theirs = simulate(scenario, strategy, duration=0.5, progress=False, scene=main)
+        ours = simulate(scenario, strategy, duration=0.5, progress=False, implementation=implementation)
+        theirs = simulate(scenario, strategy, duration=0.5, progress=False, implementation=implementation,
+                          scene=main)  # fmt: skip
         assert (ours.status, ours.message) == (theirs.status, theirs.message)
         assert ours.channels.keys() == theirs.channels.keys()
         for channel, values in ours.channels.items():

@@ -95,7 +95,7 @@ class MujocoPlant:
         #: The scene: its spec, its compiled model (``model``) and the initial state computed on it.
         self.scene = scene
         self.model = scene.model
-        self.data = mujoco.MjData(self.model)
+        self.data = scene.new_data()
         self.state_spec = int(
             mujoco.mjtState.mjSTATE_TIME | mujoco.mjtState.mjSTATE_QPOS | mujoco.mjtState.mjSTATE_QVEL
         )

@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import ctypes
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -94,13 +94,27 @@ class Scene:
 
     ``model`` is MuJoCo's compile of ``spec`` with the keyframe ``initial`` and the contact's ``solref`` of
     ``initial``; a caller that edits ``spec`` compiles it again (:func:`compile_spec`), never edits
-    ``model``'s structure. Plants that share a scene share its model, each with a data of its own.
+    ``model``'s structure. Plants that share a scene share its model, each with a data of its own
+    (:meth:`new_data`).
     """
 
     scenario: Scenario
     spec: Any  # mujoco.MjSpec
     model: Any  # mujoco.MjModel
     initial: InitialScene
+    #: The data the initial state was computed on, for the first :meth:`new_data` (a data's arena, 14 MiB
+    #: by MuJoCo's default for this scene, costs about as much to allocate as the scene to compile).
+    _spare: list[Any] = field(default_factory=list, repr=False)
+
+    def new_data(self):
+        """A data of ``model`` for one user, reset to the keyframe ``initial`` (``mj_resetDataKeyframe``: the
+        same state as a new data reset there): the first call hands over the data the initial state was
+        computed on, later calls make new ones."""
+        import mujoco
+
+        data = self._spare.pop() if self._spare else mujoco.MjData(self.model)
+        mujoco.mj_resetDataKeyframe(self.model, data, 0)
+        return data
 
 
 def contact_solref(scenario: Scenario, effective_mass: float) -> tuple[float, float]:
@@ -284,7 +298,7 @@ def chaser_model(scenario: Scenario):
     return compile_spec(chaser_spec(scenario))
 
 
-def _initial_on(model, scenario: Scenario) -> InitialScene:
+def _initial_on(model, data, scenario: Scenario) -> InitialScene:
     """Place the target's centre ``gap + a/2`` ahead of the contact face and ``lateral_offset`` across the
     tool axis, turned by ``attitude`` from parallel (its near face then lies ``gap`` ahead where it crosses
     the tool axis); moving at ``speed`` toward the plate along the tool axis turned by ``approach_angle``,
@@ -293,7 +307,6 @@ def _initial_on(model, scenario: Scenario) -> InitialScene:
     """
     import mujoco
 
-    data = mujoco.MjData(model)
     q0, qd0 = initial_chaser_state(scenario)
     n = len(q0)
     data.qpos[:n], data.qvel[:n] = q0, qd0
@@ -336,13 +349,16 @@ def build_scene(scenario: Scenario) -> Scene:
     """
     spec = scene_spec(scenario)
     model = compile_spec(spec)
-    initial = _initial_on(model, scenario)
+    import mujoco
+
+    data = mujoco.MjData(model)
+    initial = _initial_on(model, data, scenario)
     key, pair = spec.key(_KEY), spec.pairs[0]
     key.qpos, key.qvel = initial.qpos.tolist(), initial.qvel.tolist()
     pair.solref = list(contact_solref(scenario, initial.effective_mass))
     # values of the model, not its structure: what a compile of the finished spec gives (tests/test_scene.py)
     model.key_qpos[0], model.key_qvel[0], model.pair_solref[0] = key.qpos, key.qvel, pair.solref
-    return Scene(scenario, spec, model, initial)
+    return Scene(scenario, spec, model, initial, [data])
 
 
 def initial_scene(scenario: Scenario) -> InitialScene:

@@ -108,9 +108,8 @@ def render_video(result: Result, path: str | Path, *, scenario: Scenario | None 
         raise ValueError(f"out = {str(path)!r}: the video is written as .mp4 or .gif")
     if scenario is None:
         scenario = Scenario.model_validate(result.metadata["scenario"])
-    model = build_scene(scenario).model  # the plant's scene; each frame sets its pose
-    data = mujoco.MjData(model)
-    mujoco.mj_resetDataKeyframe(model, data, 0)
+    scene = build_scene(scenario)  # the plant's scene; each frame sets its pose
+    model, data = scene.model, scene.new_data()
     mujoco.mj_forward(model, data)  # the light's and the camera's placement too, which frames keep
     renderer = _renderer(model, width, height)
     for flag in ("mjRND_SHADOW", "mjRND_REFLECTION", "mjRND_SKYBOX"):  # a plane seen from above: none needed,

@@ -347,10 +347,10 @@ def build_scene(scenario: Scenario) -> Scene:
     ScenarioError
         If MuJoCo's compiler refuses the scene (a mass or inertia below 1e-15).
     """
-    spec = scene_spec(scenario)
-    model = compile_spec(spec)
     import mujoco
 
+    spec = scene_spec(scenario)
+    model = compile_spec(spec)
     data = mujoco.MjData(model)
     initial = _initial_on(model, data, scenario)
     key, pair = spec.key(_KEY), spec.pairs[0]

@@ -10,8 +10,8 @@ timed is what the code does before the loop starts:
 - a campaign run: the plant ``feasibility`` builds and the plant ``simulate`` builds (before: two plants
   from the scenario, four compiles; now: ``build_scene`` once, both plants on it).
 
-Each figure is the least of several repeats, in rounds that alternate the two trees (the machine is
-shared). Run from the repository:
+Each figure is the process's CPU time (user and system: a shared machine's other work waits outside it),
+the least of several repeats, in rounds that alternate the two trees. Run from the repository:
 ``python benchmarks/bench_scene.py [--before REV]``.
 """
 
@@ -29,7 +29,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 
 _TIMER = r"""
-import json, sys, timeit
+import json, sys, time, timeit
 from spacecapture.plant import MujocoPlant
 from spacecapture.scenario import load_scenario
 try:
@@ -48,7 +48,8 @@ for name, path in (("paper", None), ("realistic", sys.argv[1])):
     scenario = load_scenario(path)
     for what, call in (("run", MujocoPlant), ("campaign run", campaign_run)):
         call(scenario)  # warm: imports, MuJoCo's first compile
-        out[f"{name}: {what}"] = min(timeit.repeat(lambda: call(scenario), number=20, repeat=7)) / 20
+        times = timeit.repeat(lambda: call(scenario), timer=time.process_time, number=20, repeat=7)
+        out[f"{name}: {what}"] = min(times) / 20
 print(json.dumps(out))
 """
 
@@ -81,7 +82,8 @@ def main() -> None:
             for into, tree in ((before, src), (now, ROOT / "src")):
                 for key, seconds in _timed(tree).items():
                     into[key] = min(seconds, into.get(key, seconds))
-    print(f"building the scene, {args.before} -> this tree (least of {args.rounds} x 7 x 20 builds each)")
+    rounds = f"CPU time, least of {args.rounds} x 7 x 20 builds each"
+    print(f"building the scene, {args.before} -> this tree ({rounds})")
     print(f"{'':24s} {'before ms':>10s} {'now ms':>10s} {'now/before':>11s}")
     for key, seconds in before.items():
         print(f"{key:24s} {seconds * 1e3:10.3f} {now[key] * 1e3:10.3f} {now[key] / seconds:11.3f}")

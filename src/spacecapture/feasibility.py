@@ -69,6 +69,7 @@ import numpy as np
 
 from .errors import ScenarioError
 from .plant.plant import MujocoPlant
+from .plant.scene import Scene
 from .scenario import Scenario
 
 __all__ = ["feasibility", "least_times"]
@@ -172,8 +173,12 @@ def _friction_needed(plant: MujocoPlant) -> float:
     return max(0.0, v_t - allowed) / (v_n + allowed)
 
 
-def feasibility(scenario: Scenario, duration: float | None = None) -> dict[str, Any]:
-    """The necessary condition of a capture of ``scenario`` within ``duration`` (default the scenario's).
+def feasibility(
+    scenario: Scenario, duration: float | None = None, *, scene: Scene | None = None
+) -> dict[str, Any]:
+    """The necessary condition of a capture of ``scenario`` within ``duration`` (default the scenario's);
+    ``scene``: the scenario's scene already built (:func:`~spacecapture.plant.scene.build_scene`), else
+    built here.
 
     ``min_time`` [s] is a lower bound on the capture time (the start of the final stable state) that no
     controller can beat: the larger of ``linear_time``, the thrusters' time for the linear momentum, and
@@ -189,7 +194,7 @@ def feasibility(scenario: Scenario, duration: float | None = None) -> dict[str, 
         Where the scenario's values make an intermediate value overflow (not a finite number).
     """
     duration = scenario.simulation.duration if duration is None else duration
-    plant = MujocoPlant(scenario)
+    plant = MujocoPlant(scenario, scene)
     s = _system(plant)
     req, (force, torque) = scenario.requirements, _limits(scenario)
     friction = _friction_needed(plant)

@@ -122,7 +122,9 @@ def test_a_run_records_its_design_and_flies_it():
     scenario = _scenario(sensing={"joint_angles": {"white": "0.005 deg"}})
     result = simulate(scenario, "allocated", duration=0.2, progress=False)
     recorded = result.metadata["design"]
-    assert recorded["settings"]["joint_filter"] == pytest.approx(0.02) and recorded["plan"]["feasible"]
+    assert recorded["settings"]["joint_filter"] == pytest.approx(0.02)
+    # the plan is checked against the run's own duration (0.2 s), not the scenario's 40 s
+    assert not recorded["plan"]["feasible"] and "the run leaves 0 s" in recorded["plan"]["reason"]
     controller = make_controller("allocated")
     simulate(scenario, controller, duration=0.01, progress=False)
     assert controller.joint_filter == pytest.approx(0.02)

@@ -291,7 +291,12 @@ def simulate(
         controller.compiled = False  # type: ignore[attr-defined]
     plant = MujocoPlant(scenario, scene)
     sensing = sensing_plan(scenario, plant.layout, n_steps // k_ctrl + 1)
-    controller.reset(scenario.believed(), _first_measurement(plant, sensing))
+    # the controller's scenario: the chaser it believes in, and the run's own duration (its plan checks it)
+    believed = scenario.believed()
+    if duration != believed.simulation.duration:
+        believed = believed.model_copy(update={
+            "simulation": believed.simulation.model_copy(update={"duration": duration})})  # fmt: skip
+    controller.reset(believed, _first_measurement(plant, sensing))
     layout = LogLayout(plant, _declared_channels(controller, name), measured=sensing is not None)
     log = allocate_log(n_steps // k_log + 1, layout.width, duration, allow_large)
     kinetic0, potential0 = plant.energy()

@@ -78,6 +78,10 @@ def run_one(spec: RunSpec, base: dict, duration: float | None) -> dict:
         result = simulate(scenario, strategy, duration=duration, progress=False, scene=scene)
         evaluation = evaluate(result, scenario)
         row.update({"status": result.status.value, "message": result.message})
+        plan = result.metadata.get("design", {}).get("plan")
+        if plan is not None:  # a strategy's capture plan (allocated's design rules): whether it can
+            row.update({"plan_feasible": bool(plan["feasible"]), "plan_reason": str(plan["reason"]),
+                        "plan_duration": float(plan["time"])})  # fmt: skip
         if "traceback" in result.metadata:  # the controller's own fault, with where it happened
             row["traceback"] = result.metadata["traceback"]
         for name, check in evaluation.requirements.items():

@@ -27,6 +27,7 @@ from .control.registry import strategy_label
 from .errors import CommandError, ScenarioError
 from .interface import Channel, Controller, Measurement, check_command
 from .plant.plant import MujocoPlant, engine_warnings
+from .plant.scene import Scene
 from .plant.stepper import CLoop, Code, c_loop_available
 from .result import Result, Status
 from .runlog import MAX_LOG_BYTES, LogLayout, allocate_log, applied_contact_wrench
@@ -225,7 +226,7 @@ def _first_measurement(plant: MujocoPlant, sensing: SensingPlan | None) -> Measu
     """What the controller is given at reset: the initial state, with the first sample's noise."""
     snap = plant.snapshot()
     if sensing is not None:
-        snap[1:] = snap[1:] + sensing.noise[0]
+        snap[1:] = sensing.first(snap[1:])
     return Measurement(snap, plant.layout)
 
 
@@ -237,6 +238,7 @@ def simulate(
     progress: bool = True,
     allow_large: bool = False,
     implementation: Implementation | None = None,
+    scene: Scene | None = None,
 ) -> Result:
     """Run the capture: the plant steps at ``simulation.physics_step``, the controller is sampled every
     ``simulation.control_period`` (zero-order hold), channels are logged every ``simulation.log_period``.
@@ -257,6 +259,9 @@ def simulate(
         The loop and the built-in control laws in C ("c"; "auto": where a compiler is found) or the
         readable Python references ("python"); default ``$SPACECAPTURE_IMPLEMENTATION``, else "auto".
         A controller object's own ``compiled`` attribute, where it has one set, is respected.
+    scene : Scene, optional
+        The scenario's scene already built (:func:`~spacecapture.plant.scene.build_scene`; a campaign run
+        shares it with ``feasibility``); default: built here.
 
     Returns
     -------
@@ -284,9 +289,14 @@ def simulate(
     controller = make_controller(strategy)
     if chosen == "python" and getattr(controller, "compiled", False) is None:
         controller.compiled = False  # type: ignore[attr-defined]
-    plant = MujocoPlant(scenario)
+    plant = MujocoPlant(scenario, scene)
     sensing = sensing_plan(scenario, plant.layout, n_steps // k_ctrl + 1)
-    controller.reset(scenario.believed(), _first_measurement(plant, sensing))
+    # the controller's scenario: the chaser it believes in, and the run's own duration (its plan checks it)
+    believed = scenario.believed()
+    if duration != believed.simulation.duration:
+        believed = believed.model_copy(update={
+            "simulation": believed.simulation.model_copy(update={"duration": duration})})  # fmt: skip
+    controller.reset(believed, _first_measurement(plant, sensing))
     layout = LogLayout(plant, _declared_channels(controller, name), measured=sensing is not None)
     log = allocate_log(n_steps // k_log + 1, layout.width, duration, allow_large)
     kinetic0, potential0 = plant.energy()
@@ -304,6 +314,9 @@ def simulate(
         message = f"completed {duration:g} s"
     channels, labels, units = layout.channels(log[:rows])
     metadata = run_metadata(scenario, name, duration, wall)
+    design = getattr(controller, "design", None)  # a strategy's derived settings and capture plan
+    if design is not None and hasattr(design, "as_dict"):
+        metadata["design"] = design.as_dict()
     if run.fault is not None:  # kept in the result: the text saved, the exception for raise_for_status
         metadata["traceback"] = "".join(traceback.format_exception(run.fault))
         metadata["exception"] = run.fault
@@ -406,21 +419,21 @@ def _c_failure(run: Run, code: int, loop: CLoop) -> tuple[int, Status, str]:
 
 
 class _PythonSensing:
-    """What the controller is given, for the Python loop: the ring of the last ``delay + 1`` states and
-    the noise of each sample (:class:`~spacecapture.sensing.SensingPlan`), as stepper.c keeps them."""
+    """What the controller is given, for the Python loop: the ring of past states and the tables of each
+    sample (:class:`~spacecapture.sensing.SensingPlan`), as stepper.c keeps them."""
 
     def __init__(self, plan: SensingPlan, width: int) -> None:
         self.plan = plan
-        self.ring = np.zeros((plan.delay + 1, width - 1))
+        self.ring = np.zeros((plan.ring, width - 1))
         self.measured = np.zeros(width - 1)
 
     def store(self, step: int, snap: np.ndarray) -> None:
-        self.ring[step % (self.plan.delay + 1)] = snap[1:]
+        self.ring[step % self.plan.ring] = snap[1:]
 
     def measure(self, step: int, k_ctrl: int, snap: np.ndarray) -> np.ndarray:
         """The snapshot the controller is given at ``step`` (time: the sample's)."""
         plan = self.plan
-        if plan.delay:
+        if plan.stores:
             self.measured[:] = plan.measured(self.ring, step, step // k_ctrl)
         else:
             self.measured[:] = snap[1:] + plan.noise[step // k_ctrl]
@@ -443,7 +456,7 @@ def _python_loop(run: Run) -> tuple[int, Status, str]:
     model, data = plant.model, plant.data
     width, resets = layout.state.stop, _resets()
     sensing = None if run.sensing is None else _PythonSensing(run.sensing, width)
-    delayed = sensing is not None and sensing.plan.delay > 0
+    delayed = sensing is not None and sensing.plan.stores
     extra = [(layout.extra[key], key) for key in layout.extra]
     row = 0
     held = [(cols, getattr(run.controller, key)) for cols, key in extra]

@@ -1,7 +1,8 @@
 """The capture profile: momentum management for wheels that cannot hold an oblique capture at once.
 
-A target that arrives off the tool axis brings angular momentum ``L = m_t (r x v)`` about the base's
-centre of mass (``r``, ``v``: its position and velocity relative to the base, from the navigation), which
+A target that arrives off the tool axis brings angular momentum ``L = m_t (r x v) + I_t w`` about the
+base's centre of mass (``r``, ``v``, ``w``: its position, velocity and spin relative to the base, from the
+navigation; its spin's share was left out before this round), which
 only the wheels can remove, at ``tau_max`` at most (:mod:`spacecapture.feasibility`). The paper's
 reference stops the target in a few seconds; the arm's reaction then asks the wheels for tens of N*m and
 the target slides off the plate. When ``control.momentum_budget`` (``eta``) is > 0 and the wheels would
@@ -17,7 +18,9 @@ reference and admittance of Eq. 15-25 by a profile of the target's deceleration 
   that stops the target at ``T``, and otherwise follows the target's measured normal velocity (Bc);
 - the plate's angle: the admittance of Eq. 15 about the angle at contact.
 
-``control.profile_handback`` after ``T``, the paper's reference takes over again from the pose then. The
+``control.profile_handback`` after ``T``, or once the springs have not sensed a tenth of
+``control.contact_threshold`` for ``control.profile_end`` (the target has left the plate: a swing planned
+for it would carry the arm on alone), the paper's reference takes over again from the pose then. The
 normal push keeps the friction that the tangential deceleration needs as long as the contact's friction
 exceeds the approach's slope (``friction_needed`` of the feasibility). The compiled law does the same in
 ``impedance_capture.c`` (``profile``).
@@ -37,6 +40,9 @@ __all__ = ["CaptureProfile"]
 #: Stages: waiting for the first contact, the profile driving the admittance, and off (not needed, or
 #: handed back to the paper's reference).
 WAITING, ENGAGED, OFF = 0.0, 1.0, 2.0
+#: The share of control.contact_threshold below which the springs no longer feel the target (the push
+#: the profile's force law holds is a few newtons, below the threshold that marks the first impact).
+LEFT = 0.1
 
 
 class CaptureProfile:
@@ -44,8 +50,9 @@ class CaptureProfile:
 
     Parameters
     ----------
-    target_mass : float
-        The target's mass [kg] (the controller's knowledge of it).
+    target_mass, target_inertia : float
+        The target's mass [kg] and inertia about its centre of mass [kg*m^2] (the controller's knowledge
+        of them).
     wheel_torque : float
         The wheels' bound [N*m]; < 0: unlimited (the profile is then never needed).
     budget, engage, end, handback, threshold : float
@@ -53,31 +60,34 @@ class CaptureProfile:
         [s], ``contact_threshold`` [N].
     """
 
-    def __init__(self, target_mass: float, wheel_torque: float, budget: float, engage: float, end: float,
-                 handback: float, threshold: float) -> None:  # fmt: skip
-        self.target_mass, self.wheel_torque, self.budget = target_mass, wheel_torque, budget
+    def __init__(self, target: tuple[float, float], wheel_torque: float, budget: float, engage: float,
+                 end: float, handback: float, threshold: float) -> None:  # fmt: skip
+        (self.target_mass, self.target_inertia), self.wheel_torque = target, wheel_torque
+        self.budget = budget
         self.engage, self.end, self.handback, self.threshold = engage, end, handback, threshold
         self.clock = self.stage = self.contact_time = self.duration = self.tangential_speed = 0.0
-        self.travel = 0.0
+        self.travel = self.last_contact = 0.0
         self.axis, self.contact_pose = np.array([1.0, 0.0]), np.zeros(3)
 
     def state(self) -> dict[str, np.ndarray | float]:
         """The state, by the names of the compiled law's state buffer."""
         return {"clock": self.clock, "stage": self.stage, "contact_time": self.contact_time,
                 "profile_time": self.duration, "axis": self.axis, "tangential_speed": self.tangential_speed,
-                "contact_pose": self.contact_pose, "travel": self.travel}  # fmt: skip
+                "contact_pose": self.contact_pose, "travel": self.travel,
+                "last_contact": self.last_contact}  # fmt: skip
 
     def set_state(self, state: dict[str, np.ndarray]) -> None:
         self.clock, self.stage = float(state["clock"][0]), float(state["stage"][0])
         self.contact_time, self.duration = float(state["contact_time"][0]), float(state["profile_time"][0])
         self.axis, self.contact_pose = state["axis"].copy(), state["contact_pose"].copy()
         self.tangential_speed, self.travel = float(state["tangential_speed"][0]), float(state["travel"][0])
+        self.last_contact = float(state["last_contact"][0])
 
     def _contact(self, pose: np.ndarray, target_pose: np.ndarray, twist: np.ndarray,
                  admittance: Admittance) -> None:  # fmt: skip
         """At the first sensed contact: engage when the wheels need longer than ``engage``."""
         v, r = twist[:2], target_pose[:2]
-        momentum = self.target_mass * (r[0] * v[1] - r[1] * v[0])
+        momentum = self.target_mass * (r[0] * v[1] - r[1] * v[0]) + self.target_inertia * twist[2]
         unlimited = self.wheel_torque < 0
         self.duration = 0.0 if unlimited else abs(momentum) / (self.budget * self.wheel_torque)
         self.stage = ENGAGED if not unlimited and self.duration > self.engage else OFF
@@ -88,21 +98,30 @@ class CaptureProfile:
         self.travel = 0.0
 
     def step(self, dt: float, pose: np.ndarray, wrench: np.ndarray, target_pose: np.ndarray,
-             twist: np.ndarray, admittance: Admittance, reference: ReferenceTrajectory) -> bool:  # fmt: skip
-        """One sample; True when the profile drove the admittance (the reference is then its pose)."""
+             twist: np.ndarray, admittance: Admittance, reference: ReferenceTrajectory, *,
+             sensed: np.ndarray | None = None) -> bool:  # fmt: skip
+        """One sample; True when the profile drove the admittance (the reference is then its pose).
+        ``twist``: the target's relative twist from the navigation, which plans at the first contact;
+        ``sensed``: the one the force law follows after it (default the same; control.contact_twist: the
+        plate's in contact)."""
         if self.budget <= 0:
             return False
         self.clock += dt
-        if self.stage == WAITING and math.hypot(wrench[0], wrench[1]) > self.threshold:
+        felt = math.hypot(wrench[0], wrench[1])
+        if self.stage == WAITING and felt > self.threshold:
             self._contact(pose, target_pose, twist, admittance)
         if self.stage != ENGAGED:
             return False
+        if felt > LEFT * self.threshold:
+            self.last_contact = self.clock
         elapsed = self.clock - self.contact_time
-        if elapsed > self.duration + self.handback:
+        # handed back after its time, or once the springs have not felt the target for profile_end: the
+        # target has left the plate, and a swing planned for it would carry the arm on alone
+        if elapsed > self.duration + self.handback or self.clock - self.last_contact > self.end:
             self.stage = OFF
             reference.reset(pose)
             return False
-        self._drive(dt, elapsed, wrench, twist, admittance)
+        self._drive(dt, elapsed, wrench, twist if sensed is None else sensed, admittance)
         reference.value = admittance.pose.copy()
         return True
 

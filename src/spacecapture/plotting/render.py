@@ -71,9 +71,9 @@ def _render_model(scenario: Scenario, extent: np.ndarray) -> Any:
     bodies' faces, besides a dimmer head light (no shadows: a pass each in software GL)."""
     import mujoco
 
-    from ..plant.mjcf import scene_mjcf
+    from ..plant.scene import compile_spec, scene_spec
 
-    spec = mujoco.MjSpec.from_string(scene_mjcf(scenario))
+    spec = scene_spec(scenario)  # the plant's scene, its keyframe and contact aside (no dynamics here)
     spec.add_texture(name="space", type=mujoco.mjtTexture.mjTEXTURE_SKYBOX,
                      builtin=mujoco.mjtBuiltin.mjBUILTIN_GRADIENT, rgb1=[0.12, 0.14, 0.26],
                      rgb2=[0.0, 0.0, 0.02], mark=mujoco.mjtMark.mjMARK_RANDOM, markrgb=[1.0, 1.0, 1.0],
@@ -94,7 +94,7 @@ def _render_model(scenario: Scenario, extent: np.ndarray) -> Any:
     spec.visual.headlight.diffuse = [0.3, 0.3, 0.3]
     spec.visual.headlight.ambient = [0.12, 0.12, 0.15]
     spec.visual.quality.offsamples = 0  # software GL (no GPU) pays for every sample
-    return spec.compile()
+    return compile_spec(spec)
 
 
 def _arrow(scene: Any, start: np.ndarray, vector: np.ndarray, scale: float, rgba: tuple[float, ...]) -> None:
@@ -232,6 +232,7 @@ class _Frames:
 
         self._mj, self.model, self.renderer, self.camera = mujoco, model, renderer, camera
         self.data = mujoco.MjData(model)
+        mujoco.mj_forward(model, self.data)  # the lights' placement too (world-fixed), which frames keep
         self.t, self.qpos = result.t, np.column_stack([result["q"], result["target_pose"]])
         self.force, self.face = result["contact_force_vector"], result["ee_pose"][:, :2]
         self.base_force, self.base = result["base_wrench"][:, :2], result["q"][:, :2]

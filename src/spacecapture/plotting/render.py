@@ -10,6 +10,7 @@ command line says so in one line and falls back to the 2-D drawing of
 
 from __future__ import annotations
 
+import functools
 import os
 import sys
 from pathlib import Path
@@ -113,30 +114,37 @@ def _arrow(scene: Any, start: np.ndarray, vector: np.ndarray, scale: float, rgba
 
 
 def _font(frame: np.ndarray, scale: float = 1.0) -> Any:
+    """Pillow's own font at a size for ``frame``'s height, loaded once per size."""
+    return _font_of_size(max(14, int(scale * frame.shape[0] / 36)))
+
+
+@functools.cache
+def _font_of_size(size: int) -> Any:
     from PIL import ImageFont
 
     try:
-        return ImageFont.load_default(size=max(14, int(scale * frame.shape[0] / 36)))
+        return ImageFont.load_default(size=size)
     except TypeError:  # an older Pillow: one size
         return ImageFont.load_default()
 
 
 def _overlay(frame: np.ndarray, lines: list[str], footer: str) -> np.ndarray:
-    """The text ``lines`` over the top-left corner of ``frame`` on a translucent band, ``footer`` along its
-    bottom edge."""
+    """The text ``lines`` over the top-left corner of ``frame`` on a darkened band, ``footer`` along its
+    bottom edge (the bands darkened in numpy: an alpha composite per frame cost as much as a render)."""
     from PIL import Image, ImageDraw
 
-    image = Image.fromarray(frame).convert("RGBA")
-    band = Image.new("RGBA", image.size, (0, 0, 0, 0))
-    draw = ImageDraw.Draw(band)
     font, small = _font(frame), _font(frame, 0.7)
-    height, width = frame.shape[:2]
-    draw.rectangle((0, 0, width, 12 + 1.4 * font.size * len(lines)), fill=(0, 0, 0, 150))
-    draw.rectangle((0, height - 10 - 1.4 * small.size, width, height), fill=(0, 0, 0, 150))
+    height = frame.shape[0]
+    top, bottom = int(12 + 1.4 * font.size * len(lines)), int(height - 10 - 1.4 * small.size)
+    shaded = frame.copy()
+    shaded[:top] //= 3
+    shaded[bottom:] //= 3
+    image = Image.fromarray(shaded)
+    draw = ImageDraw.Draw(image)
     for i, line in enumerate(lines):
-        draw.text((10, 6 + 1.4 * font.size * i), line, fill=(255, 255, 255, 255), font=font)
-    draw.text((10, height - 5 - 1.4 * small.size), footer, fill=(220, 220, 220, 255), font=small)
-    return np.asarray(Image.alpha_composite(image, band).convert("RGB"))
+        draw.text((10, 6 + 1.4 * font.size * i), line, fill=(255, 255, 255), font=font)
+    draw.text((10, height - 5 - 1.4 * small.size), footer, fill=(220, 220, 220), font=small)
+    return np.asarray(image)
 
 
 def _verdict(frame: np.ndarray, title: str, evaluation: Any) -> np.ndarray:

@@ -90,10 +90,13 @@ def _render_model(scenario: Scenario, extent: np.ndarray) -> Any:
                             pos=[*np.round(centre), -1.0], material="grid", contype=0,
                             conaffinity=0)  # fmt: skip
     spec.worldbody.add_light(name="key", type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL, pos=[-2, -4, 8],
-                             dir=[0.25, 0.45, -0.85], diffuse=[0.75, 0.75, 0.7], specular=[0.3, 0.3, 0.3],
+                             dir=[0.25, 0.45, -0.85], diffuse=[0.4, 0.4, 0.38], specular=[0.2, 0.2, 0.2],
                              castshadow=False)  # fmt: skip
-    spec.visual.headlight.diffuse = [0.3, 0.3, 0.3]
-    spec.visual.headlight.ambient = [0.12, 0.12, 0.15]
+    for light in spec.lights:  # the scene's sun from above, softened: the key light shades the sides
+        if light.name == "sun":
+            light.diffuse = [0.45, 0.45, 0.45]
+    spec.visual.headlight.diffuse = [0.15, 0.15, 0.15]
+    spec.visual.headlight.ambient = [0.08, 0.08, 0.1]
     spec.visual.quality.offsamples = 0  # software GL (no GPU) pays for every sample
     return compile_spec(spec)
 

@@ -215,7 +215,7 @@ def test_bounded_sizes_are_checked_before_anything_is_allocated(tmp_path):
         (["campaign", "{uniform}", "--out", "{tmp}/u"], "is above high"),
         (["animate", "{garbled}"], "not a readable result"),
         (["run", "--scenario", "/dev/zero"], "not a regular file"),
-        (["run", "--scenario", "{tiny}", "--duration", "0.1", "--out", "{tmp}/t"], "mjMINVAL"),
+        (["run", "--scenario", "{tiny}", "--duration", "0.1", "--out", "{tmp}/t"], "target.mass = 1e-20"),
         (
             [
                 "campaign",
@@ -233,7 +233,8 @@ def test_bounded_sizes_are_checked_before_anything_is_allocated(tmp_path):
 )
 def test_cli_faults_are_one_line_and_exit_2(args, message, tmp_path):
     (tmp_path / "afile").write_text("x")
-    (tmp_path / "tiny.toml").write_text("[target]\nmass = 1e-20\n")  # below MuJoCo's least mass
+    # below the schema's least mass (schema.LEAST_MASS, itself above MuJoCo's 1e-15)
+    (tmp_path / "tiny.toml").write_text("[target]\nmass = 1e-20\n")
     (tmp_path / "c.toml").write_text(CAMPAIGN)
     (tmp_path / "uniform.toml").write_text(
         '[campaign]\nsamples = 2\n[[vary]]\nkey = "initial.target.speed"\ndistribution = "uniform"\n'
@@ -574,10 +575,12 @@ def test_a_wrong_command_is_the_controllers_fault_too(faults_module):
 
 
 def test_a_warning_that_resets_the_state_ends_the_run_and_writes_no_log_file(tmp_path, monkeypatch):
-    from spacecapture.scenario import scenario_from_dict
-
     monkeypatch.chdir(tmp_path)
-    huge = scenario_from_dict({"initial": {"target": {"speed": 1e300}}})
+    # the schema refuses such a speed (schema.LARGEST): the scene is built past it, unvalidated, to reach
+    # the engine's own guard
+    paper = load_scenario()
+    target = paper.initial.target.model_copy(update={"speed": 1e300})
+    huge = paper.model_copy(update={"initial": paper.initial.model_copy(update={"target": target})})
     for loop in ("c", "python"):
         result = simulate(huge, "none", duration=0.2, progress=False, implementation=loop)
         assert result.status is Status.DIVERGED and "huge velocity" in result.message, result.message

@@ -94,8 +94,9 @@ def test_scenario_is_frozen():
 @pytest.mark.parametrize(
     ("text", "fragments"),
     [
-        ("[chaser.base]\nmass = -364\n", ["chaser.base.mass", "-364", "greater than 0"]),
-        ("[chaser.base]\nmass = 0\n", ["chaser.base.mass", "0", "greater than 0"]),
+        # the least mass accepted (schema.LEAST_MASS) is stated
+        ("[chaser.base]\nmass = -364\n", ["chaser.base.mass", "-364", "greater than or equal to 0.000001"]),
+        ("[chaser.base]\nmass = 0\n", ["chaser.base.mass", "0", "greater than or equal to 0.000001"]),
         (
             "[[chaser.links]]\nmass = 1\nlength = -1\ninertia = 1\n",
             ["chaser.links[0].length", "-1", "greater than 0"],

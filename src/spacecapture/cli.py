@@ -12,7 +12,7 @@ from typing import Annotated, Any
 
 import typer
 
-from .errors import CommandError, ScenarioError
+from .errors import CommandError, ControllerError, ScenarioError
 
 app = typer.Typer(
     name="spacecapture",
@@ -64,7 +64,7 @@ def _user_errors(fn: Callable[..., Any]) -> Callable[..., Any]:
             return fn(*args, **kwargs)
         except ScenarioError as exc:
             _fail(str(exc).replace("\n", "\n       "))
-        except CommandError as exc:  # the controller's fault, as a controller that raises: exit 1
+        except (CommandError, ControllerError) as exc:  # the controller's fault: exit 1, its first line
             typer.echo(f"error: {str(exc).splitlines()[0]}", err=True)
             raise typer.Exit(EXIT_FAILED_RUN) from None
         except KeyboardInterrupt:
@@ -72,6 +72,12 @@ def _user_errors(fn: Callable[..., Any]) -> Callable[..., Any]:
             raise typer.Exit(EXIT_INTERRUPTED) from None
         except OSError as exc:  # the system refused mid-way: what was already written is kept
             _fail(_system_fault(exc, kwargs.get("out")))
+        except (ImportError, MemoryError) as exc:  # a library that cannot load, memory that cannot be had
+            _fail(_memory_fault(exc))
+        except ValueError as exc:  # MuJoCo's engine errors are ValueErrors: its allocation failing is memory
+            if "could not allocate memory" not in str(exc).lower():
+                raise
+            _fail(_memory_fault(exc))
 
     return wrapper
 
@@ -87,6 +93,16 @@ def _system_fault(exc: OSError, out: Any = None) -> str:
         code = int(found.group(1)) if found else None
     hint = _SYSTEM_HINTS.get(code) if code is not None else None
     return f"{where}{exc.strerror or exc}" + (f" ({hint})" if hint else "")
+
+
+def _memory_fault(exc: Exception) -> str:
+    """One line for a library that could not be loaded or memory that could not be had: a package missing,
+    or a memory or address-space limit (``ulimit -v``), under which shared libraries fail to map."""
+    said = (str(exc).strip().splitlines() or ["nothing left to allocate"])[0][:200]
+    if isinstance(exc, ModuleNotFoundError):
+        return f"a package is missing ({said}): reinstall spacecapture"
+    return (f"out of memory ({type(exc).__name__}: {said}): a memory or address-space limit (ulimit -v) "
+            "stops it here; raise it, or shorten the run (the files written before it are kept)")  # fmt: skip
 
 
 #: What to do about the system's refusals a command can meet mid-way.
@@ -126,6 +142,14 @@ def _quiet_dask() -> None:
 
     for name in ("distributed", "distributed.client"):  # dask gives the client a level of its own
         logging.getLogger(name).setLevel(logging.CRITICAL)
+
+
+def _find_compiler() -> None:
+    """Look for the C compiler before a cluster starts: a missing one is said once, here, and not again by
+    each worker (:func:`spacecapture.native.find_compiler`)."""
+    from .native import find_compiler
+
+    find_compiler()
 
 
 def _parse_floats(text: str, name: str, unit: str) -> tuple[float, ...]:
@@ -218,6 +242,39 @@ _METRIC_ROWS = (
 )
 
 
+def _load_writers(figures: bool) -> None:
+    """Import what saving a run needs (Parquet; matplotlib for the figures) before the run, so that a
+    memory limit under which they cannot load is met before anything is computed."""
+    import pyarrow.parquet  # noqa: F401
+
+    if figures:
+        import matplotlib.pyplot  # noqa: F401
+
+
+def _controller_prints(as_json: bool) -> Any:
+    """With ``--json``, what a controller prints during its run goes to stderr: stdout stays the JSON."""
+    import contextlib
+    import sys
+
+    return contextlib.redirect_stdout(sys.stderr) if as_json else contextlib.nullcontext()
+
+
+def _failure_line(name: str, result: Any) -> str:
+    """A run that did not complete, in one line: its status and message (naming the strategy)."""
+    said = result.message if repr(name) in result.message else f"strategy {name!r}: {result.message}"
+    return f"run {result.status.value}: {said}"
+
+
+def _say_failure(name: str, result: Any, evaluation: Any, check: bool) -> None:
+    """One line on stderr for a run that did not complete (and, with ``--check``, for the requirements it
+    did not meet), under --quiet and --json too: the exit status 1 never comes without its reason."""
+    if not result.success:
+        typer.echo(f"error: {_failure_line(name, result)}", err=True)
+    elif check and not evaluation.all_passed:
+        failed = [key for key, item in evaluation.requirements.items() if not item.passed]
+        typer.echo(f"check: strategy {name!r} does not meet {', '.join(failed)}", err=True)
+
+
 StrategyOption = Annotated[
     str, typer.Option(help="Control strategy: a registered name (see 'strategies') or package.module:Class.")
 ]
@@ -230,8 +287,15 @@ def run(
     strategy: StrategyOption = "combined",
     duration: DurationOption = None,
     out: Annotated[Path, typer.Option(help="Folder for the result and the figures.")] = Path("out/run"),
-    as_json: Annotated[bool, typer.Option("--json", help="Print the evaluation as JSON only.")] = False,
-    quiet: Annotated[bool, typer.Option("--quiet", "-q", help="No progress bar, no table.")] = False,
+    as_json: Annotated[
+        bool,
+        typer.Option(
+            "--json", help="Print the evaluation as JSON only (the controller's prints go to stderr)."
+        ),
+    ] = False,
+    quiet: Annotated[
+        bool, typer.Option("--quiet", "-q", help="No progress bar, no table (a fault is still one line).")
+    ] = False,
     figures: Annotated[
         bool, typer.Option(help="Write Fig. 12-20, the energy budget and report.html.")
     ] = True,
@@ -250,12 +314,16 @@ def run(
 
     scn = load_scenario(scenario)
     resolve_strategy(strategy)
+    scn.simulation.steps_in(scn.simulation.duration if duration is None else duration)
+    _load_writers(figures)  # before the run: a library that cannot load here must not cost it
     started = prepare_folder(out)  # before the run: a bad --out must not cost the simulation
-    result = simulate(scn, strategy, duration=duration, progress=not (quiet or as_json),
-                      allow_large=allow_large)  # fmt: skip
+    with _controller_prints(as_json):
+        result = simulate(scn, strategy, duration=duration, progress=not (quiet or as_json),
+                          allow_large=allow_large)  # fmt: skip
     evaluation = evaluate(result, scn)
     write_run(out, scn, strategy, result, evaluation, figures=figures, animation=animation)
     record_outputs(out, started)
+    _say_failure(strategy, result, evaluation, check)
     if as_json:
         from .feasibility import feasibility
 
@@ -283,11 +351,17 @@ def compare(
     ] = "combined,independent",
     duration: DurationOption = None,
     out: Annotated[Path, typer.Option(help="Folder for the results and the figures.")] = Path("out/compare"),
-    as_json: Annotated[bool, typer.Option("--json", help="Print the evaluations as JSON only.")] = False,
+    as_json: Annotated[
+        bool,
+        typer.Option(
+            "--json", help="Print the evaluations as JSON only (the controllers' prints go to stderr)."
+        ),
+    ] = False,
     animation: Annotated[bool, typer.Option(help="Write capture.mp4 of the first strategy.")] = True,
 ) -> None:
     """Run several strategies on one scenario (default: the two of Section 4.3) and compare them side by
-    side; overlaid figures, energy budgets and report.html."""
+    side; overlaid figures, energy budgets and report.html. Exit 1 when a run did not complete (the others
+    are written)."""
     from .control import resolve_strategy
     from .outputs import write_comparison
     from .requirements import evaluate
@@ -302,21 +376,37 @@ def compare(
     scn = load_scenario(scenario)
     from .outputs import folder_name, prepare_folder, record_outputs
 
+    scn.simulation.steps_in(scn.simulation.duration if duration is None else duration)
     started = prepare_folder(out, subfolders=tuple(folder_name(n) for n in names))
-    runs = []
-    for name in names:
-        result = simulate(scn, name, duration=duration, progress=not as_json)
+    runs, faults = [], []
+    for name in names:  # a controller that cannot start costs its own run, not the others'
+        try:
+            with _controller_prints(as_json):
+                result = simulate(scn, name, duration=duration, progress=not as_json)
+        except (CommandError, ControllerError) as exc:
+            faults.append(str(exc).splitlines()[0])
+            continue
         runs.append((name, result, evaluate(result, scn)))
-    write_comparison(out, scn, runs, animation=animation)
+    if runs:
+        write_comparison(out, scn, runs, animation=animation)
     record_outputs(out, started)
+    failed = [(name, r) for name, r, _e in runs if not r.success]
+    if faults or failed:  # one line: the first fault, and how many runs had one
+        first = faults[0] if faults else _failure_line(*failed[0])
+        more = len(faults) + len(failed) - 1
+        typer.echo(
+            f"error: {first}" + (f" (and {more} more runs did not complete)" if more else ""), err=True
+        )
     evaluations = {name: evaluation for name, _r, evaluation in runs}
     if as_json:
         typer.echo(json.dumps({name: e.to_dict() for name, e in evaluations.items()}, indent=2))
-        return
-    from rich.console import Console
+    elif runs:
+        from rich.console import Console
 
-    Console().print(_requirements_table(evaluations, " vs ".join(names)))
-    Console().print(f"results, figures and report.html in {out}/")
+        Console().print(_requirements_table(evaluations, " vs ".join(names)))
+        Console().print(f"results, figures and report.html in {out}/")
+    if faults or failed:
+        raise typer.Exit(EXIT_FAILED_RUN)
 
 
 @app.command()
@@ -419,6 +509,7 @@ def campaign(
 
     spec = load_campaign(file, allow_large=allow_large)
     _quiet_dask()
+    _find_compiler()
     try:
         table = run_campaign(spec, out, workers=workers, scheduler=scheduler, dashboard=dashboard,
                              resume=resume, progress=not as_json)  # fmt: skip
@@ -534,6 +625,7 @@ def tune(
 
     spec = load_tune(file)
     _quiet_dask()
+    _find_compiler()
     try:
         summary = run_tune(spec, out, workers=workers, scheduler=scheduler, storage=storage, resume=resume,
                            dashboard=dashboard)  # fmt: skip
@@ -571,16 +663,39 @@ def view(
     ):
         raise ScenarioError("the viewer needs a display (DISPLAY is unset here); 'spacecapture animate "
                             "RESULT_DIR' renders a video without one")  # fmt: skip
-    if path.is_dir():
-        if not (path / "channels.parquet").exists():
-            raise ScenarioError(f"PATH = {str(path)!r}: no saved result there (channels.parquet missing)")
+    if path.is_dir() and not (path / "channels.parquet").exists():
+        raise ScenarioError(f"PATH = {str(path)!r}: no saved result there (channels.parquet missing)")
+    scn = None if path.is_dir() else load_scenario(path)
+    _display_opens()
+    if scn is not None:
+        from .plotting.replay import view_scenario
+
+        view_scenario(scn)
+    else:
         from .plotting.replay import view_result
 
         view_result(path)
-    else:
-        from .plotting.replay import view_scenario
 
-        view_scenario(load_scenario(path))
+
+def _display_opens() -> None:
+    """Open the display as MuJoCo's viewer would (GLFW), before it does: one it cannot open is a
+    :class:`ScenarioError` in one line, not MuJoCo's error, its GLFW warnings and a MUJOCO_LOG.TXT left in
+    the working folder."""
+    try:
+        import glfw
+    except ImportError as exc:  # the viewer's own dependency
+        raise ScenarioError(f"the viewer needs the glfw package ({exc})") from None
+    reporting, glfw.ERROR_REPORTING = glfw.ERROR_REPORTING, "ignore"
+    try:
+        opened = glfw.init()
+        code, said = glfw.get_error()
+    finally:
+        glfw.ERROR_REPORTING = reporting
+    if not opened:
+        text = said.decode(errors="replace") if isinstance(said, bytes) else str(said or f"GLFW error {code}")
+        raise ScenarioError(f"the viewer cannot open the display ({text}); 'spacecapture animate RESULT_DIR' "
+                            "renders a video without one")  # fmt: skip
+    glfw.terminate()  # the viewer initializes GLFW again itself
 
 
 @app.command()
@@ -641,6 +756,9 @@ def main() -> None:
 
     signal.signal(signal.SIGTERM, _terminated)
     _matplotlib_config()
+    from .plotting.render import unknown_gl_backend
+
+    unknown_gl_backend()  # before MuJoCo's import: a MUJOCO_GL it does not know is said with the video
     app(prog_name="spacecapture")
 
 

@@ -19,13 +19,20 @@ import tempfile
 from pathlib import Path
 
 __all__ = [
-    "FLAGS", "build_key", "built_library", "cache_dir", "compile_shared", "find_compiler", "load_library",
-    "symbol_address", "write_atomic",
+    "FLAGS", "build_key", "built_library", "cache_dir", "compile_shared", "find_compiler", "first_error",
+    "flags", "load_library", "symbol_address", "write_atomic",
 ]  # fmt: skip
 
 #: Flags of every compiled artefact: no fused multiply-add (the compiled laws must round as their
-#: references do), warnings as errors.
-FLAGS = ("-O2", "-ffp-contract=off", "-Wall", "-Werror", "-shared", "-fPIC")
+#: references do), every warning shown. Warnings are errors only where ``$SPACECAPTURE_WERROR`` is 1
+#: (CI sets it, :func:`flags`): a user's newer compiler may warn where CI's does not, and that must not
+#: cost the compiled path.
+FLAGS = ("-O2", "-ffp-contract=off", "-Wall", "-shared", "-fPIC")
+
+
+def flags() -> tuple[str, ...]:
+    """The flags of this build: :data:`FLAGS`, with ``-Werror`` where ``$SPACECAPTURE_WERROR`` is 1."""
+    return (*FLAGS, "-Werror") if os.environ.get("SPACECAPTURE_WERROR") == "1" else FLAGS
 
 
 def cache_dir() -> Path:
@@ -71,10 +78,30 @@ def _temporary(folder: Path, why: str) -> Path:
 
 
 def find_compiler() -> str | None:
-    """The C compiler command (``$CC``, else Python's, else ``cc``), or None where none is found."""
+    """The C compiler command (``$CC``, else Python's, else ``cc``), or None where none is found (said
+    once per process, in one line: the Python references run instead)."""
     cc = os.environ.get("CC") or sysconfig.get_config_var("CC") or "cc"
     exe = cc.split()[0]
-    return cc if shutil.which(exe) else None
+    if shutil.which(exe):
+        return cc
+    _no_compiler(exe)
+    return None
+
+
+#: Set in the environment once the missing compiler is said: the processes started after it (a
+#: campaign's workers) inherit it and say nothing more.
+_SAID = "SPACECAPTURE_NO_COMPILER_SAID"
+
+
+@functools.cache
+def _no_compiler(exe: str) -> None:
+    import sys
+
+    if os.environ.get(_SAID) == exe:
+        return
+    os.environ[_SAID] = exe
+    print(f"note: no C compiler found ({exe!r} is not on PATH; set CC to one): the model, the laws and the "
+          "loop run in Python (same results, several times slower)", file=sys.stderr)  # fmt: skip
 
 
 @functools.cache
@@ -96,7 +123,7 @@ def build_key(cc: str | None, *inputs: bytes | str) -> str:
     for item in inputs:
         digest.update(item if isinstance(item, bytes) else item.encode())
         digest.update(b"\0")
-    digest.update(f"cc={cc and _compiler_identity(cc)};flags={' '.join(FLAGS)};v={__version__}".encode())
+    digest.update(f"cc={cc and _compiler_identity(cc)};flags={' '.join(flags())};v={__version__}".encode())
     return digest.hexdigest()[:12]
 
 
@@ -119,18 +146,36 @@ def _fingerprint(data: bytes) -> str:
 
 def compile_shared(source: Path, lib: Path, cc: str, include: tuple[str, ...] = ()) -> Path | None:
     """Compile the C file ``source`` into the shared library ``lib`` (written atomically, with its size
-    and digest recorded); None when the compiler fails."""
+    and digest recorded); None when the compiler fails, said in one line on stderr with the compiler's
+    first error (the caller runs its Python reference instead)."""
+    import sys
+
     lib.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=lib.parent, prefix=f".{lib.stem}.", suffix=".so")
     os.close(fd)
-    command = [*cc.split(), *FLAGS, *(f"-I{folder}" for folder in include), "-o", tmp, str(source), "-lm"]
-    proc = subprocess.run(command, capture_output=True, text=True)
+    command = [*cc.split(), *flags(), *(f"-I{folder}" for folder in include), "-o", tmp, str(source), "-lm"]
+    try:
+        proc = subprocess.run(command, capture_output=True, text=True)
+    except OSError as exc:  # the compiler found on PATH cannot be started
+        proc = subprocess.CompletedProcess(command, 127, "", f"{cc}: {exc.strerror or exc}")
     if proc.returncode != 0:
         os.unlink(tmp)
+        print(f"warning: compiling {source.name} failed ({first_error(proc.stderr, proc.returncode)}); the "
+              "compiled path is off and the Python reference runs instead (same results, many times "
+              "slower)", file=sys.stderr)  # fmt: skip
         return None
     write_atomic(_record(lib), _fingerprint(Path(tmp).read_bytes()))
     os.replace(tmp, lib)
     return lib
+
+
+def first_error(stderr: str, returncode: int) -> str:
+    """The compiler's first error in its output (the first line that says "error", else its first line),
+    shortened to one line."""
+    lines = [line.strip() for line in stderr.splitlines() if line.strip()]
+    found = next((line for line in lines if "error" in line.lower()), lines[0] if lines else "")
+    found = found or f"exit {returncode}, nothing said"
+    return found if len(found) <= 200 else found[:197] + "..."
 
 
 def load_library(lib: Path) -> ctypes.CDLL | None:

@@ -46,6 +46,10 @@ class LogLayout:
         self.extra_channels = channels
         self.width = start
 
+    def names(self) -> set[str]:
+        """The names of the channels a result of this layout has."""
+        return set(self.channels(np.zeros((0, self.width)))[0])
+
     def channels(self, rows: np.ndarray) -> tuple[dict[str, np.ndarray], dict[str, list[str]], dict]:
         """Named channels, their column labels and units from the logged ``rows``: the logged ones are views
         of ``rows``, the derived ones (the applied contact wrench, the compressive force, the penetration,
@@ -171,17 +175,24 @@ def _file_backed(shape: tuple[int, int]) -> np.ndarray:
     """A float array in an unlinked temporary file: the memory map keeps the file until it is dropped.
     The file's blocks are allocated before it is mapped, so a full disk is an error here, not a SIGBUS
     when a page is first written."""
+    import shutil
     import tempfile
 
+    size, folder = shape[0] * shape[1] * 8, tempfile.gettempdir()
+    free = shutil.disk_usage(folder).free
+    if size > free:  # refused before the system is asked (a size past 2**63 is its OverflowError)
+        raise ScenarioError(f"the log of {shape[0]} rows would take {size / 2**30:.3g} GiB, and the "
+                            f"temporary folder has {free / 2**30:.3g} GiB free ({folder}): raise "
+                            "simulation.log_period, shorten the run, or set TMPDIR to a larger "
+                            "folder")  # fmt: skip
     handle = tempfile.TemporaryFile()
-    size = shape[0] * shape[1] * 8
     try:
         os.posix_fallocate(handle.fileno(), 0, max(size, 1))
-    except OSError as exc:
+    except (OSError, OverflowError) as exc:
         handle.close()
         raise ScenarioError(
             f"the log of {size / 2**20:.0f} MiB does not fit in the temporary folder "
-            f"({tempfile.gettempdir()}: {exc.strerror}); set TMPDIR to a larger one"
+            f"({folder}: {getattr(exc, 'strerror', None) or exc}); set TMPDIR to a larger one"
         ) from None
     return np.memmap(handle, dtype=float, mode="w+", shape=shape)
 

@@ -16,6 +16,7 @@ import os
 import sys
 import time
 import traceback
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from datetime import UTC, datetime
 from typing import Any, Literal
@@ -24,7 +25,7 @@ import numpy as np
 
 from .control import make_controller
 from .control.registry import strategy_label
-from .errors import CommandError, ScenarioError
+from .errors import CommandError, ControllerError, ScenarioError
 from .interface import Channel, Controller, Measurement, check_command
 from .plant.plant import MujocoPlant, engine_warnings
 from .plant.stepper import CLoop, Code, c_loop_available
@@ -145,12 +146,68 @@ def run_metadata(scenario: Scenario, strategy: str, duration: float, wall: float
     }
 
 
-def _declared_channels(controller: Controller, name: str) -> dict[str, Channel]:
-    channels = dict(getattr(controller, "channels", None) or {})
+def _controller_fault(name: str, when: str, exc: BaseException) -> ControllerError:
+    """A controller that raised while it was made or reset, as one line (its traceback kept)."""
+    error = ControllerError(f"strategy {name!r} raised {when}: {type(exc).__name__}: {exc}",
+                            "".join(traceback.format_exception(exc)))  # fmt: skip
+    error.__cause__ = exc
+    return error
+
+
+def _made(strategy: str | Controller, name: str) -> Controller:
+    """:func:`~spacecapture.control.make_controller`; a controller whose ``__init__`` raises is a
+    :class:`ControllerError` (a bad strategy name or object stays a :class:`ScenarioError`)."""
+    try:
+        return make_controller(strategy)
+    except (ScenarioError, CommandError):
+        raise
+    except (Exception, SystemExit) as exc:
+        raise _controller_fault(name, "when it was made (__init__)", exc) from exc
+
+
+def _reset(controller: Controller, scenario: Scenario, first: Measurement, name: str) -> None:
+    """``controller.reset``; one that raises is a :class:`ControllerError`, naming it."""
+    try:
+        controller.reset(scenario, first)
+    except (ScenarioError, CommandError):
+        raise
+    except (Exception, SystemExit) as exc:
+        raise _controller_fault(name, "in reset", exc) from exc
+
+
+def _declared_channels(controller: Controller, name: str, reserved: set[str]) -> dict[str, Channel]:
+    """The channels the controller declares after ``reset`` (:class:`~spacecapture.Controller`): a mapping
+    of new names (not the run's own ``reserved`` channels) to :class:`Channel`, each held in an attribute of
+    its name with one value per label; :class:`~spacecapture.errors.CommandError` (the controller's fault)
+    saying what is wrong otherwise."""
+    declared = getattr(controller, "channels", None) or {}
+    if not isinstance(declared, Mapping):
+        raise CommandError(f"strategy {name!r}: channels is a {type(declared).__name__}; declare a dict of "
+                           "name -> spacecapture.Channel")  # fmt: skip
+    channels = dict(declared)
     for key, channel in channels.items():
+        if not isinstance(key, str) or not key.isidentifier() or key in reserved:
+            taken = ", ".join(sorted(reserved))
+            raise CommandError(f"strategy {name!r}: channels[{key!r}]: give a name of its own (an "
+                               f"identifier, not one of the run's channels: {taken})")  # fmt: skip
         if not isinstance(channel, Channel):
-            raise ScenarioError(f"strategy {name!r}: channels[{key!r}] is not a spacecapture.Channel")
+            raise CommandError(f"strategy {name!r}: channels[{key!r}] is not a spacecapture.Channel")
+        held_value(controller, key, len(channel.labels), name)
     return channels
+
+
+def held_value(controller: Controller, key: str, size: int, name: str) -> np.ndarray:
+    """The value of the declared channel ``key`` the controller holds: ``size`` floats;
+    :class:`~spacecapture.errors.CommandError` naming the channel otherwise."""
+    try:
+        value = np.asarray(getattr(controller, key), dtype=float)
+    except (AttributeError, TypeError, ValueError) as exc:
+        raise CommandError(f"strategy {name!r}: declared channel {key!r} has no value of {size} numbers "
+                           f"({type(exc).__name__}: {exc})") from None  # fmt: skip
+    if value.shape not in ((size,), () if size == 1 else (size,)):
+        raise CommandError(f"strategy {name!r}: declared channel {key!r} holds shape {value.shape}; its "
+                           f"Channel has {size} labels")  # fmt: skip
+    return value
 
 
 @dataclass
@@ -221,6 +278,13 @@ def _implementation(implementation: str | None) -> str:
     return chosen
 
 
+def _in_c(chosen: str) -> bool:
+    """Whether the loop runs in C: asked for ("c", checked by :func:`_implementation`), or "auto" where
+    it can be built here (a compiler, MuJoCo's header and library); else the Python loop, whose results
+    are the same."""
+    return chosen == "c" or (chosen == "auto" and c_loop_available())
+
+
 def _first_measurement(plant: MujocoPlant, sensing: SensingPlan | None) -> Measurement:
     """What the controller is given at reset: the initial state, with the first sample's noise."""
     snap = plant.snapshot()
@@ -278,16 +342,17 @@ def simulate(
     chosen = _implementation(implementation)
     k_ctrl = sim.steps_per(sim.control_period, "control_period")
     k_log = sim.steps_per(sim.log_period, "log_period")
-    n_steps = int(round(duration / sim.physics_step))
+    n_steps = sim.steps_in(duration)
 
     name = strategy_label(strategy)
-    controller = make_controller(strategy)
+    controller = _made(strategy, name)
     if chosen == "python" and getattr(controller, "compiled", False) is None:
         controller.compiled = False  # type: ignore[attr-defined]
     plant = MujocoPlant(scenario)
     sensing = sensing_plan(scenario, plant.layout, n_steps // k_ctrl + 1)
-    controller.reset(scenario.believed(), _first_measurement(plant, sensing))
-    layout = LogLayout(plant, _declared_channels(controller, name), measured=sensing is not None)
+    _reset(controller, scenario.believed(), _first_measurement(plant, sensing), name)
+    reserved = LogLayout(plant, {}, measured=sensing is not None).names()
+    layout = LogLayout(plant, _declared_channels(controller, name, reserved), measured=sensing is not None)
     log = allocate_log(n_steps // k_log + 1, layout.width, duration, allow_large)
     kinetic0, potential0 = plant.energy()
     monitor = DivergenceMonitor(sim.max_penetration, sim.max_energy_growth, kinetic0 + potential0)
@@ -296,7 +361,7 @@ def simulate(
     wall0 = time.perf_counter()
     try:  # a diverging run may overflow inside a controller: the loop reports it, numpy need not
         with np.errstate(all="ignore"), engine_warnings(run.warnings):
-            rows, status, message = (_python_loop if chosen == "python" else _c_loop)(run)
+            rows, status, message = (_c_loop if _in_c(chosen) else _python_loop)(run)
     finally:
         bar.close()
     wall = time.perf_counter() - wall0
@@ -328,7 +393,7 @@ def _c_loop(run: Run) -> tuple[int, Status, str]:
 
     def hold_channels() -> None:  # the declared channels of the last sample, logged with its command
         for cols, key in extra:
-            loop.extra[cols] = getattr(controller, key)
+            loop.extra[cols] = held_value(controller, key, cols.stop - cols.start, run.name)
 
     hold_channels()
     if law is None:
@@ -446,7 +511,7 @@ def _python_loop(run: Run) -> tuple[int, Status, str]:
     delayed = sensing is not None and sensing.plan.delay > 0
     extra = [(layout.extra[key], key) for key in layout.extra]
     row = 0
-    held = [(cols, getattr(run.controller, key)) for cols, key in extra]
+    held = _held(run, extra)
     for step in range(run.n_steps + 1):
         logging, sampling = step % run.k_log == 0, step % run.k_ctrl == 0
         if logging or sampling or delayed:
@@ -458,7 +523,7 @@ def _python_loop(run: Run) -> tuple[int, Status, str]:
                 end = _python_sample(run, row, snap, sensing, step)
                 if end is not None:
                     return end
-                held = [(cols, getattr(run.controller, key)) for cols, key in extra]
+                held = _held(run, extra)
             try:
                 mujoco.mj_step(model, data)
             except mujoco.FatalError as error:  # MuJoCo's own error (mju_error), as the bindings raise it
@@ -479,6 +544,11 @@ def _python_loop(run: Run) -> tuple[int, Status, str]:
         if row % (20 * _CHECK_EVERY) == 0:
             run.bar.update(log[row - 1, 0])
     return row, Status.COMPLETED, ""
+
+
+def _held(run: Run, extra: list[tuple[slice, str]]) -> list[tuple[slice, np.ndarray]]:
+    """The declared channels' columns and the values the controller holds after a sample."""
+    return [(cols, held_value(run.controller, key, cols.stop - cols.start, run.name)) for cols, key in extra]
 
 
 def _python_sample(run: Run, row: int, snap: np.ndarray, sensing: _PythonSensing | None,

@@ -54,6 +54,25 @@ def _check_bounded(text: str, shown: str) -> None:
                              "('m/s**2'), not of numbers (write 1e3, not 10**3)")  # fmt: skip
 
 
+#: What a unit string starts with: its number (a unit alone, "kg", is not a value).
+_NUMBER = re.compile(r"\s*[-+]?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?")
+
+#: Characters no number with a unit has (brackets, separators, quotes, comparisons): refused before pint
+#: reads the string, whose parser takes some of them for Python's (``"1 kg[0]"`` would be 0 kg).
+_NOT_IN_UNITS = set("[]{}:;,=<>!@#$&|\\'\"?`~")
+
+
+def _form_fault(text: str) -> str | None:
+    """Why ``text`` is not a number followed by its unit (no number first, or characters no unit expression
+    has), or None."""
+    if not _NUMBER.match(text):
+        return "start with the number, then its unit: a unit alone is not a value"
+    odd = sorted(set(text) & _NOT_IN_UNITS)
+    if odd:
+        return f"{' '.join(odd)} is not part of a number with a unit (units are joined by *, / and **)"
+    return None
+
+
 def to_si(value: Any, dimension: str) -> float:
     """Convert a scenario value to a float in the SI unit of ``dimension``.
 
@@ -86,11 +105,16 @@ def to_si(value: Any, dimension: str) -> float:
         _check_bounded(value, shown)
         ureg = _registry()
         try:
+            fault = _form_fault(value)
+            if fault is not None:
+                raise ValueError(fault)
             quantity = ureg.Quantity(value.strip())
-        except (pint.errors.PintError, ValueError, TypeError, AttributeError, SyntaxError) as exc:
+        except Exception as exc:  # pint's parser raises what Python's tokenizer and its own asserts raise
+            said = str(exc) if isinstance(exc, pint.errors.PintError | ValueError) and str(exc) else (
+                "not a number followed by units joined by *, / and **")  # fmt: skip
             raise ValueError(
                 f"expected a number in {shown} or a string with a unit such as '1 {shown}'; "
-                f"cannot read {value!r} ({exc})"
+                f"cannot read {value!r} ({said})"
             ) from None
         try:
             number = float(quantity.to(unit).magnitude if unit else quantity.to("").magnitude)

@@ -2,8 +2,8 @@
 
 The generated code takes the physical parameters as an input vector, so new numbers never re-derive.
 Two back ends share one common-subexpression elimination: C, compiled with the system compiler and loaded
-with ctypes (the fast path), and pure Python (used when no compiler is available, or on request with
-``SPACECAPTURE_BACKEND=python``).
+with ctypes (the fast path), and pure Python (used when no compiler is found, when the compiler fails,
+which is said in one line with its first error, or on request with ``SPACECAPTURE_BACKEND=python``).
 """
 
 from __future__ import annotations
@@ -280,7 +280,10 @@ def load_chain(n_links: int, *, backend: str | None = None, folder: Path | None 
         raise ScenarioError(f"{where} = {backend!r}: allowed are 'c', 'python' (or unset for automatic)")
     cc = find_compiler() if backend in ("auto", "c") else None
     if backend == "c" and cc is None:
-        raise RuntimeError("backend 'c' asked for, but no C compiler was found (set CC)")
+        from ..errors import ScenarioError
+
+        raise ScenarioError("backend 'c' asked for, but no C compiler was found (set CC, or unset "
+                            "SPACECAPTURE_BACKEND for the Python back end)")  # fmt: skip
     return _load(n_links, backend, cc, (folder or cache_dir()) / _structure_key(n_links, cc))
 
 
@@ -295,6 +298,8 @@ def _load(n_links: int, backend: str, cc: str | None, target: Path) -> CompiledC
         lib = built_library(target / "chain.c", target / "chain.so", cc)
         if lib is not None:
             return CompiledChain(n_links, "c", target, module, _declare(lib))
-        if backend == "c":
-            raise RuntimeError(f"compiling the generated C code in {target} failed")
+        if backend == "c":  # the compiler's first error is on stderr already (native.compile_shared)
+            from ..errors import ScenarioError
+
+            raise ScenarioError(f"backend 'c' asked for, but compiling {target / 'chain.c'} failed")
     return CompiledChain(n_links, "python", target, module)

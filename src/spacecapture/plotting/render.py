@@ -5,7 +5,9 @@ Headless rendering needs an OpenGL context without a display: EGL, else OSMesa. 
 (``MUJOCO_GL``) when it is imported, and a backend that cannot start may end the process, so
 :func:`render_saved` renders in a process of its own for each backend it tries; where none works, the
 command line says so in one line and falls back to the 2-D drawing of
-:func:`spacecapture.plotting.animation.animate`.
+:func:`spacecapture.plotting.animation.animate`. A ``MUJOCO_GL`` MuJoCo does not know would end MuJoCo's
+import itself: the command line takes it out of its environment first (:func:`unknown_gl_backend`), and
+the video is drawn in 2-D, saying why.
 """
 
 from __future__ import annotations
@@ -192,6 +194,39 @@ class _Bar:
             self._bar.stop()
 
 
+#: The values of ``MUJOCO_GL`` MuJoCo's bindings accept at import, by system (``gl_context.py`` of the
+#: bindings; any other ends their import in a RuntimeError): rendering off, the default, then each backend.
+_GL_OFF = ("disable", "disabled", "off", "false", "0")
+_GL_KNOWN = {"Linux": ("glx", "egl", "osmesa"), "Windows": ("wgl",), "Darwin": ("cgl",)}
+_GL_ANY = ("enable", "enabled", "on", "true", "1", "glfw", "")
+
+#: A ``MUJOCO_GL`` that :func:`unknown_gl_backend` took out of the environment (its value), else None.
+_REFUSED_GL: list[str] = []
+
+
+def _gl_refusal(value: str) -> str | None:
+    """Why MuJoCo would refuse ``value`` of ``MUJOCO_GL`` at import (None: it is one it knows)."""
+    import platform
+
+    known = _GL_KNOWN.get(platform.system(), ())
+    if value.lower().strip() in (*_GL_OFF, *_GL_ANY, *known):
+        return None
+    return (f"MUJOCO_GL = {value!r} is not a backend MuJoCo knows (allowed: {', '.join((*known, 'glfw'))}; "
+            "unset: EGL, then OSMesa)")  # fmt: skip
+
+
+def unknown_gl_backend() -> str | None:
+    """Take a ``MUJOCO_GL`` that MuJoCo does not know out of this process's environment, before MuJoCo is
+    imported (its import would end in a RuntimeError, for the physics too, which needs no GL); the video
+    is then drawn in 2-D and says why (:func:`render_saved`). Returns the refusal, or None."""
+    value = os.environ.get("MUJOCO_GL")
+    if value is None or _gl_refusal(value) is None:
+        return None
+    del os.environ["MUJOCO_GL"]
+    _REFUSED_GL.append(value)
+    return _gl_refusal(value)
+
+
 def render_saved(result_dir: str | Path, path: str | Path, *, fps: int = 30, speed: float = 4.0,
                  width: int = 1280, height: int = 720,
                  timeout: float = 1800.0) -> tuple[Path, str]:  # fmt: skip
@@ -201,7 +236,11 @@ def render_saved(result_dir: str | Path, path: str | Path, *, fps: int = 30, spe
     backend works, ``(path, reason)`` with nothing written (the caller falls back to 2-D)."""
     import subprocess
 
-    backends = [os.environ["MUJOCO_GL"]] if os.environ.get("MUJOCO_GL") else ["egl", "osmesa"]
+    asked = os.environ.get("MUJOCO_GL") or (_REFUSED_GL[-1] if _REFUSED_GL else None)
+    refusal = None if asked is None else _gl_refusal(asked)
+    if refusal is not None:  # no child would start: nothing is tried, nothing written
+        return Path(path), refusal
+    backends = [asked] if asked else ["egl", "osmesa"]
     reasons = []
     for backend in backends:
         command = [sys.executable, "-m", "spacecapture.plotting.render", str(result_dir), str(path), str(fps),

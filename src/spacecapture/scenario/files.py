@@ -7,6 +7,7 @@ A file overrides only what it names; a ``[[chaser.links]]`` list replaces the wh
 from __future__ import annotations
 
 import copy
+import re
 import tomllib
 import typing
 from pathlib import Path
@@ -147,10 +148,28 @@ def load_scenario(path: str | Path | None = None) -> Scenario:
 #: A scenario or campaign file larger than this is refused unread (they are a few kB).
 MAX_FILE_BYTES = 1 << 20
 
+#: The deepest nesting of arrays and inline tables a file may have (the formats need 3; Python's TOML
+#: parser recurses once per level and ends in a RecursionError near 1000).
+MAX_NESTING = 32
+
+#: What TOML does not count as nesting: its strings (multi-line first) and comments, left to right.
+_TOML_OPAQUE = re.compile(r'"""[\s\S]*?"""|\'\'\'[\s\S]*?\'\'\'|"(?:[^"\\\n]|\\.)*"|\'[^\'\n]*\'|#[^\n]*')
+
+
+def _nesting(text: str) -> int:
+    """How deep the arrays and inline tables of the TOML ``text`` nest (brackets outside strings and
+    comments), found without parsing it."""
+    depth = deepest = 0
+    for bracket in re.findall(r"[\[\]{}]", _TOML_OPAQUE.sub("", text)):
+        depth = depth + 1 if bracket in "[{" else max(depth - 1, 0)
+        deepest = max(deepest, depth)
+    return deepest
+
 
 def read_small_file(path: Path, what: str) -> str:
-    """The text of a regular file of at most ``MAX_FILE_BYTES``; :class:`ScenarioError` otherwise (a
-    folder, a device such as /dev/zero, a missing or unreadable file)."""
+    """The text of a regular file of at most ``MAX_FILE_BYTES`` whose arrays and inline tables nest at
+    most ``MAX_NESTING`` deep; :class:`ScenarioError` otherwise (a folder, a device such as /dev/zero, a
+    missing or unreadable file, a nesting the TOML parser would recurse through)."""
     try:
         if not path.is_file():
             kind = "missing" if not path.exists() else "not a regular file"
@@ -158,11 +177,16 @@ def read_small_file(path: Path, what: str) -> str:
         size = path.stat().st_size
         if size > MAX_FILE_BYTES:
             raise ScenarioError(f"{path}: {what} of {size} bytes; at most {MAX_FILE_BYTES} are read")
-        return path.read_text(encoding="utf-8")
+        text = path.read_text(encoding="utf-8")
     except OSError as exc:
         raise ScenarioError(f"{path}: cannot read {what} ({exc.strerror or exc})") from None
     except UnicodeDecodeError:
         raise ScenarioError(f"{path}: {what} is not UTF-8 text") from None
+    depth = _nesting(text)
+    if depth > MAX_NESTING:
+        raise ScenarioError(f"{path}: {what} nests arrays or inline tables {depth} deep; at most "
+                            f"{MAX_NESTING} levels are read")  # fmt: skip
+    return text
 
 
 def _field_units(info: Any) -> list[str]:

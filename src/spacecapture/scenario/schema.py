@@ -42,17 +42,45 @@ class Dim:
         return SI_UNITS[self.dimension]
 
     def __get_pydantic_core_schema__(self, source: Any, handler: GetCoreSchemaHandler) -> Any:
-        return core_schema.no_info_before_validator_function(partial(to_si, dimension=self.dimension),
+        return core_schema.no_info_before_validator_function(partial(_bounded_si, dimension=self.dimension),
                                                              handler(source))  # fmt: skip
 
 
+#: The largest magnitude a scenario value may have, by dimension (SI): physical ranges, wide (a spacecraft
+#: of a million tonnes and 10 km on a side, 10 km/s, 10^4 rad/s), within which every product the model,
+#: the laws and the feasibility form stays finite (a spin of 1e200 rad/s overflows the angular momentum's
+#: square). Stated once here, checked on load for every field of the dimension, said in the refusal.
+LARGEST: dict[str, float] = {
+    "mass": 1e9, "length": 1e4, "inertia": 1e17, "angle": 1e3, "time": 1e9, "speed": 1e4,
+    "angular_speed": 1e4, "angular_acceleration": 1e6, "force": 1e12, "torque": 1e12, "stiffness": 1e12,
+    "damping": 1e12, "angular_stiffness": 1e12, "angular_damping": 1e12, "dimensionless": 1e15,
+    "per_second": 1e6, "per_second_squared": 1e12,
+}  # fmt: skip
+
+#: The smallest positive mass [kg] and inertia [kg*m^2] of a body, and the shortest time [s]: MuJoCo
+#: refuses bodies below its mjMINVAL (1e-15), and the derived quantities (a time constant's inverse, a
+#: body's inverse mass) must stay finite.
+LEAST_MASS, LEAST_INERTIA, LEAST_TIME = 1e-6, 1e-9, 1e-9
+
+
+def _bounded_si(value: Any, dimension: str) -> float:
+    """:func:`~spacecapture.units.to_si`, then within :data:`LARGEST` of its dimension."""
+    number = to_si(value, dimension)
+    largest = LARGEST[dimension]
+    if abs(number) > largest:
+        unit = f" {SI_UNITS[dimension]}" if SI_UNITS[dimension] else ""
+        raise ValueError(f"{number:g}{unit} is beyond the largest magnitude accepted, {largest:g}{unit} (a "
+                         "physical range in which the arithmetic stays finite)")  # fmt: skip
+    return number
+
+
 # Physical quantities, each declared once: floats in SI, converted from unit strings on load and bounded.
-Mass = Annotated[float, Field(gt=0, allow_inf_nan=False), Dim("mass")]
+Mass = Annotated[float, Field(ge=LEAST_MASS, allow_inf_nan=False), Dim("mass")]
 Length = Annotated[float, Field(gt=0, allow_inf_nan=False), Dim("length")]
-Inertia = Annotated[float, Field(gt=0, allow_inf_nan=False), Dim("inertia")]
+Inertia = Annotated[float, Field(ge=LEAST_INERTIA, allow_inf_nan=False), Dim("inertia")]
 Position = Annotated[float, Field(allow_inf_nan=False), Dim("length")]
 Angle = Annotated[float, Field(allow_inf_nan=False), Dim("angle")]
-Time = Annotated[float, Field(gt=0, allow_inf_nan=False), Dim("time")]
+Time = Annotated[float, Field(ge=LEAST_TIME, allow_inf_nan=False), Dim("time")]
 NonNegTime = Annotated[float, Field(ge=0, allow_inf_nan=False), Dim("time")]
 Speed = Annotated[float, Field(allow_inf_nan=False), Dim("speed")]
 NonNegSpeed = Annotated[float, Field(ge=0, allow_inf_nan=False), Dim("speed")]
@@ -286,6 +314,26 @@ class Simulation(_Section):
                 f"simulation.{name} = {period!r}: must be an integer multiple (>= 1) of "
                 f"simulation.physics_step = {self.physics_step!r}"
             )
+        return k
+
+    def steps_in(self, duration: float, name: str = "duration") -> int:
+        """The physics steps of a run of ``duration`` [s]: a whole number of them, the run at least one
+        control period and one log period long (a shorter one would log one row, or none after t = 0, and
+        be evaluated as if it had run); :class:`ScenarioError` otherwise, saying what is allowed."""
+        step = self.physics_step
+        shortest = max(self.control_period, self.log_period)
+        if duration < shortest * (1 - 1e-9):
+            which = "log_period" if self.log_period > self.control_period else "control_period"
+            raise ScenarioError(f"{name} = {duration!r} s is shorter than simulation.{which} = "
+                                f"{shortest!r} s: a run is at least one control period and one log period "
+                                f"(>= {shortest!r} s)")  # fmt: skip
+        ratio = duration / step
+        k = round(ratio)
+        if abs(ratio - k) > 1e-9 * max(1.0, ratio):
+            low, high = math.floor(ratio) * step, math.ceil(ratio) * step
+            raise ScenarioError(f"{name} = {duration!r} s is not a whole number of "
+                                f"simulation.physics_step = {step!r} s: give {low:.12g} or "
+                                f"{high:.12g}")  # fmt: skip
         return k
 
 
@@ -533,8 +581,8 @@ def _base_inertia(chaser: Any) -> tuple[float, float]:
         inertia = to_si(base.get("inertia", default.inertia), "inertia")
     except (ValueError, AttributeError):
         return default.mass, default.inertia  # the base's own validation reports the bad value
-    if not (mass > 0 and inertia > 0):
-        return default.mass, default.inertia  # likewise
+    if not (LEAST_MASS <= mass <= LARGEST["mass"] and LEAST_INERTIA <= inertia <= LARGEST["inertia"]):
+        return default.mass, default.inertia  # likewise (the gains are not refused for it too)
     return mass, inertia
 
 
@@ -659,11 +707,12 @@ class Scenario(_Section):
             raise ValueError(
                 f"initial.arm_angles: {len(angles)} angles given for {n} links; give exactly one per link"
             )
-        for name in ("control_period", "log_period"):
-            try:
+        try:
+            for name in ("control_period", "log_period"):
                 self.simulation.steps_per(getattr(self.simulation, name), name)
-            except ScenarioError as exc:
-                raise ValueError(str(exc)) from None
+            self.simulation.steps_in(self.simulation.duration, "simulation.duration")
+        except ScenarioError as exc:
+            raise ValueError(str(exc)) from None
         limits = self.control.joint_angle_limits
         if limits is not None and (len(limits) != n or any(lo >= hi for lo, hi in limits)):
             raise ValueError(

@@ -21,7 +21,7 @@ def no_compiler_env(where: Path) -> dict[str, str]:
     """The environment of a machine without a C compiler: a PATH of one folder holding only Python (no cc,
     gcc or clang), no CC, and a cache of its own (no compiled artefact from another test is found)."""
     bin_dir = where / "bin"
-    bin_dir.mkdir(exist_ok=True)
+    bin_dir.mkdir(parents=True, exist_ok=True)
     for name in ("python", "python3"):
         if not (bin_dir / name).exists():
             (bin_dir / name).symlink_to(sys.executable)

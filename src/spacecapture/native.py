@@ -101,7 +101,7 @@ def _no_compiler(exe: str) -> None:
         return
     os.environ[_SAID] = exe
     print(f"note: no C compiler found ({exe!r} is not on PATH; set CC to one): the model, the laws and the "
-          "loop run in Python (same results, several times slower)", file=sys.stderr)  # fmt: skip
+          "loop run in Python (same results, many times slower)", file=sys.stderr)  # fmt: skip
 
 
 @functools.cache

@@ -88,9 +88,10 @@ def test_the_plan_counts_orbit_and_spin_and_fits_the_run():
     assert plan.time == pytest.approx(L / 0.65, rel=1e-12) and plan.feasible
     # a run too short for it: the budget raised to the 0.75 the hold leaves, then said impossible
     short = _scenario(initial={"target": {"approach_angle": "8 deg", "spin": "2 deg/s"}},
-                      simulation={"duration": 10.0 + 0.5 + plan.contact_time + L / 0.7})  # fmt: skip
-    fits = design(short, _first(short)).plan
-    assert fits.feasible and fits.budget == pytest.approx(0.7, rel=1e-6)
+                      simulation={"duration": math.ceil((10.0 + 0.5 + plan.contact_time + L / 0.7) * 1e3)
+                                  / 1e3})  # fmt: skip
+    fits = design(short, _first(short)).plan  # a whole number of steps: a little more room than 0.7 needs
+    assert fits.feasible and 0.699 < fits.budget < 0.7
     shorter = _scenario(initial={"target": {"approach_angle": "8 deg"}}, simulation={"duration": 12.0})
     failed = design(shorter, _first(shorter)).plan
     assert not failed.feasible and "the run leaves" in failed.reason and failed.budget == 0.75

@@ -3,9 +3,12 @@ no traceback, the documented exit code (README, "Exit codes and faults")."""
 
 from __future__ import annotations
 
+import json
 import os
+import re
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -92,8 +95,33 @@ def _cases(where: Path) -> list[tuple[str, list[str], dict[str, str | None], int
     for command in ("run", "compare", "validate", "converge"):
         unwritable = [command, "--duration", "0.1", "--out", UNWRITABLE]
         cases.append((f"{command} --out unwritable", unwritable, {}, 2))
+    cases += _campaign_and_tune_cases(where)
     if not Path("/sys/kernel").is_dir():  # no sysfs here (not Linux): nothing is unwritable to root
         cases = [case for case in cases if not any(UNWRITABLE in arg for arg in case[1])]
+    return cases
+
+
+def _campaign_and_tune_cases(where: Path) -> list[tuple[str, list[str], dict[str, str | None], int]]:
+    """Issue 28's campaign and tune faults, each one line: the working folder as --out, a planted link, a
+    scenario's table in a campaign file, a bad --storage, --resume with no study."""
+    (where / "tune.toml").write_text(TUNE_FILE)
+    (where / "target.toml").write_text(SMALL_CAMPAIGN + "[target]\nmass = 3\n")
+    (where / "linked").mkdir(exist_ok=True)
+    if not (where / "linked" / "rows").is_symlink():
+        (where / "linked" / "rows").symlink_to(where / "elsewhere")
+    good, tune = str(where / "good.toml"), str(where / "tune.toml")
+    cases = [(f"campaign --out {out!r}", ["campaign", good, "--out", out], {}, 2) for out in (".", "")]
+    cases += [
+        ("tune --out .", ["tune", tune, "--out", "."], {}, 2),
+        ("campaign a linked rows/", ["campaign", good, "--out", str(where / "linked")], {}, 2),
+        ("campaign [target]", ["campaign", str(where / "target.toml"), "--out", OUT], {}, 2),
+        ("tune --resume no study", ["tune", tune, "--out", OUT, "--resume"], {}, 2),
+    ]
+    for storage in ("", "nonsense", "redis://127.0.0.1/0", f"sqlite:///{where}/missing/s.db", f"sqlite:///{where}",
+                    f"sqlite:///{where / 'a_file'}"):  # fmt: skip
+        cases.append(
+            (f"tune --storage {storage!r}", ["tune", tune, "--out", OUT, "--storage", storage], {}, 2)
+        )
     return cases
 
 
@@ -122,3 +150,472 @@ def _failure(index: int, case: tuple, folder: Path) -> str | None:
     if proc.returncode != code or "Traceback" in proc.stderr or len(lines) != 1:
         return f"{name}: exit {proc.returncode} (expected {code}), stderr: {proc.stderr[-300:]!r}"
     return None
+
+
+# --- issue 28: links in --out, a campaign that hangs, results that look right and are not (faults1) ---
+
+#: Controllers that fail in every way a process can, from 0.05 s on.
+FAULT_STRATEGIES = """
+import ctypes, os, time
+from spacecapture import Command
+
+
+class _Late:
+    def reset(self, scenario, first):
+        pass
+
+    def __call__(self, t, m):
+        if t > 0.05:
+            self.fault()
+        return Command.zero(3)
+
+
+class Hangs(_Late):
+    def fault(self):
+        time.sleep(3600)
+
+
+class Busy(_Late):
+    def fault(self):
+        while True:
+            pass
+
+
+class Segfault(_Late):
+    def fault(self):
+        ctypes.string_at(0)
+
+
+class Exits(_Late):
+    def fault(self):
+        os._exit(3)
+
+
+class Interrupts(_Late):
+    def fault(self):
+        raise KeyboardInterrupt
+
+
+class Raises(_Late):
+    def fault(self):
+        raise RuntimeError("navigation lost")
+"""
+
+
+@pytest.fixture
+def faulty(tmp_path, monkeypatch):
+    """A folder holding ``faulty.py`` (the strategies above), on the path of this process and of the
+    processes it starts."""
+    (tmp_path / "faulty.py").write_text(FAULT_STRATEGIES)
+    monkeypatch.syspath_prepend(str(tmp_path))
+    paths = [str(tmp_path), os.environ.get("PYTHONPATH")]
+    monkeypatch.setenv("PYTHONPATH", os.pathsep.join(filter(None, paths)))
+    return tmp_path
+
+
+def _spacecapture(*args: str, cwd: Path, timeout: float = 300) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "spacecapture", *args], capture_output=True, text=True,
+                          cwd=cwd, timeout=timeout)  # fmt: skip
+
+
+def _lines(text: str) -> list[str]:
+    return [line for line in text.splitlines() if line.strip()]
+
+
+def test_a_campaign_of_hanging_busy_segfaulting_and_exiting_runs_ends_in_bounded_time(faulty):
+    """The issue's campaign (each fault beside ``combined``, two scenarios, run_timeout = 8, two workers)
+    once left six runs waiting for ever. Each run now ends as a row within its timeout plus its process's
+    restart, whatever its neighbours do: the hung and busy ones ``timeout``, the segfaulting and exiting
+    ones ``crashed`` (their process died twice), a controller's KeyboardInterrupt an ``error`` row, every
+    ``combined`` run ``completed``; exit 1 (runs did not complete) in one line."""
+    from spacecapture import load_scenario, simulate
+
+    simulate(load_scenario(), "combined", duration=0.01, progress=False)  # the compiled law, built once
+    names = ["Hangs", "Busy", "Segfault", "Exits", "Interrupts"]
+    strategies = ", ".join(f'"faulty:{name}"' for name in names)
+    (faulty / "c.toml").write_text(f'[campaign]\nstrategies = [{strategies}, "combined"]\nduration = 0.3\n'
+                                   'run_timeout = 8\n[[vary]]\nkey = "initial.target.speed"\n'
+                                   "values = [0.1, 0.2]\n")  # fmt: skip
+    started = time.monotonic()
+    proc = _spacecapture("campaign", "c.toml", "--out", "o", "--workers", "2", "--json", cwd=faulty)
+    took = time.monotonic() - started
+    # 4 runs of 8 s, 4 of two process starts each, on 2 workers: about 60 s on a loaded 2-core machine
+    assert took < 200, took
+    assert proc.returncode == 1, proc.stderr
+    lines = _lines(proc.stderr)
+    assert len(lines) == 1, proc.stderr
+    assert "10 of 12 runs did not complete (4 crashed, 2 error, 4 timeout)" in lines[0], lines
+    import pandas as pd
+
+    table = pd.read_parquet(faulty / "o" / "campaign.parquet")
+    assert sorted(table["index"]) == list(range(12))
+    statuses = table.groupby("strategy")["status"].apply(set).to_dict()
+    assert statuses == {"faulty:Hangs": {"timeout"}, "faulty:Busy": {"timeout"},
+                        "faulty:Segfault": {"crashed"}, "faulty:Exits": {"crashed"},
+                        "faulty:Interrupts": {"error"}, "combined": {"completed"}}, statuses  # fmt: skip
+    assert table[table["strategy"] == "faulty:Interrupts"]["message"].str.contains("KeyboardInterrupt").all()
+    assert table[table["strategy"] == "faulty:Segfault"]["message"].str.contains("SIGSEGV").all()
+    timed = table[table["status"] == "timeout"]["wall_time_s"]
+    assert (timed >= 8).all() and (timed < 8 + 10).all(), timed
+    assert json.loads(proc.stdout)["runs"] == 12
+
+
+TUNE_FILE = """
+[tune]
+strategy = "none"
+trials = 2
+duration = 0.1
+
+[[parameter]]
+key = "control.joint_kp"
+low = 25
+high = 400
+
+[[vary]]
+key = "initial.target.spin"
+values = ["0 deg/s"]
+"""
+SMALL_CAMPAIGN = '[campaign]\nstrategies = ["none"]\nduration = 0.1\n'
+
+
+def _invoke(args: list[str]):
+    from typer.testing import CliRunner
+
+    from spacecapture.cli import app
+
+    return CliRunner().invoke(app, args)
+
+
+@pytest.mark.parametrize(
+    ("command", "entry"),
+    [
+        ("run", "metadata.json"),
+        ("run", "energy_combined.json"),
+        ("compare", "combined/metadata.json"),
+        ("campaign", "rows"),
+        ("campaign", ".lock"),
+        ("campaign", "summary.json"),
+        ("campaign", "campaign.parquet"),
+        ("campaign", "report.html"),
+        ("tune", "best.toml"),
+        ("tune", "study.db"),
+    ],
+)
+def test_a_link_planted_in_out_is_refused_and_nothing_is_written_through_it(command, entry, tmp_path):
+    """A symbolic link among an output folder's entries (or a strategy folder's): one line naming it, exit
+    2, before anything is computed; its target, outside --out, is never created or written."""
+    outside = tmp_path / "outside"
+    outside.mkdir()
+    if entry == "rows":
+        (outside / "rows").mkdir()
+    out = tmp_path / "o"
+    (out / entry).parent.mkdir(parents=True)
+    (out / entry).symlink_to(outside / Path(entry).name)  # dangling, except the folder
+    (tmp_path / "c.toml").write_text(SMALL_CAMPAIGN)
+    (tmp_path / "t.toml").write_text(TUNE_FILE)
+    args = {"run": ["run", "--duration", "0.05", "--quiet", "--no-animation"],
+            "compare": ["compare", "--duration", "0.05", "--strategies", "combined,none", "--no-animation"],
+            "campaign": ["campaign", str(tmp_path / "c.toml"), "--workers", "1"],
+            "tune": ["tune", str(tmp_path / "t.toml"), "--workers", "1"]}[command]  # fmt: skip
+    result = _invoke([*args, "--out", str(out)])
+    assert result.exit_code == 2, result.output
+    lines = _lines(result.stderr)
+    assert len(lines) == 1 and f"{entry} is a symbolic link" in lines[0], result.output
+    assert [p.name for p in outside.rglob("*")] == (["rows"] if entry == "rows" else [])
+    assert (out / entry).is_symlink()  # not touched either
+
+
+def test_files_are_written_under_a_fresh_name_then_renamed_never_through_a_link(tmp_path):
+    """The one writer of outputs: a link at the final name is replaced (its target untouched); a write that
+    fails leaves the old file whole and no temporary file; a linked lock file is refused."""
+    from spacecapture.campaign.folder import FolderLock
+    from spacecapture.errors import ScenarioError
+    from spacecapture.writing import write_file, write_via
+
+    target = tmp_path / "target"
+    target.write_text("theirs")
+    (tmp_path / "report.html").symlink_to(target)
+    write_file(tmp_path / "report.html", "ours")
+    assert target.read_text() == "theirs" and not (tmp_path / "report.html").is_symlink()
+    assert (tmp_path / "report.html").read_text() == "ours"
+
+    def refused(tmp: Path) -> None:
+        tmp.write_text("half a rep")
+        raise OSError(27, "File too large")
+
+    with pytest.raises(OSError, match="too large"):
+        write_via(tmp_path / "report.html", refused)
+    assert (tmp_path / "report.html").read_text() == "ours"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["report.html", "target"]
+    (tmp_path / "c").mkdir()
+    (tmp_path / "c" / ".lock").symlink_to(tmp_path / "elsewhere")
+    with pytest.raises(ScenarioError, match="symbolic link"), FolderLock(tmp_path / "c"):
+        pass
+    assert not (tmp_path / "elsewhere").exists()
+
+
+def test_a_study_whose_every_run_raises_fails_in_one_line_and_writes_no_best(faulty):
+    """Every run raising once made every trial COMPLETE with score 0 and a best.toml: now each such trial is
+    FAIL with its run's message, and a study with none scored exits 1 in one line, no best.toml."""
+    (faulty / "t.toml").write_text(TUNE_FILE.replace('strategy = "none"', 'strategy = "faulty:Raises"'))
+    result = _invoke(["tune", str(faulty / "t.toml"), "--out", str(faulty / "o"), "--workers", "1"])
+    assert result.exit_code == 1, result.output
+    lines = _lines(result.stderr)
+    assert len(lines) == 1 and "no trial could be scored (2 failed)" in lines[0], result.output
+    assert "RuntimeError: navigation lost" in lines[0]
+    assert not (faulty / "o" / "best.toml").exists()
+    import optuna
+
+    study = optuna.load_study(study_name="spacecapture", storage=f"sqlite:///{faulty / 'o' / 'study.db'}")
+    assert [t.state.name for t in study.trials] == ["FAIL", "FAIL"]
+
+
+def test_a_tuned_key_that_is_also_varied_is_refused(tmp_path):
+    from spacecapture.errors import ScenarioError
+    from spacecapture.tune import load_tune
+
+    (tmp_path / "t.toml").write_text(TUNE_FILE.replace("initial.target.spin", "control.joint_kp").replace(
+        '["0 deg/s"]', "[100, 200]"))  # fmt: skip
+    with pytest.raises(
+        ScenarioError, match=r"control.joint_kp is both a \[\[parameter\]\] and a \[\[vary\]\]"
+    ):
+        load_tune(tmp_path / "t.toml")
+    (tmp_path / "t.toml").write_text(TUNE_FILE + "[target]\nmass = 3\n")
+    with pytest.raises(ScenarioError, match=r"unknown table 'target'; a tune file holds \[tune\]"):
+        load_tune(tmp_path / "t.toml")
+
+
+def test_resume_fails_the_interrupted_trials_and_scores_the_starting_values(tmp_path):
+    """Ctrl-C left trials RUNNING (the first of them the hand-set values): on --resume they are FAIL,
+    marked interrupted (not counted among the trials), and the hand-set values are queued again."""
+    import optuna
+
+    from spacecapture import tune as tuning
+
+    (tmp_path / "t.toml").write_text(TUNE_FILE)
+    spec = tuning.load_tune(tmp_path / "t.toml")
+    url = f"sqlite:///{tmp_path / 'study.db'}"
+    study = tuning._open_study(optuna, spec, url, resume=False)
+    first, second = study.ask(), study.ask()  # both running when the process was interrupted
+    for trial in (first, second):
+        for key, (low, high, log) in spec.bounds.items():
+            trial.suggest_float(key, low, high, log=log)
+    start = tuning._start(spec)
+    assert start is not None and first.params == start
+    again = tuning._open_study(optuna, spec, url, resume=True)
+    states = {t.number: (t.state.name, t.user_attrs.get("interrupted")) for t in again.trials}
+    assert states == {0: ("FAIL", True), 1: ("FAIL", True), 2: ("WAITING", None)}, states
+    assert again.trials[2].system_attrs["fixed_params"] == start
+    third = again.ask()
+    low, high, log = spec.bounds["control.joint_kp"]
+    assert third.suggest_float("control.joint_kp", low, high, log=log) == start["control.joint_kp"]
+    assert second.number == 1
+
+
+@pytest.mark.parametrize(
+    ("storage", "message"),
+    [
+        ("", "not a database URL"),
+        ("nonsense", "not a database URL"),
+        ("oracle+nope://u@h/db", "is not one of sqlite, postgresql, mysql"),
+        ("redis://127.0.0.1/0", "is not one of sqlite, postgresql, mysql"),
+        ("sqlite:///{tmp}/missing/s.db", "does not exist"),
+        ("sqlite:///{tmp}", "is a folder"),
+        ("sqlite:///{tmp}/not_a_db", "is not a SQLite database"),
+        ("sqlite:////sys/s.db", "(cannot be written|cannot open the study's database)"),
+        ("sqlite:///{tmp}/readonly.db", "cannot be written"),
+    ],
+)
+def test_a_bad_storage_is_one_line_and_exit_2_and_creates_nothing(storage, message, tmp_path):
+    (tmp_path / "t.toml").write_text(TUNE_FILE)
+    (tmp_path / "not_a_db").write_text("my notes")
+    import sqlite3
+
+    sqlite3.connect(tmp_path / "readonly.db").execute("create table x (y)").connection.close()
+    (tmp_path / "readonly.db").chmod(0o444)
+    if os.geteuid() == 0 and "readonly" in storage:
+        pytest.skip("root writes a read-only file")
+    before = sorted(p.name for p in tmp_path.iterdir())
+    result = _invoke(["tune", str(tmp_path / "t.toml"), "--out", str(tmp_path / "o"),
+                      "--storage", storage.format(tmp=tmp_path)])  # fmt: skip
+    assert result.exit_code == 2, result.output
+    lines = _lines(result.stderr)
+    assert len(lines) == 1 and "--storage" in lines[0] and re.search(message, lines[0]), result.output
+    assert sorted(p.name for p in tmp_path.iterdir()) == before
+
+
+@pytest.mark.parametrize("driver", ["postgresql://u@127.0.0.1/db", "mysql://u@127.0.0.1/db"])
+def test_a_database_without_its_driver_is_one_line(driver, tmp_path):
+    from sqlalchemy.engine import make_url
+
+    try:
+        make_url(driver).get_dialect().import_dbapi()
+        pytest.skip("the driver is installed here")
+    except ImportError:
+        pass
+    (tmp_path / "t.toml").write_text(TUNE_FILE)
+    result = _invoke(["tune", str(tmp_path / "t.toml"), "--out", str(tmp_path / "o"), "--storage", driver])
+    assert result.exit_code == 2 and "its driver is not installed" in result.stderr, result.output
+
+
+def test_resume_of_no_study_and_the_working_folder_as_out_are_refused(tmp_path, monkeypatch):
+    (tmp_path / "t.toml").write_text(TUNE_FILE)
+    (tmp_path / "c.toml").write_text(SMALL_CAMPAIGN)
+    result = _invoke(["tune", str(tmp_path / "t.toml"), "--out", str(tmp_path / "o"), "--resume"])
+    assert result.exit_code == 2 and "holds no study" in result.stderr, result.output
+    assert not (tmp_path / "o").exists()
+    monkeypatch.chdir(tmp_path)
+    before = sorted(p.name for p in tmp_path.iterdir())
+    here = str(tmp_path)
+    for args in (["tune", "t.toml", "--out", "."], ["campaign", "c.toml", "--out", "."],
+                 ["campaign", "c.toml", "--out", ""], ["campaign", "c.toml", "--out", here]):  # fmt: skip
+        result = _invoke(args)
+        assert result.exit_code == 2 and "not the working folder" in result.stderr, (args, result.output)
+        assert len(_lines(result.stderr)) == 1
+    assert sorted(p.name for p in tmp_path.iterdir()) == before
+
+
+def test_a_scenario_table_in_a_campaign_file_names_what_a_campaign_file_holds(tmp_path):
+    from spacecapture.campaign import load_campaign
+    from spacecapture.errors import ScenarioError
+
+    (tmp_path / "c.toml").write_text(SMALL_CAMPAIGN + "[target]\nmass = 3\n")
+    with pytest.raises(ScenarioError, match=r"unknown table 'target'; a campaign file holds \[campaign\] and "
+                                            r"\[\[vary\]\]") as caught:  # fmt: skip
+        load_campaign(tmp_path / "c.toml")
+    assert "chaser" not in str(caught.value)
+
+
+REPLICATES = """
+[campaign]
+strategies = ["none", "quiet"]
+samples = 3
+duration = 0.1
+
+[campaign.variants.quiet]   # sets what the others vary: its runs repeat each other
+strategy = "none"
+scenario = {{ initial = {{ target = {{ speed = 0.1 }} }} }}
+
+[[vary]]
+key = "initial.target.speed"
+values = [0.1, 0.2]
+{noise}
+"""
+
+
+def test_deterministic_replicates_count_once_in_the_rates(tmp_path):
+    """Samples with nothing drawn at random, and a variant that sets the varied key, are the same run
+    again (runs are deterministic): each distinct run is one sample in the rates and the paired counts;
+    with noise drawn (a seed per scenario) the samples are distinct."""
+    import pandas as pd
+
+    from spacecapture.campaign import load_campaign, run_specs, summarize
+    from spacecapture.campaign.spec import run_identities
+
+    (tmp_path / "c.toml").write_text(REPLICATES.format(noise=""))
+    campaign = load_campaign(tmp_path / "c.toml")
+    specs = run_specs(campaign)
+    identity = run_identities(campaign, specs)
+    distinct = {s: len({identity[x.index] for x in specs if x.strategy == s}) for s in ("none", "quiet")}
+    assert len(specs) == 12 and distinct == {"none": 2, "quiet": 1}
+    rows = [{"index": s.index, "scenario": s.scenario, "strategy": s.strategy, "status": "completed",
+             "all_passed": s.values["initial.target.speed"] < 0.15 or s.strategy == "quiet",
+             "value:initial.target.speed": s.values["initial.target.speed"]} for s in specs]  # fmt: skip
+    summary = summarize(pd.DataFrame(rows), campaign, tmp_path / "o")
+    assert summary["runs"] == 12 and summary["replicates"] == 9
+    assert summary["success"]["none"]["overall"] | {"ci95": None} == {"rate": 0.5, "ci95": None, "passed": 1,
+                                                                      "runs": 2}  # fmt: skip
+    assert summary["success"]["quiet"]["overall"]["runs"] == 1
+    assert [(p["scenarios"], p["both"], p["only_b"]) for p in summary["paired"]] == [(2, 1, 1)]
+    (tmp_path / "n.toml").write_text(REPLICATES.format(noise='[[vary]]\nkey = "sensing.noise.joint_angles"\n'
+                                                             'values = ["0.1 deg"]\n'))  # fmt: skip
+    noisy = load_campaign(tmp_path / "n.toml")
+    identity = run_identities(noisy)
+    assert len({identity[s.index] for s in run_specs(noisy) if s.strategy == "none"}) == 6
+
+
+def test_a_campaign_whose_runs_did_not_complete_exits_1_and_draws_no_warning(tmp_path):
+    """All runs (or any) not completed: the summary is written, then exit 1 in one line by status;
+    margins of no completed run are drawn without matplotlib's warning of an empty legend."""
+    import warnings
+
+    import pandas as pd
+    import typer
+
+    from spacecapture.campaign import load_campaign, summarize
+    from spacecapture.cli import _exit_if_not_completed
+
+    (tmp_path / "c.toml").write_text(SMALL_CAMPAIGN.replace('["none"]', '["none", "combined"]'))
+    campaign = load_campaign(tmp_path / "c.toml")
+    table = pd.DataFrame([{"index": i, "scenario": 0, "strategy": s, "status": "error", "all_passed": False,
+                           "message": "no"} for i, s in enumerate(["none", "combined"])])  # fmt: skip
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        summarize(table, campaign, tmp_path / "o")
+    with pytest.raises(typer.Exit) as caught:
+        _exit_if_not_completed(table, tmp_path / "o")
+    assert caught.value.exit_code == 1
+    _exit_if_not_completed(table.assign(status="completed"), tmp_path / "o")  # all completed: no exit
+
+
+def test_a_connection_pool_closed_under_a_call_is_the_cluster_going_away():
+    """A killed scheduler once ended a campaign in ``RuntimeError: ConnectionPool is closed`` (only
+    OSError was caught): it is the cluster going away, the rows kept; another RuntimeError is raised."""
+    from spacecapture.campaign import execute
+
+    class Client:
+        def __init__(self, error: BaseException) -> None:
+            self.error = error
+
+        def get_events(self, topic: str) -> list:
+            raise self.error
+
+        def processing(self) -> dict:
+            raise self.error
+
+        def close(self) -> None:
+            raise self.error
+
+    runs = execute._Runs(Client(RuntimeError("ConnectionPool is closed")), lambda spec, key: None)
+    assert runs.overdue(15) == [] and runs.lost
+    execute._close(Client(RuntimeError("ConnectionPool is closed")), None)
+    with pytest.raises(RuntimeError, match="something else"):
+        execute._Runs(Client(RuntimeError("something else")), lambda spec, key: None).overdue(15)
+
+
+def test_an_unusable_home_shares_one_private_temporary_folder(tmp_path, monkeypatch):
+    """A HOME that cannot be written once left a /tmp/spacecapture-cache-* folder per process: one folder
+    of the user's is used by every process (private); where another user holds it, one of the process's
+    own, removed at its end."""
+    import tempfile
+
+    from spacecapture.native import private_temporary
+
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp_path))
+    first, second = private_temporary("spacecapture-cache"), private_temporary("spacecapture-cache")
+    assert first == second == tmp_path / f"spacecapture-cache-{os.getuid()}"
+    assert first.stat().st_mode & 0o777 == 0o700
+    first.chmod(0o755)  # others may enter it: not private, not used
+    own = private_temporary("spacecapture-cache")
+    assert own != first and own.parent == tmp_path and own.stat().st_mode & 0o777 == 0o700
+
+
+def test_sighup_of_a_campaign_is_sigterm(tmp_path):
+    """The terminal closing (SIGHUP) once ended a campaign with 129 and no word of its rows: as SIGTERM,
+    one line of the rows kept and 130."""
+    import signal
+
+    (tmp_path / "c.toml").write_text(SMALL_CAMPAIGN.replace("0.1", "40") + '[[vary]]\nkey = '
+                                     '"initial.target.speed"\nvalues = [0.1, 0.15, 0.2]\n')  # fmt: skip
+    proc = subprocess.Popen([sys.executable, "-m", "spacecapture", "campaign", "c.toml", "--out", "o",
+                             "--workers", "1"], cwd=tmp_path, stderr=subprocess.PIPE, text=True)  # fmt: skip
+    deadline = time.monotonic() + 120
+    rows = tmp_path / "o" / "rows"
+    while time.monotonic() < deadline and not (rows.is_dir() and any(rows.glob("run-*.parquet"))):
+        time.sleep(0.1)
+    proc.send_signal(signal.SIGHUP)
+    _, err = proc.communicate(timeout=60)
+    kept = len(list(rows.glob("run-*.parquet")))
+    assert proc.returncode == 130 and _lines(err) == [
+        f"interrupted: {kept} of 3 rows kept; continue with --resume"], err  # fmt: skip
+    assert kept < 3

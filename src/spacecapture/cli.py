@@ -440,8 +440,21 @@ def campaign(
     summary = summarize(table, spec, out)
     if as_json:
         typer.echo(json.dumps(summary, indent=2, default=str))
-        return
-    _print_campaign(summary, file, out)
+    else:
+        _print_campaign(summary, file, out)
+    _exit_if_not_completed(table, out)
+
+
+def _exit_if_not_completed(table: Any, out: Path) -> None:
+    """Exit 1, in one line, when a run of the campaign did not complete (as ``run`` does for its run):
+    how many, by status, and where their rows are."""
+    statuses = table["status"].value_counts() if "status" in table else {}
+    failed = {str(k): int(v) for k, v in statuses.items() if k != "completed"}
+    if failed:
+        said = ", ".join(f"{count} {status}" for status, count in sorted(failed.items()))
+        typer.echo(f"error: {sum(failed.values())} of {len(table)} runs did not complete ({said}); their "
+                   f"rows say why: {out}/campaign.parquet, {out}/report.html", err=True)  # fmt: skip
+        raise typer.Exit(EXIT_FAILED_RUN)
 
 
 def _print_campaign(summary: dict, file: Path, out: Path) -> None:
@@ -460,6 +473,9 @@ def _print_campaign(summary: dict, file: Path, out: Path) -> None:
         rates.add_row(strategy, str(overall["runs"]), f"{overall['rate']:.0%} [{low:.0%}, {high:.0%}]",
                       f"{worst[0]} ({worst[1]['rate']:.0%} pass)")  # fmt: skip
     console.print(rates)
+    if summary.get("replicates"):
+        console.print(f"{summary['replicates']} runs repeat another run of their strategy exactly (the same "
+                      "scenario, no noise drawn): each is counted once")  # fmt: skip
     if summary.get("paired"):
         pairs = Table(title="paired: scenarios where both, only one or neither met all five")
         for column in ("a", "b", "both", "only a", "only b", "neither", "p (McNemar)"):
@@ -530,7 +546,7 @@ def tune(
 ) -> None:
     """Tune scenario keys (gains) of a strategy with Optuna: the number of training scenarios meeting all
     five requirements, ties broken by the margins; the best checked on held-out scenarios."""
-    from .tune import load_tune, run_tune
+    from .tune import StudyFailed, load_tune, run_tune
 
     spec = load_tune(file)
     _quiet_dask()
@@ -540,9 +556,20 @@ def tune(
     except KeyboardInterrupt:
         typer.echo("interrupted: every finished trial is kept in the study; continue with --resume", err=True)
         raise typer.Exit(EXIT_INTERRUPTED) from None
+    except StudyFailed as exc:
+        typer.echo(f"error: {exc}", err=True)
+        raise typer.Exit(EXIT_FAILED_RUN) from None
     if as_json:
         typer.echo(json.dumps(summary, indent=2, default=str))
-        return
+    else:
+        _print_tune(summary, out)
+    if summary["failed"]:  # the rest is a result, but not of the whole study
+        typer.echo(f"error: {len(summary['failed'])} of {len(summary['trials'])} trials failed, not scored "
+                   f"(the first: {summary['failed'][0]}); study.json lists them", err=True)  # fmt: skip
+        raise typer.Exit(EXIT_FAILED_RUN)
+
+
+def _print_tune(summary: dict, out: Path) -> None:
     best = summary["best"]
     typer.echo(f"best: trial {best['number']}, score {best['score']:.4f}: " + ", ".join(
         f"{k} = {v:.6g}" for k, v in best["params"].items()))  # fmt: skip
@@ -641,6 +668,8 @@ def main() -> None:
     import signal
 
     signal.signal(signal.SIGTERM, _terminated)
+    if hasattr(signal, "SIGHUP"):  # the terminal closed: as SIGTERM (what was kept is said, exit 130)
+        signal.signal(signal.SIGHUP, _terminated)
     _matplotlib_config()
     app(prog_name="spacecapture")
 
@@ -649,7 +678,6 @@ def _matplotlib_config() -> None:
     """A private temporary folder for matplotlib's cache when its own (under ``HOME``) cannot be made:
     what matplotlib would do, without its two lines of warning (the cache's own warning says it once)."""
     import os
-    import tempfile
 
     if "MPLCONFIGDIR" in os.environ:
         return
@@ -660,8 +688,10 @@ def _matplotlib_config() -> None:
         usable = os.access(folder, os.W_OK | os.X_OK)
     except OSError:
         usable = False
-    if not usable:
-        os.environ["MPLCONFIGDIR"] = tempfile.mkdtemp(prefix="spacecapture-matplotlib-")
+    if not usable:  # one folder of the user's for every process (not one left per process)
+        from .native import private_temporary
+
+        os.environ["MPLCONFIGDIR"] = str(private_temporary("spacecapture-matplotlib"))
 
 
 if __name__ == "__main__":

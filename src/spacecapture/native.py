@@ -64,10 +64,30 @@ def _private(folder: Path) -> Path:
 def _temporary(folder: Path, why: str) -> Path:
     import sys
 
-    temporary = Path(tempfile.mkdtemp(prefix="spacecapture-cache-"))
-    print(f"warning: cache folder {str(folder)!r} cannot be used ({why}); using {temporary} for this process",
+    temporary = private_temporary("spacecapture-cache")
+    print(f"warning: cache folder {str(folder)!r} cannot be used ({why}); using {temporary} instead",
           file=sys.stderr)  # fmt: skip
     return temporary
+
+
+def private_temporary(prefix: str) -> Path:
+    """A folder of this user's in the temporary folder, the same for every process (``PREFIX-UID``, made
+    private, refused if another user owns it, it is a link or others may enter it); where it cannot be
+    had, a new one for this process, removed when the process ends."""
+    import atexit
+    import stat
+
+    shared = Path(tempfile.gettempdir()) / f"{prefix}-{os.getuid()}"
+    try:
+        shared.mkdir(mode=0o700, exist_ok=True)
+        info = shared.lstat()
+        if stat.S_ISDIR(info.st_mode) and info.st_uid == os.getuid() and not info.st_mode & 0o077:
+            return shared
+    except OSError:
+        pass
+    own = Path(tempfile.mkdtemp(prefix=f"{prefix}-"))
+    atexit.register(shutil.rmtree, own, ignore_errors=True)
+    return own
 
 
 def find_compiler() -> str | None:

@@ -10,8 +10,16 @@ from .requirements import Evaluation
 from .result import Result
 from .scenario import Scenario
 from .validation import ModelValidation
+from .writing import refuse_links, write_file
 
-__all__ = ["prepare_folder", "write_capture_outputs", "write_comparison", "write_run", "write_validation"]
+__all__ = [
+    "check_out",
+    "prepare_folder",
+    "write_capture_outputs",
+    "write_comparison",
+    "write_run",
+    "write_validation",
+]
 
 #: The list of the files a command wrote into its folder, by exact name: a reused folder is cleared of
 #: these (and of ``OUTPUT_NAMES``) first, so that nothing of an older run is left beside a new one, and
@@ -51,7 +59,7 @@ def write_capture_outputs(
         budget = energy_budget(result, scenario)
         stem = f"energy_{folder_name(name)}"  # a file name valid on every system, as the folder's
         figure = energy_figure(budget, folder / f"{stem}.png", f"Energy budget ({name})")
-        (folder / f"{stem}.json").write_text(json.dumps({
+        write_file(folder / f"{stem}.json", json.dumps({
             "closure": budget.closure,
             "contact_check": budget.contact_check,
             "terms": {k: {"initial": float(v[0]), "final": float(v[-1]), "max": float(v.max())}
@@ -96,6 +104,23 @@ def prepare_folder(folder: Path, *, subfolders: tuple[str, ...] = ()) -> float:
     from .errors import ScenarioError
 
     started = time.time()
+    check_out(folder)
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise ScenarioError(f"--out = {str(folder)!r}: cannot create it ({exc.strerror or exc})") from None
+    if not os.access(folder, os.W_OK | os.X_OK):
+        raise ScenarioError(f"--out = {str(folder)!r}: not writable")
+    refuse_links(folder, subfolders)
+    _clear_outputs(folder, subfolders)
+    return started
+
+
+def check_out(folder: Path) -> None:
+    """Refuse an output folder that is the working folder (``""``, ``.`` or the same folder by another
+    name) or a file, touching nothing. Raises :class:`ScenarioError` naming it."""
+    from .errors import ScenarioError
+
     try:
         here = folder.resolve() == Path.cwd().resolve()
     except (OSError, RuntimeError) as exc:  # a symbolic link loop, an unreadable parent
@@ -105,14 +130,6 @@ def prepare_folder(folder: Path, *, subfolders: tuple[str, ...] = ()) -> float:
                             "(its files would be mixed with the outputs)")  # fmt: skip
     if folder.exists() and not folder.is_dir():
         raise ScenarioError(f"--out = {str(folder)!r} is a file; give a folder")
-    try:
-        folder.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise ScenarioError(f"--out = {str(folder)!r}: cannot create it ({exc.strerror or exc})") from None
-    if not os.access(folder, os.W_OK | os.X_OK):
-        raise ScenarioError(f"--out = {str(folder)!r}: not writable")
-    _clear_outputs(folder, subfolders)
-    return started
 
 
 def _clear_outputs(folder: Path, subfolders: tuple[str, ...]) -> None:
@@ -143,7 +160,7 @@ def record_outputs(folder: Path, started: float) -> None:
         str(path.relative_to(folder)) for path in folder.rglob("*")
         if path.is_file() and path.name != MANIFEST and path.stat().st_mtime >= started - 1.0
     )  # fmt: skip
-    (folder / MANIFEST).write_text("\n".join(written) + "\n")
+    write_file(folder / MANIFEST, "\n".join(written) + "\n")
 
 
 def write_run(folder: Path, scenario: Scenario, name: str, result: Result, evaluation: Evaluation, *,
@@ -152,7 +169,7 @@ def write_run(folder: Path, scenario: Scenario, name: str, result: Result, evalu
     ``figures``, Fig. 12-20, the energy budget, the animation and ``report.html``. The result is written
     first, so nothing computed is lost if a later step fails."""
     result.save(folder)
-    (folder / "evaluation.json").write_text(json.dumps(evaluation.to_dict(), indent=2))
+    write_file(folder / "evaluation.json", json.dumps(evaluation.to_dict(), indent=2))
     paths = {"result": folder, "evaluation": folder / "evaluation.json"}
     if figures:
         paths |= write_capture_outputs(folder, scenario, [(name, result, evaluation)], animation=animation)
@@ -166,7 +183,7 @@ def write_comparison(folder: Path, scenario: Scenario, runs: list[tuple[str, Res
     for name, result, _evaluation in runs:
         result.save(folder / folder_name(name))
     data = {name: evaluation.to_dict() for name, _r, evaluation in runs}
-    (folder / "comparison.json").write_text(json.dumps(data, indent=2))
+    write_file(folder / "comparison.json", json.dumps(data, indent=2))
     first = folder / folder_name(runs[0][0])
     return {"comparison": folder / "comparison.json"} | write_capture_outputs(
         folder, scenario, runs, animation=animation, saved=first
@@ -187,7 +204,7 @@ def write_validation(folder: Path, scenario: Scenario, validation: ModelValidati
 
     summary = validation.summary()
     folder.mkdir(parents=True, exist_ok=True)
-    (folder / "validation.json").write_text(json.dumps(summary, indent=2))
+    write_file(folder / "validation.json", json.dumps(summary, indent=2))
     figures = validation_figures(validation, folder)
     summary["figures"] = {k: str(v) for k, v in figures.items()}
     summary["report"] = str(validation_report(folder / "report.html", scenario, summary, figures))

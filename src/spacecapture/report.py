@@ -12,6 +12,7 @@ from typing import Any
 from .energy import EnergyBudget
 from .requirements import REQUIREMENTS, Evaluation
 from .scenario import Scenario, scenario_to_toml
+from .writing import write_file
 
 __all__ = ["capture_report", "tune_report", "validation_report"]
 
@@ -279,7 +280,7 @@ def capture_report(  # noqa: PLR0913 (the parts of a page, each optional but the
     sections += [_energy_section(name, budget, fig) for name, (budget, fig) in budgets.items()]
     sections += ["<h2>Scenario</h2>", f"<pre>{html.escape(scenario_to_toml(scenario, header=False))}</pre>"]
     page = _page(f"spacecapture — {names}", _provenance(scenario, extra or {}), sections)
-    path.write_text(page, encoding="utf-8")
+    write_file(path, page)
     return path
 
 
@@ -325,7 +326,7 @@ def validation_report(path: Path, scenario: Scenario, summary: dict, figures: di
         f"<pre>{html.escape(scenario_to_toml(scenario, header=False))}</pre>",
     ]
     page = _page("spacecapture — model validation", _provenance(scenario, {}), sections)
-    path.write_text(page, encoding="utf-8")
+    write_file(path, page)
     return path
 
 
@@ -351,7 +352,14 @@ def _success_table(summary: dict) -> str:
         + head
         + "</tr>"
         + "".join(rows)
-        + "</table></div><p class='meta'>Rates with their Wilson 95 % intervals.</p>"
+        + "</table></div><p class='meta'>Rates with their Wilson 95 % intervals"
+        + (
+            f"; {summary['replicates']} runs that repeat another run of their strategy exactly (the same "
+            "scenario, no noise drawn) are counted once"
+            if summary.get("replicates")
+            else ""
+        )
+        + ".</p>"
     )
 
 
@@ -431,7 +439,7 @@ def campaign_report(path: Path, campaign, summary: dict) -> Path:
     from .scenario import scenario_from_dict
 
     page = _page("spacecapture — campaign", _provenance(scenario_from_dict(campaign.base), extra), sections)
-    path.write_text(page, encoding="utf-8")
+    write_file(path, page)
     return path
 
 
@@ -496,5 +504,5 @@ def tune_report(path: Path, study: Any, summary: dict[str, Any]) -> Path:
         sections += ["<h2>Held-out scenarios (never seen by the optimizer)</h2>",
                      "<table><tr>" + "".join(f"<th>{h}</th>" for h in head) + "</tr><tr>"
                      + "".join(f"<td>{c}</td>" for c in cells) + "</tr></table>"]  # fmt: skip
-    path.write_text(_page("spacecapture tune", {"trials": len(study.trials)}, sections), encoding="utf-8")
+    write_file(path, _page("spacecapture tune", {"trials": len(study.trials)}, sections))
     return path

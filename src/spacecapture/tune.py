@@ -24,8 +24,9 @@ from .errors import ScenarioError
 from .requirements import REQUIREMENTS
 from .scenario.files import format_validation_error, read_small_file
 from .scenario.keys import set_key
+from .writing import write_file
 
-__all__ = ["TuneFile", "load_tune", "run_tune", "score"]
+__all__ = ["FAULTS", "StudyFailed", "TuneFile", "load_tune", "run_tune", "score"]
 
 
 class Parameter(BaseModel):
@@ -88,6 +89,11 @@ def load_tune(path: str | Path) -> Tune:
         raw = tomllib.loads(read_small_file(path, "tune file"))
     except tomllib.TOMLDecodeError as exc:
         raise ScenarioError(f"{path}: not valid TOML: {exc}") from None
+    unknown = sorted(set(raw) - {"tune", "parameter", "vary", "validate"})
+    if unknown:
+        raise ScenarioError(f"{path}: unknown table {unknown[0]!r}; a tune file holds [tune], "
+                            "[[parameter]], [[vary]] and [[validate]] (a scenario's tables go in "
+                            "tune.scenario's file)")  # fmt: skip
     try:
         file = TuneFile.model_validate(raw)
     except ValidationError as exc:
@@ -104,6 +110,11 @@ def load_tune(path: str | Path) -> Tune:
         bounds[p.key] = (low, high, p.log)
     if len(bounds) != len(file.parameter):
         raise ScenarioError(f"{path}: a parameter key appears twice")
+    for table, name in ((file.vary, "vary"), (file.validate_, "validate")):
+        both = sorted(set(bounds) & {str(v.get("key")) for v in table})
+        if both:
+            raise ScenarioError(f"{path}: {', '.join(both)} is both a [[parameter]] and a [[{name}]] key: a "
+                                "key is either tuned or varied, not both")  # fmt: skip
     kept = {**raw, "tune": {k: v for k, v in raw["tune"].items() if k != "trials"}}
     digest = hashlib.sha256(json.dumps([kept, training.base], sort_keys=True, default=str).encode())
     return Tune(
@@ -132,6 +143,15 @@ def score(rows: list[dict[str, Any]]) -> float:
     return passed + tiebreak
 
 
+#: A run's statuses that are faults, not outcomes: a trial with such a run is FAIL, never scored (a
+#: diverged run is an outcome of its gains, scored low).
+FAULTS = ("error", "crashed", "timeout")
+
+
+class StudyFailed(RuntimeError):
+    """A study in which a trial's run faulted (``FAULTS``), or in which no trial could be scored."""
+
+
 def _with(specs: list[RunSpec], params: dict[str, float]) -> list[RunSpec]:
     """The runs with the trial's parameters set."""
     return [s.model_copy(update={"values": {**s.values, **params}}) for s in specs]
@@ -156,12 +176,18 @@ def run_tune(tune: Tune, out: str | Path, *, workers: int | None = None, schedul
     import optuna
 
     from .campaign.execute import Where, cluster_client
+    from .outputs import check_out
+    from .writing import refuse_links
 
     out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-    storage = storage or f"sqlite:///{(out / 'study.db').resolve()}"
+    check_out(out)
+    refuse_links(out)
+    url = _storage_url(storage, out, resume)  # before anything is created
+    if storage is None:  # the default database lives in --out
+        _make_folder(out)
     optuna.logging.set_verbosity(optuna.logging.WARNING)
-    study = _open_study(optuna, tune, storage, resume)
+    study = _open_study(optuna, tune, url, resume)
+    _make_folder(out)
     client, cluster = cluster_client(Where(workers, scheduler, dashboard))
     try:
         _optimize(study, tune, client)
@@ -173,12 +199,88 @@ def run_tune(tune: Tune, out: str | Path, *, workers: int | None = None, schedul
     return summary
 
 
-def _open_study(optuna: Any, tune: Tune, storage: str, resume: bool) -> Any:
-    sampler = optuna.samplers.TPESampler(seed=tune.file.tune.seed, constant_liar=True)
+def _make_folder(out: Path) -> None:
     try:
-        held = "spacecapture" in optuna.study.get_all_study_names(storage)
-    except Exception:  # noqa: BLE001 (a new database holds no study)
-        held = False
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise ScenarioError(f"--out = {str(out)!r}: cannot create it ({exc.strerror or exc})") from None
+
+
+#: The database back ends Optuna's storage is tested on (any SQLAlchemy URL of theirs, drivers included).
+_BACKENDS = ("sqlite", "postgresql", "mysql")
+
+
+def _storage_url(storage: str | None, out: Path, resume: bool) -> str:
+    """The study's database URL, checked before anything is created: a URL of a back end this
+    installation can open (its driver imported), a SQLite file in a folder that exists and can be
+    written, a SQLite database if the file exists; with ``resume``, a SQLite file that exists. The default
+    is ``OUT/study.db``. Raises :class:`ScenarioError` naming ``--storage`` and what is allowed."""
+    from sqlalchemy.engine import make_url
+    from sqlalchemy.exc import ArgumentError
+
+    if storage is None:
+        if resume and not (out / "study.db").is_file():
+            raise ScenarioError(
+                f"--resume: {str(out)!r} holds no study (no study.db there); nothing was created"
+            )
+        return f"sqlite:///{(out / 'study.db').resolve()}"
+    said = f"--storage = {storage!r}"
+    try:
+        url = make_url(storage)
+    except ArgumentError:
+        raise ScenarioError(f"{said}: not a database URL; give e.g. sqlite:///path/study.db or "
+                            "postgresql://user@host/db") from None  # fmt: skip
+    if url.get_backend_name() not in _BACKENDS:
+        raise ScenarioError(f"{said}: scheme {url.drivername!r} is not one of {', '.join(_BACKENDS)}")
+    try:
+        url.get_dialect().import_dbapi()
+    except ImportError as exc:
+        raise ScenarioError(
+            f"{said}: its driver is not installed ({exc}); install it, or use sqlite:///"
+        ) from None
+    except ArgumentError as exc:  # an unknown driver after the '+'
+        raise ScenarioError(f"{said}: {exc}") from None
+    if url.get_backend_name() == "sqlite" and url.database not in (None, "", ":memory:"):
+        _check_sqlite(Path(url.database), said, resume)
+    return storage
+
+
+def _check_sqlite(path: Path, said: str, resume: bool) -> None:
+    import os
+
+    if path.is_dir():
+        raise ScenarioError(f"{said}: {str(path)!r} is a folder; give a database file")
+    if not path.parent.is_dir():
+        raise ScenarioError(f"{said}: the folder {str(path.parent)!r} does not exist")
+    if not path.exists():
+        if resume:
+            raise ScenarioError(f"--resume: no study in {said} (no such file); nothing was created")
+        if not os.access(path.parent, os.W_OK | os.X_OK):
+            raise ScenarioError(f"{said}: the folder {str(path.parent)!r} cannot be written")
+        return
+    with open(path, "rb") as handle:
+        head = handle.read(16)
+    if head and head != b"SQLite format 3\x00":
+        raise ScenarioError(f"{said}: {str(path)!r} is not a SQLite database")
+    if not os.access(path, os.R_OK | os.W_OK) or not os.access(path.parent, os.W_OK | os.X_OK):
+        raise ScenarioError(f"{said}: {str(path)!r} cannot be written (SQLite writes beside it too)")
+
+
+def _open_storage(optuna: Any, storage: str) -> Any:
+    """Optuna's storage at ``storage``; :class:`ScenarioError` in one line if the database refuses."""
+    from sqlalchemy.exc import SQLAlchemyError
+
+    try:
+        return optuna.storages.RDBStorage(storage)
+    except (SQLAlchemyError, ImportError, ValueError, RuntimeError) as exc:
+        reason = str(getattr(exc, "orig", None) or exc).splitlines()[0]
+        raise ScenarioError(f"--storage = {storage!r}: cannot open the study's database ({reason})") from None
+
+
+def _open_study(optuna: Any, tune: Tune, url: str, resume: bool) -> Any:
+    sampler = optuna.samplers.TPESampler(seed=tune.file.tune.seed, constant_liar=True)
+    storage = _open_storage(optuna, url)
+    held = "spacecapture" in optuna.study.get_all_study_names(storage)
     if resume and not held:
         raise ScenarioError(f"--resume: no study in {storage!r}")
     if not resume and held:
@@ -190,11 +292,28 @@ def _open_study(optuna: Any, tune: Tune, storage: str, resume: bool) -> Any:
         raise ScenarioError("--resume: the tune file differs from the study's (in more than trials); use "
                             "another --out")  # fmt: skip
     study.set_user_attr("digest", tune.digest)
+    start = _start(tune)
     if not resume:  # the first trial: the starting parameters, where they lie within the bounds
-        start = _start(tune)
         if start is not None:
             study.enqueue_trial(start)
+    else:
+        _fail_interrupted(optuna, study, start)
     return study
+
+
+def _fail_interrupted(optuna: Any, study: Any, start: dict[str, float] | None) -> None:
+    """Trials left RUNNING by an interrupted process are marked FAIL (``interrupted``: not counted among
+    the study's trials, so the resumed study runs as many again); the starting parameters are queued again
+    if no trial has scored them."""
+    state = optuna.trial.TrialState
+    for trial in study.get_trials(deepcopy=False, states=(state.RUNNING,)):
+        study._storage.set_trial_user_attr(trial._trial_id, "interrupted", True)
+        study._storage.set_trial_state_values(trial._trial_id, state.FAIL)
+    scored = [t.params for t in study.get_trials(deepcopy=False, states=(state.COMPLETE, state.PRUNED))]
+    waiting = study.get_trials(deepcopy=False, states=(state.WAITING,))
+    scored += [t.system_attrs.get("fixed_params") for t in waiting]
+    if start is not None and start not in scored:
+        study.enqueue_trial(start)
 
 
 def _start(tune: Tune) -> dict[str, float] | None:
@@ -218,11 +337,11 @@ def _optimize(study: Any, tune: Tune, client: Any) -> None:
     import optuna
     from dask.distributed import as_completed
 
-    from .campaign.execute import run_one
+    from .campaign.execute import run_task
 
     base, duration = tune.training.base, tune.training.campaign.duration
     specs = run_specs(tune.training)
-    done = sum(t.state.is_finished() for t in study.trials)
+    done = sum(t.state.is_finished() and not t.user_attrs.get("interrupted") for t in study.trials)
     width = max(1, len(client.scheduler_info().get("workers", {})))
     total = len(specs)
     flying: dict[Any, Any] = {}  # a run's future -> its trial
@@ -237,7 +356,7 @@ def _optimize(study: Any, tune: Tune, client: Any) -> None:
         for key, (low, high, log) in tune.bounds.items():
             params[key] = trial.suggest_float(key, low, high, log=log)
         trials[trial.number], rows[trial.number] = trial, []
-        futures[trial.number] = [client.submit(run_one, spec, base, duration, pure=False)
+        futures[trial.number] = [client.submit(run_task, spec, base, duration, None, pure=False)
                                  for spec in _with(specs, params)]  # fmt: skip
         for future in futures[trial.number]:
             flying[future] = trial
@@ -252,7 +371,14 @@ def _optimize(study: Any, tune: Tune, client: Any) -> None:
         rows[trial.number].append(future.result())
         got = rows[trial.number]
         best = _best(study)
-        if len(got) < total and best is not None and sum(bool(r.get("all_passed")) for r in got) + (
+        fault = next((r for r in got if r.get("status") in FAULTS), None)
+        if fault is not None:  # not a score: the trial failed, and says why
+            trial.set_user_attr(
+                "fault", f"run {fault['index']}: {fault['status']}: {fault.get('message', '')}"
+            )
+            study.tell(trial, state=optuna.trial.TrialState.FAIL)
+            client.cancel([f for f in futures[trial.number] if not f.done()])
+        elif len(got) < total and best is not None and sum(bool(r.get("all_passed")) for r in got) + (
             total - len(got)) + 1 <= best:  # fmt: skip
             study.tell(trial, state=optuna.trial.TrialState.PRUNED)
             client.cancel([f for f in futures[trial.number] if not f.done()])  # no work for a lost trial
@@ -275,25 +401,29 @@ def _summarize(study: Any, tune: Tune, client: Any, out: Path) -> dict[str, Any]
     """best.toml, study.json, the validation of the best against the starting parameters, report.html."""
     import tomlkit
 
-    from .campaign.execute import run_one
+    from .campaign.execute import run_task
     from .campaign.statistics import mcnemar_exact, wilson_interval
 
     complete = [t for t in study.trials if t.value is not None]
+    failed = [f"trial {t.number}: {t.user_attrs['fault']}" for t in study.trials if "fault" in t.user_attrs]
     if not complete:
-        raise ScenarioError("no trial completed: nothing to report")
+        (out / "best.toml").unlink(missing_ok=True)  # nothing that looks like a result
+        said = f"; trial {failed[0]}" if failed else ""
+        raise StudyFailed(f"no trial could be scored ({len(failed)} failed){said}; no best.toml written")
     best = max(complete, key=lambda t: t.value)
-    (out / "best.toml").write_text(f"# spacecapture tune: trial {best.number}, score {best.value:.4f}\n"
-                                   + tomlkit.dumps(_fragment(best.params)))  # fmt: skip
-    trials = [{"number": t.number, "params": t.params, "score": t.value, "state": t.state.name}
+    write_file(out / "best.toml", f"# spacecapture tune: trial {best.number}, score {best.value:.4f}\n"
+               + tomlkit.dumps(_fragment(best.params)))  # fmt: skip
+    trials = [{"number": t.number, "params": t.params, "score": t.value, "state": t.state.name,
+               **({"fault": t.user_attrs["fault"]} if "fault" in t.user_attrs else {})}
               for t in study.trials]  # fmt: skip
     summary: dict[str, Any] = {"best": {"number": best.number, "params": best.params, "score": best.value},
-                               "start": _start(tune), "trials": trials}  # fmt: skip
+                               "start": _start(tune), "trials": trials, "failed": failed}  # fmt: skip
     if tune.held_out is not None:
         specs = run_specs(tune.held_out)
         base, duration = tune.held_out.base, tune.held_out.campaign.duration
-        tuned = client.gather([client.submit(run_one, s, base, duration, pure=False)
+        tuned = client.gather([client.submit(run_task, s, base, duration, None, pure=False)
                                for s in _with(specs, best.params)])  # fmt: skip
-        start = client.gather([client.submit(run_one, s, base, duration, pure=False) for s in specs])
+        start = client.gather([client.submit(run_task, s, base, duration, None, pure=False) for s in specs])
         a = [bool(r.get("all_passed")) for r in tuned]
         b = [bool(r.get("all_passed")) for r in start]
         only_a = sum(x and not y for x, y in zip(a, b, strict=True))
@@ -304,7 +434,7 @@ def _summarize(study: Any, tune: Tune, client: Any, out: Path) -> dict[str, Any]
             "only_start": only_b, "p_value": mcnemar_exact(only_a, only_b),
             "tuned_ci95": wilson_interval(sum(a), len(a)), "start_ci95": wilson_interval(sum(b), len(b)),
         }  # fmt: skip
-    (out / "study.json").write_text(json.dumps(summary, indent=2, default=str))
+    write_file(out / "study.json", json.dumps(summary, indent=2, default=str))
     from .report import tune_report
 
     summary["report"] = str(tune_report(out / "report.html", study, summary))

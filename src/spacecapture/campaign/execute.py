@@ -20,6 +20,7 @@ from ..scenario import scenario_from_dict
 from .folder import (
     CAMPAIGN_FILE,
     ROWS_DIR,
+    SUBFOLDERS,
     FolderLock,
     campaign_identity,
     check_identity,
@@ -30,11 +31,16 @@ from .folder import (
 )
 from .spec import Campaign, RunSpec, apply_values, run_specs
 
-__all__ = ["TABLE_FILE", "connect", "load_rows", "local_cluster", "rows_kept", "run_campaign", "run_one"]
+__all__ = [
+    "TABLE_FILE", "connect", "load_rows", "local_cluster", "rows_kept", "run_campaign", "run_one", "run_task",
+]  # fmt: skip
 
 TABLE_FILE = "campaign.parquet"
 #: How often a run whose worker died under it is submitted again before it is a row with status "crashed".
 _RESUBMISSIONS = 1
+#: How long past its run_timeout a run's worker may take to hand in its row (the worker ends the run's
+#: process at run_timeout; this is for a worker that stopped answering) [s].
+_GRACE = 30.0
 #: How often a run is submitted at most while its workers die before it started (another run's crash).
 _BYSTANDER_TRIES = 5
 
@@ -55,12 +61,45 @@ def _announce_start() -> None:
     worker.log_event(STARTED, {"key": worker.get_current_task(), "worker": worker.address})
 
 
+def run_task(spec: RunSpec, base: dict, duration: float | None, timeout: float | None) -> dict:
+    """A campaign's run on a Dask worker, as a row: :func:`run_one` in the worker's child process
+    (:mod:`.isolate`), ended at ``timeout`` seconds (a row with status ``timeout``); a child that dies under
+    the run (a segfault, ``os._exit``) is started again for one more try, then the row is ``crashed``. The
+    worker itself never runs the controller: it neither hangs nor dies with it."""
+    from .isolate import run_isolated
+
+    _announce_start()
+    start = time.perf_counter()
+    for attempt in range(1 + _RESUBMISSIONS):
+        outcome, value = run_isolated("spacecapture.campaign.execute:_child_row", (spec, base, duration),
+                                      timeout)  # fmt: skip
+        if outcome == "ok":
+            return value
+        if outcome == "timeout":
+            row = _failed_row(spec, "timeout", f"still running after run_timeout = {value:g} s; its process "
+                                               "was ended")  # fmt: skip
+            break
+        row = _failed_row(spec, "crashed", f"its process died running it, {attempt + 1} times ({value})")
+    row["wall_time_s"] = time.perf_counter() - start
+    return row
+
+
+def _child_row(spec: RunSpec, base: dict, duration: float | None) -> dict:
+    """:func:`run_one` in the child process, where a ``KeyboardInterrupt`` can only be the controller's
+    (the child ignores Ctrl-C): a row with status ``error`` too."""
+    try:
+        return run_one(spec, base, duration)
+    except KeyboardInterrupt as exc:
+        row = _failed_row(spec, "error", f"KeyboardInterrupt raised in the run: {exc}".rstrip(": "))
+        return row
+
+
 def run_one(spec: RunSpec, base: dict, duration: float | None) -> dict:
-    """One run, as a row. Never raises: a run that diverges or fails is a row with its status and message."""
+    """One run in this process, as a row. Never raises an ``Exception``: a run that diverges or fails is a
+    row with its status and message."""
     from ..requirements import evaluate
     from ..simulate import simulate
 
-    _announce_start()
     row: dict[str, Any] = {"index": spec.index, "scenario": spec.scenario, "strategy": spec.strategy}
     row.update({f"value:{k}": v for k, v in (spec.values | spec.options).items()})
     row["spec_digest"] = spec_digest(spec)
@@ -168,9 +207,12 @@ def run_campaign(
     pandas.DataFrame
         Every row in ``out``, sorted by run index; also written to ``out/campaign.parquet``.
     """
+    from ..outputs import check_out
+    from ..writing import refuse_links, write_via
+
     folder = Path(out)
-    if folder.exists() and not folder.is_dir():
-        raise ScenarioError(f"--out = {str(folder)!r} is a file; give a folder")
+    check_out(folder)
+    refuse_links(folder, SUBFOLDERS)  # before anything is read or written there
     specs = run_specs(campaign)
     identity = campaign_identity(campaign, len(specs))
     check_identity(folder, identity, resume)
@@ -182,14 +224,48 @@ def run_campaign(
         if limit is not None:
             todo = todo[:limit]
         if todo:
+            _build_once(campaign)
             _execute(
                 campaign, folder, todo, len(specs), len(done), Where(workers, scheduler, dashboard), progress
             )
         table = load_rows(folder)
         if len(table) == len(specs):
-            table.to_parquet(folder / TABLE_FILE, index=False)
+            write_via(folder / TABLE_FILE, lambda tmp: table.to_parquet(tmp, index=False))
     table.attrs["set_aside"] = moved
     return table
+
+
+def _build_once(campaign: Campaign) -> None:
+    """Build the compiled code the runs load (the chain, the loop, a registered strategy's law) in this
+    process, before any run is on its clock: a fresh cache's first build, tens of seconds on a loaded
+    machine, once timed out every run of a campaign with a short run_timeout (each killed mid-build). A
+    strategy of the user's is never run here (it may hang): the chain and the loop are built with
+    ``none``. A failure here is left to the runs to report."""
+    from ..control import strategy_names
+
+    registered = set(strategy_names())
+    for name in campaign.campaign.strategies:
+        variant = campaign.campaign.variants.get(name)
+        runs = variant.strategy if variant is not None else name
+        data = apply_values(campaign.base, {}, None, None if variant is None else variant.scenario)
+        try:
+            warm_up(
+                scenario_from_dict(data, source=f"strategy {name}"), runs if runs in registered else "none"
+            )
+        except Exception:  # noqa: BLE001, S112 (each run says what is wrong with it, as a row)
+            continue
+
+
+def warm_up(scenario: Any, strategy: str) -> None:
+    """What a run costs beside its own steps, paid once: a short run of ``scenario`` through every step
+    :func:`run_one` takes (its feasibility, the run, its evaluation), which loads the unit registry and
+    builds or loads the compiled code the runs need."""
+    from ..feasibility import feasibility
+    from ..requirements import evaluate
+    from ..simulate import simulate
+
+    feasibility(scenario, 0.01)
+    evaluate(simulate(scenario, strategy, duration=0.01, progress=False), scenario)
 
 
 class Where(NamedTuple):
@@ -222,10 +298,13 @@ def _execute(campaign: Campaign, folder: Path, todo: list[RunSpec], total: int, 
     client, cluster = cluster_client(where)
     try:
         base, duration = campaign.base, campaign.campaign.duration
-        runs = _Runs(client, lambda spec, key: client.submit(run_one, spec, base, duration, key=key))
+        timeout = campaign.campaign.run_timeout
+        runs = _Runs(
+            client, lambda spec, key: client.submit(run_task, spec, base, duration, timeout, key=key)
+        )
         for spec in todo:
             runs.submit(spec)
-        bar, look, timeout = _bar(progress, total, done), _Every(_LOOK_EVERY), campaign.campaign.run_timeout
+        bar, look = _bar(progress, total, done), _Every(_LOOK_EVERY)
         while runs.futures and not runs.lost:  # lost: the cluster went away (its rows are kept)
             finished = [f for f in runs.futures if f.done()]
             if not finished:
@@ -235,18 +314,16 @@ def _execute(campaign: Campaign, folder: Path, todo: list[RunSpec], total: int, 
                 if row is not None:
                     write_row(folder, row)
                     bar(1)
-            late = runs.overdue(timeout) if look.due() else []
-            for future in late:
-                write_row(folder, runs.drop(future, "timeout", f"still running after run_timeout = "
-                                            f"{timeout:g} s; its worker was restarted"))  # fmt: skip
+            late = runs.overdue(timeout + _GRACE) if look.due() else []
+            for future in late:  # its worker stopped answering (the run's own timeout is the worker's)
+                write_row(folder, runs.drop(future, "timeout", f"its worker gave no row within run_timeout "
+                                            f"= {timeout:g} s + {_GRACE:g} s; it was restarted"))  # fmt: skip
                 bar(1)
             if late:  # a hung run holds its worker until the worker's process ends
                 _restart(client, sorted({runs.worker_of(future) for future in late}))
         bar(None)
     finally:
-        client.close()
-        if cluster is not None:
-            cluster.close()
+        _close(client, cluster)
 
 
 class _Runs:
@@ -276,13 +353,17 @@ class _Runs:
         workers die every time)."""
         spec = self.futures.pop(future)
         try:
-            if future.status == "finished":
-                return self._ask(future.result, None)
             if future.status == "cancelled":
                 return None
             from distributed import KilledWorker
 
-            failure = self._ask(future.exception, None)
+            if future.status == "finished":
+                try:
+                    return self._ask(future.result, None)
+                except Exception as exc:  # noqa: BLE001 (its result lost with its worker, and then failed)
+                    failure = exc
+            else:
+                failure = self._ask(future.exception, None)
             if self.lost:
                 return None
             if not isinstance(failure, KilledWorker):  # not a worker's death: the run's own end
@@ -325,7 +406,9 @@ class _Runs:
         """The scheduler's answer to ``question``; ``default`` if it no longer answers (then ``lost``)."""
         try:
             return question()
-        except OSError:  # Dask's CommClosedError, its timeouts: the cluster went away
+        except Exception as exc:
+            if not _gone(exc):
+                raise
             self.lost = True
             return default
 
@@ -338,6 +421,29 @@ class _Runs:
             if stamp > self._last:
                 self._last = stamp
                 self._starts[str(message.get("key"))] = (str(message.get("worker")), now)
+
+
+def _gone(exc: BaseException) -> bool:
+    """Whether ``exc`` says the scheduler went away: Dask's CommClosedError and its timeouts (OSErrors), a
+    closed client, or its connection pool closed under a call (a RuntimeError of that message: a killed
+    scheduler once ended a campaign with it)."""
+    from distributed.client import ClosedClientError
+
+    if isinstance(exc, OSError | ClosedClientError):
+        return True
+    return isinstance(exc, RuntimeError) and "ConnectionPool is closed" in str(exc)
+
+
+def _close(*closing: Any) -> None:
+    """Close the client and the cluster, the scheduler gone or not."""
+    for thing in closing:
+        if thing is None:
+            continue
+        try:
+            thing.close()
+        except Exception as exc:
+            if not _gone(exc):
+                raise
 
 
 def _restart(client: Any, workers: list[str]) -> None:

@@ -15,6 +15,7 @@ from typing import Any
 
 from .._version import __version__
 from ..errors import ScenarioError
+from ..writing import open_private, write_file, write_via
 from .spec import Campaign, RunSpec
 
 __all__ = [
@@ -32,6 +33,8 @@ __all__ = [
 
 ROWS_DIR = "rows"
 BAD_DIR = "rows-set-aside"
+#: The subfolders a campaign writes into (its rows, the rows set aside, the worst runs' scenarios).
+SUBFOLDERS = (ROWS_DIR, BAD_DIR, "worst")
 CAMPAIGN_FILE = "campaign.json"
 LOCK_FILE = ".lock"
 
@@ -81,13 +84,7 @@ def check_identity(folder: Path, identity: dict[str, Any], resume: bool) -> None
 
 def write_identity(folder: Path, identity: dict[str, Any]) -> None:
     folder.mkdir(parents=True, exist_ok=True)
-    _atomic_write(folder / CAMPAIGN_FILE, json.dumps(identity, indent=2, default=str).encode())
-
-
-def _atomic_write(path: Path, data: bytes) -> None:
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.{uuid.uuid4().hex[:8]}.tmp")
-    tmp.write_bytes(data)
-    os.replace(tmp, path)
+    write_file(folder / CAMPAIGN_FILE, json.dumps(identity, indent=2, default=str))
 
 
 class FolderLock:
@@ -104,7 +101,7 @@ class FolderLock:
         import fcntl
 
         self.path.parent.mkdir(parents=True, exist_ok=True)
-        fd = os.open(self.path, os.O_CREAT | os.O_RDWR, 0o644)
+        fd = open_private(self.path, os.O_CREAT | os.O_RDWR)
         try:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except OSError:
@@ -137,10 +134,7 @@ def write_row(folder: Path, row: dict[str, Any]) -> None:
     import pyarrow as pa
     import pyarrow.parquet as pq
 
-    path = row_path(folder, row["index"])
-    tmp = path.with_name(f".{path.stem}.{os.getpid()}.{uuid.uuid4().hex[:8]}.tmp")
-    pq.write_table(pa.Table.from_pylist([row]), tmp)
-    os.replace(tmp, path)
+    write_via(row_path(folder, row["index"]), lambda tmp: pq.write_table(pa.Table.from_pylist([row]), tmp))
 
 
 def trusted_rows(folder: Path, specs: list[RunSpec]) -> tuple[set[int], list[str]]:

@@ -210,6 +210,11 @@ def load_campaign(path: str | Path, *, allow_large: bool = False) -> Campaign:
 def campaign_from_data(raw: dict[str, Any], path: Path, *, allow_large: bool = False) -> Campaign:
     """A campaign from the data of a file at ``path`` (its base scenario is relative to it), validated
     as :func:`load_campaign` validates a file."""
+    unknown = sorted(set(raw) - {"campaign", "vary"})
+    if unknown:
+        raise ScenarioError(f"{path}: unknown table {unknown[0]!r}; a campaign file holds [campaign] and "
+                            "[[vary]] (a scenario's tables go in campaign.scenario's file, or in a variant's "
+                            "scenario)")  # fmt: skip
     try:
         campaign = Campaign.model_validate({**raw, "source": str(path)})
     except ValidationError as exc:
@@ -327,6 +332,43 @@ def run_specs(campaign: Campaign) -> list[RunSpec]:
             specs.append(RunSpec(index=len(specs), scenario=scenario, strategy=strategy, values=values,
                                  options=options, overrides=overrides, **extra))  # fmt: skip
     return specs
+
+
+def run_identities(campaign: Campaign, specs: list[RunSpec] | None = None) -> dict[int, str]:
+    """For each run's index, a digest of what decides its result: its strategy (the variant's name), the
+    duration and its scenario as data (the base, its options, its values, its variant's tables over them),
+    the noise's seed left out where the run draws no noise. A run is deterministic (the same seed gives the
+    same run bit for bit), so runs of one digest are one sample: replicates that differ in nothing random
+    (a variant that sets what the others vary, samples with nothing drawn). Data written differently for
+    the same value count as different: never two different runs as one."""
+    import hashlib
+    import json
+
+    from ..scenario.schema import Noise
+
+    defaults: dict[str, dict] = {}  # the resolved scenario of each set of option tables, for list keys
+    noisy: dict[str, bool] = {}  # whether a noise table draws any noise
+    out = {}
+    for spec in specs if specs is not None else run_specs(campaign):
+        data = merge(campaign.base, spec.overrides)
+        which = json.dumps(spec.overrides, sort_keys=True, default=str)
+        if which not in defaults:
+            defaults[which] = scenario_from_dict(data).model_dump()
+        for key, value in spec.values.items():
+            set_key(data, key, value, defaults[which])
+        data = merge(data, spec.variant)
+        sensing = data.get("sensing")
+        if isinstance(sensing, dict):
+            noise = json.dumps(sensing.get("noise", {}), sort_keys=True, default=str)
+            if noise not in noisy:
+                noisy[noise] = Noise.model_validate(sensing.get("noise", {})).any
+            if not noisy[noise]:
+                sensing.pop("seed", None)
+        what = [spec.strategy, spec.runs, campaign.campaign.duration, data]
+        out[spec.index] = hashlib.sha256(json.dumps(what, sort_keys=True, default=str).encode()).hexdigest()[
+            :16
+        ]
+    return out
 
 
 def _senses(campaign: Campaign) -> bool:

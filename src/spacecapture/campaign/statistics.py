@@ -34,13 +34,20 @@ def paired_counts(table: Any, column: str = "all_passed") -> list[dict[str, Any]
     """For each pair of strategies, over the scenarios both ran: ``both``, ``only_a``, ``only_b``,
     ``neither`` (by ``column``, a pass/fail column of the rows) and the exact McNemar ``p_value``.
 
-    ``table`` is the campaign's rows (a pandas DataFrame with ``scenario``, ``strategy`` and ``column``).
+    ``table`` is the campaign's rows (a pandas DataFrame with ``scenario``, ``strategy`` and ``column``);
+    with an ``identity`` column (what decides a run's result), a pair of runs that repeats another pair
+    exactly is counted once.
     """
     wide = table.pivot_table(index="scenario", columns="strategy", values=column, aggfunc="first")
+    same = None
+    if "identity" in table:
+        same = table.pivot_table(index="scenario", columns="strategy", values="identity", aggfunc="first")
     strategies = list(dict.fromkeys(table["strategy"]))
     out = []
     for a, b in itertools.combinations(strategies, 2):
         pair = wide[[a, b]].dropna().astype(bool)
+        if same is not None:
+            pair = pair[~same.loc[pair.index, [a, b]].duplicated().to_numpy()]
         pa, pb = pair[a].to_numpy(), pair[b].to_numpy()
         counts = {
             "both": int((pa & pb).sum()),

@@ -10,7 +10,8 @@ from pathlib import Path
 from typing import Any
 
 from ..requirements import REQUIREMENT_KEYS
-from .spec import Campaign, apply_values, option_keys, option_tables
+from ..writing import write_file
+from .spec import Campaign, apply_values, option_keys, option_tables, run_identities
 from .statistics import paired_counts, wilson_interval
 
 __all__ = ["outcomes", "row_scenario", "summarize"]
@@ -63,23 +64,32 @@ def _worst(campaign: Campaign, group: Any, strategy: str, out: Path, count: int)
 def summarize(table: Any, campaign: Campaign, out: str | Path, worst: int = 5) -> dict[str, Any]:
     """Success rates per requirement and overall, per strategy, with Wilson 95 % intervals (``success``);
     for each pair of strategies, the scenarios where both, one or neither met all five and the exact
-    McNemar p-value (``paired``); the worst runs with a scenario file and the command that reproduces each;
+    McNemar p-value (``paired``), every rate over distinct runs: runs of a strategy that repeat another
+    exactly (:func:`~.spec.run_identities`: the same scenario and no noise drawn, a deterministic
+    replicate) count once, and so do pairs of them (``replicates`` says how many rows were folded); the
+    worst runs with a scenario file and the command that reproduces each;
     the success map over the first two numeric varied keys and ``report.html``. Written to
     ``out/summary.json``."""
     out = Path(out)
-    summary: dict[str, Any] = {"runs": int(len(table)), "strategies": {}, "success": {}}
+    identity = run_identities(campaign)
+    table = table.assign(identity=table["index"].map(identity).fillna(table["index"].astype(str)))
+    every, table = table, table.drop_duplicates("identity")  # a deterministic replicate counts once
+    summary: dict[str, Any] = {"runs": int(len(every)), "replicates": int(len(every) - len(table)),
+                               "strategies": {}, "success": {}}  # fmt: skip
     for strategy, group in table.groupby("strategy", sort=False):
         name = str(strategy)
         success = _success(group)
         summary["success"][name] = success
         summary["strategies"][name] = {
             "runs": int(len(group)),
+            "replicates": int((every["strategy"] == strategy).sum() - len(group)),
             "all_passed": success["overall"]["rate"],
             "requirements": {k: v["rate"] for k, v in success["requirements"].items()},
             "not_completed": int((group["status"] != "completed").sum()),
             "worst": _worst(campaign, group, name, out, worst),
         }
-    summary["paired"] = paired_counts(table) if "scenario" in table and len(summary["success"]) > 1 else []
+    paired = "scenario" in every and len(summary["success"]) > 1
+    summary["paired"] = paired_counts(every) if paired else []  # each pair of replicates once
     if "feasible" in table:
         summary["feasible"] = _feasible(table)
         summary["outcomes"] = outcomes(table)
@@ -90,11 +100,11 @@ def summarize(table: Any, campaign: Campaign, out: str | Path, worst: int = 5) -
     if maps is not None:
         summary["success_map"] = str(maps)
     summary["margins"] = str(margin_histograms(table, out / "margins.png"))
-    (out / "summary.json").write_text(json.dumps(summary, indent=2, default=str))
+    write_file(out / "summary.json", json.dumps(summary, indent=2, default=str))
     from ..report import campaign_report
 
     summary["report"] = str(campaign_report(out / "report.html", campaign, summary))
-    (out / "summary.json").write_text(json.dumps(summary, indent=2, default=str))
+    write_file(out / "summary.json", json.dumps(summary, indent=2, default=str))
     return summary
 
 
@@ -152,6 +162,5 @@ def _write_case(campaign: Campaign, row: dict, path: Path) -> None:
 
     data = row_scenario(campaign, row)
     path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(
-        f"# campaign run {int(row['index'])} ({row['strategy']}): {row['status']}\n" + tomlkit.dumps(data)
-    )
+    write_file(path, f"# campaign run {int(row['index'])} ({row['strategy']}): {row['status']}\n"
+               + tomlkit.dumps(data))  # fmt: skip

@@ -18,9 +18,13 @@ _FREE = ["C1", "C2", "C4", "C5", "C6", "C8", "C9", "C7"]
 
 
 def save(fig: plt.Figure, path: Path) -> Path:
+    from ..writing import write_via
+
     path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=120, bbox_inches="tight")
-    plt.close(fig)
+    try:  # a fresh name, then renamed: never through a link, never a figure cut short
+        write_via(path, lambda tmp: fig.savefig(tmp, dpi=120, bbox_inches="tight", format=path.suffix[1:]))
+    finally:
+        plt.close(fig)
     return path
 
 

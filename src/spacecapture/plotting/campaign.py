@@ -98,7 +98,8 @@ def margin_histograms(table, path: Path) -> Path:
         ax.set_ylabel("runs", fontsize=11)
         ax.tick_params(labelsize=10)
     axes.flat[-1].axis("off")
-    axes.flat[0].legend(fontsize=10)
+    if axes.flat[0].get_legend_handles_labels()[0]:  # none where no run completed
+        axes.flat[0].legend(fontsize=10)
     fig.suptitle("Margins of the completed runs (left of 0 passes; a diverged run has none)", fontsize=14)
     fig.tight_layout()
     return save(fig, path)

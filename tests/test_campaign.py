@@ -232,8 +232,10 @@ def test_a_variant_runs_its_strategy_on_its_own_scenario_paired_with_the_others(
     summary = summarize(table, campaign, tmp_path / "out")
     assert summary["feasible"]["infeasible_scenarios"] == 2
     assert summary["feasible"]["passed_although_infeasible"] == 0
-    # every scenario of each strategy sorted: here all impossible by the bound, in summary.json and report
-    assert {k: v["impossible"] for k, v in summary["outcomes"].items()} == {"allocated": 2, "ideal": 2}
+    # every scenario of each strategy sorted: here all impossible by the bound, in summary.json and report;
+    # the ceiling's two runs are one (its perfect sensing sets the noise the campaign varies): counted once
+    assert summary["replicates"] == 1 and summary["strategies"]["ideal"]["replicates"] == 1
+    assert {k: v["impossible"] for k, v in summary["outcomes"].items()} == {"allocated": 2, "ideal": 1}
     assert json.loads((tmp_path / "out" / "summary.json").read_text())["outcomes"] == summary["outcomes"]
     assert "impossible by the bound" in (tmp_path / "out" / "report.html").read_text()
 

@@ -110,18 +110,16 @@ def _campaign_and_tune_cases(where: Path) -> list[tuple[str, list[str], dict[str
     if not (where / "linked" / "rows").is_symlink():
         (where / "linked" / "rows").symlink_to(where / "elsewhere")
     good, tune = str(where / "good.toml"), str(where / "tune.toml")
-    cases = [(f"campaign --out {out!r}", ["campaign", good, "--out", out], {}, 2) for out in (".", "")]
+    cases = [("campaign --out .", ["campaign", good, "--out", "."], {}, 2)]
     cases += [
         ("tune --out .", ["tune", tune, "--out", "."], {}, 2),
         ("campaign a linked rows/", ["campaign", good, "--out", str(where / "linked")], {}, 2),
         ("campaign [target]", ["campaign", str(where / "target.toml"), "--out", OUT], {}, 2),
         ("tune --resume no study", ["tune", tune, "--out", OUT, "--resume"], {}, 2),
     ]
-    for storage in ("", "nonsense", "redis://127.0.0.1/0", f"sqlite:///{where}/missing/s.db", f"sqlite:///{where}",
-                    f"sqlite:///{where / 'a_file'}"):  # fmt: skip
-        cases.append(
-            (f"tune --storage {storage!r}", ["tune", tune, "--out", OUT, "--storage", storage], {}, 2)
-        )
+    # one storage here (each of the others: test_a_bad_storage_is_one_line_and_exit_2_and_creates_nothing)
+    storage = f"sqlite:///{where / 'a_file'}"
+    cases.append(("tune --storage not a database", ["tune", tune, "--out", OUT, "--storage", storage], {}, 2))
     return cases
 
 

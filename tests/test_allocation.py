@@ -11,7 +11,7 @@ from scipy.optimize import nnls
 
 from spacecapture import load_scenario, simulate
 from spacecapture.control import make_controller
-from spacecapture.control.allocation import allocation_problem, solve_qp
+from spacecapture.control.allocation import INFEASIBLE, OPTIMAL, allocation_problem, solve_qp
 from spacecapture.model import ChaserDynamics
 from spacecapture.native import find_compiler
 from spacecapture.scenario import scenario_from_dict
@@ -43,8 +43,8 @@ def test_the_solver_meets_the_kkt_conditions(seed):
     c = rng.normal(size=n) * 10
     A = rng.normal(size=(m, n))
     b = A @ rng.normal(size=n) - rng.uniform(0, 1, m)  # feasible: a point with positive slack exists
-    x, feasible = solve_qp(Q, c, A, b)
-    assert feasible
+    x, outcome = solve_qp(Q, c, A, b)
+    assert outcome == OPTIMAL
     violation, stationarity = _kkt_residual(Q, c, A, b, x)
     assert violation < 1e-8 and stationarity < 1e-8, (violation, stationarity)
 
@@ -53,7 +53,7 @@ def test_the_solver_says_when_nothing_is_feasible():
     Q, c = np.eye(2), np.zeros(2)
     A = np.array([[1.0, 0.0], [-1.0, 0.0]])
     b = np.array([1.0, 1.0])  # x >= 1 and x <= -1
-    assert not solve_qp(Q, c, A, b)[1]
+    assert solve_qp(Q, c, A, b)[1] == INFEASIBLE
 
 
 def _problem(rng, dyn, scale):
@@ -80,8 +80,8 @@ def test_the_allocation_respects_every_limit(n_links):
         unconstrained = M @ wanted + h
         saturated += np.hypot(*unconstrained[:2]) > force or abs(unconstrained[2]) > torque
         Q, c, A, b = allocation_problem(M, h, wanted, weights, 0.0, limits, a_max)
-        accelerations, feasible = solve_qp(Q, c, A, b)
-        if not feasible:  # the bias and the contact alone exceed what the actuators can give
+        accelerations, outcome = solve_qp(Q, c, A, b)
+        if outcome != OPTIMAL:  # the bias and the contact exceed what the actuators can give within Eq. 26
             continue
         u = M @ accelerations + h
         assert np.hypot(u[0], u[1]) <= force * (1 + 1e-9)

@@ -156,6 +156,8 @@ IMPEDANCE_STATE = Buffer("MEM", (
     Field("tangential_speed", 1, "the target's speed across the face at contact [m/s]"),
     Field("contact_pose", 3, "the admittance's pose at contact"),
     Field("travel", 1, "the profile's travel across the face since contact [m]"),
+    Field("alloc_relaxed", 1, "allocated: the samples so far at which Eq. 26 gave way (level 1)"),
+    Field("alloc_fallback", 1, "allocated: the samples so far commanded by the fallback (level 2)"),
 ))  # fmt: skip
 
 #: The outputs of the impedance capture's compiled law (``out``): the command, then the declared channels.
@@ -164,6 +166,8 @@ IMPEDANCE_OUT = Buffer("OUT", (
     Field("joint_torques", "N", "[N*m]"),
     Field("ee_ref", 3, "the reference of Eq. 23"),
     Field("joint_acceleration", "N", "the joint accelerations asked of the plant"),
+    Field("allocation_level", 1, "allocated: 0 all met, 1 Eq. 26 relaxed, 2 the fallback (the last field: "
+          "the other strategies do not declare it)"),
 ))  # fmt: skip
 
 #: The buffers whose offsets the chain's compiled code is built with.

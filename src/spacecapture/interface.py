@@ -184,7 +184,10 @@ class Controller(Protocol):
     the class, or set by ``reset``) mapping a name to a :class:`Channel`; it then keeps an attribute of
     that name holding the current value, a (k,) array, read by the loop at every logged sample. The
     built-in strategies declare ``ee_ref`` (the end-effector reference) and ``joint_acceleration`` (the
-    joint accelerations they ask of the plant).
+    joint accelerations they ask of the plant), ``allocated`` also ``allocation_level`` (0 all met, 1 Eq.
+    26 relaxed, 2 the fallback: :mod:`spacecapture.control.allocation`). A method ``result_metadata()``,
+    where a controller has one, returns a dict merged into the run's metadata after the run (``allocated``:
+    ``allocation``, its samples at levels 1 and 2).
     """
 
     def reset(self, scenario: Scenario, first: Measurement, /) -> None: ...

@@ -304,6 +304,9 @@ def simulate(
         message = f"completed {duration:g} s"
     channels, labels, units = layout.channels(log[:rows])
     metadata = run_metadata(scenario, name, duration, wall)
+    own = getattr(controller, "result_metadata", None)  # what a controller records of its run, if anything
+    if callable(own):
+        metadata.update(own())
     if run.fault is not None:  # kept in the result: the text saved, the exception for raise_for_status
         metadata["traceback"] = "".join(traceback.format_exception(run.fault))
         metadata["exception"] = run.fault

@@ -15,10 +15,35 @@ with ``a*`` the accelerations the capture wants (the base PD of Eq. 9 and the jo
 the base actuators deliver: no feed-forward assumes an unsaturated base. Without limits, the solution is
 the computed torque of ``combined_jm``.
 
+Always solvable, by priority (:func:`allocate`): the actuator limits first, then Eq. 26, then tracking.
+The actuator limits are hard, and they can always be met (``M`` is invertible, so ``a = -M^-1 h`` gives
+``u = 0``); Eq. 26 gives way only where the actuators cannot also meet it:
+
+* level 0 (``MET``): the program above has a solution, which is commanded (the allocation of before);
+* level 1 (``RELAXED``): it has none (a contact or bias the joints cannot resist within Eq. 26): the
+  bound of Eq. 26 is raised to the least common bound ``|a_joint k| <= a_relaxed`` the actuator limits
+  allow, found by bisection between ``a_max`` and the joints' largest acceleration in the solution with
+  the actuator limits alone (to ``TOLERANCE`` of it), and the program solved with it: the priorities
+  of task-priority control (Nakamura, Hanafusa and Yoshikawa, "Task-priority based redundancy control
+  of robot manipulators", Int. J. Robotics Research 6(2), 1987; Kanoun, Lamiraux and Wieber,
+  "Kinematic control of redundant manipulators: generalizing the task-priority framework to inequality
+  tasks", IEEE Trans. Robotics 27(4), 2011), each level a program of the dual method below. A slack
+  with a heavy penalty was tried first: its program mixes weights 1e6 apart, and the dual method's
+  answers differed from DAQP's by up to 60 % in the accelerations on such samples;
+* level 2 (``FALLBACK``): no solve succeeded, not even with the actuator limits alone (Q not positive
+  definite, the iterations spent, a non-finite value): the actuator-clipped wanted command
+  (:func:`clipped_command`), within every actuator limit.
+
+The level is the strategy's ``allocation_level`` channel, and the run's metadata counts the samples at
+levels 1 and 2 (``allocation``).
+
 The solver is Goldfarb and Idnani's dual active-set method for strictly convex quadratic programs (Math.
 Programming 27, 1983), written here in NumPy as the readable reference of its C twin in
-``impedance_capture.c``; ``tests/test_allocation.py`` checks its solutions against the KKT conditions and
-the C against it.
+``allocation.c``. Its active set holds at most ``n`` constraints with independent normals: a constraint
+whose normal depends on the active ones (at ``n`` active, every normal does) never joins, and a
+factorization whose pivots are not positive is a failure, never a division by zero.
+``tests/test_allocation.py`` checks its solutions against the KKT conditions and DAQP, the C against it
+(also under AddressSanitizer).
 """
 
 from __future__ import annotations
@@ -26,60 +51,113 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from scipy.linalg import LinAlgError, cho_factor, cho_solve
 
-__all__ = ["FORCE_FACES", "allocation_problem", "solve_qp"]
+__all__ = [
+    "FAILED", "FALLBACK", "FORCE_FACES", "INFEASIBLE", "MET", "OPTIMAL", "RELAXED", "TOLERANCE", "allocate",
+    "allocation_problem", "clipped_command", "solve_qp",
+]  # fmt: skip
 
 #: Faces of the polygon inside the base force's circle.
 FORCE_FACES = 16
 #: A constraint is met when its slack is above -this.
 _FEASIBLE = 1e-9
+#: A normal is dependent on the active ones when its share outside their span is below this.
+_DEPENDENT = 1e-12
+#: Level 1: the relaxed bound of Eq. 26 is the least the actuators allow to within this share of it,
+#: found in at most ``_BISECTIONS`` halvings.
+TOLERANCE = 1e-6
+_BISECTIONS = 64
+#: :func:`solve_qp`'s outcomes.
+OPTIMAL, INFEASIBLE, FAILED = 0, 1, 2
+#: :func:`allocate`'s levels: all met, Eq. 26 relaxed, the fallback.
+MET, RELAXED, FALLBACK = 0, 1, 2
+
+
+def _spd_factor(A: np.ndarray) -> tuple[np.ndarray, bool] | None:
+    """The Cholesky factor of a symmetric positive definite ``A``; None where a pivot is not positive."""
+    try:
+        factor = cho_factor(A, lower=True, check_finite=False)
+    except LinAlgError:
+        return None
+    return factor if np.all(np.isfinite(factor[0])) else None
+
+
+def _spd_solve(A: np.ndarray, rhs: np.ndarray) -> np.ndarray | None:
+    """``A^-1 rhs`` for a symmetric positive definite ``A``; None if it is not."""
+    factor = _spd_factor(A)
+    return None if factor is None else cho_solve(factor, rhs, check_finite=False)
 
 
 def solve_qp(Q: np.ndarray, c: np.ndarray, A: np.ndarray, b: np.ndarray,
-             max_iter: int = 200) -> tuple[np.ndarray, bool]:  # fmt: skip
+             max_iter: int = 200) -> tuple[np.ndarray, int]:  # fmt: skip
     """``argmin 1/2 x^T Q x + c^T x`` subject to ``A x >= b`` (Q positive definite), by the dual active-set
-    method; returns the solution and whether it is feasible (False: the constraints admit no point, and
-    the last iterate is returned)."""
-    Qinv = np.linalg.inv(Q)
+    method; returns the solution and ``OPTIMAL``, or the last iterate and ``INFEASIBLE`` (the constraints
+    admit no point) or ``FAILED`` (Q or a factor not positive definite, a non-finite value, the
+    iterations spent)."""
+    n = len(c)
+    Qinv = _spd_solve(Q, np.eye(n))
+    if Qinv is None:
+        return np.zeros(n), FAILED
     x = -Qinv @ c
-    active: list[int] = []
+    active: list[int] = []  # at most n, with independent normals
     u = np.zeros(0)
     for _ in range(max_iter):
+        if not np.all(np.isfinite(x)):
+            return x, FAILED
         slack = A @ x - b
-        p = int(np.argmin(slack))
-        if slack[p] >= -_FEASIBLE:
-            return x, True
-        u = np.append(u, 0.0)  # the multiplier of p, last
-        while True:
-            N = A[active].T
-            r = np.linalg.solve(N.T @ Qinv @ N, N.T @ Qinv @ A[p]) if active else np.zeros(0)
-            z = Qinv @ A[p] - Qinv @ N @ r if active else Qinv @ A[p]
-            ratios = [(u[j] / r[j], j) for j in range(len(active)) if r[j] > 0]
-            t1, drop = min(ratios) if ratios else (math.inf, -1)
-            # the primal step is zero when p's normal lies in the span of the active ones (relative test)
-            zn, scale = float(z @ A[p]), float(A[p] @ Qinv @ A[p])
-            t2 = -(A[p] @ x - b[p]) / zn if zn > 1e-12 * scale else math.inf
-            t = min(t1, t2)
-            if math.isinf(t):
-                return x, False
-            if not math.isinf(t2):
-                x = x + t * z
-            u[: len(active)] -= t * r
-            u[-1] += t
-            if t == t2:  # a full step: p joins the active set
-                active.append(p)
-                break
-            active.pop(drop)  # a partial step: the constraint whose multiplier reached zero leaves
-            u = np.delete(u, drop)
-    return x, False
+        if not np.all(np.isfinite(slack)):
+            return x, FAILED
+        if len(slack) == 0 or slack.min() >= -_FEASIBLE:
+            return x, OPTIMAL
+        x, u, outcome = _add(Qinv, A, b, x, active, u, int(np.argmin(slack)))
+        if outcome is not None:
+            return x, outcome
+    return x, FAILED
+
+
+def _add(Qinv: np.ndarray, A: np.ndarray, b: np.ndarray, x: np.ndarray, active: list[int], u: np.ndarray,
+         p: int) -> tuple[np.ndarray, np.ndarray, int | None]:  # fmt: skip
+    """Steps of the dual method toward meeting the violated row ``p``, dropping active rows whose
+    multipliers reach zero, until ``p`` joins ``active`` (None) or the program is found infeasible or the
+    solve fails (the outcome). Returns x, the multipliers of ``active`` and the outcome."""
+    u = np.append(u, 0.0)  # the multiplier of p, last
+    while True:
+        N = A[active].T
+        v = Qinv @ A[p]
+        r = _spd_solve(N.T @ Qinv @ N, N.T @ v) if active else np.zeros(0)
+        if r is None:
+            return x, u[:-1], FAILED
+        z = v - Qinv @ N @ r if active else v
+        ratios = [(u[j] / r[j], j) for j in range(len(active)) if r[j] > 0]
+        t1, drop = min(ratios) if ratios else (math.inf, -1)
+        # the primal step is zero when p's normal lies in the span of the active ones (relative test);
+        # n independent normals span everything
+        zn, scale = float(z @ A[p]), float(v @ A[p])
+        independent = len(active) < len(x) and zn > _DEPENDENT * scale
+        t2 = -(A[p] @ x - b[p]) / zn if independent else math.inf
+        t = min(t1, t2)
+        if math.isinf(t):
+            return x, u[:-1], INFEASIBLE
+        if not math.isfinite(t):
+            return x, u[:-1], FAILED
+        if not math.isinf(t2):
+            x = x + t * z
+        u[: len(active)] -= t * r
+        u[-1] += t
+        if t == t2:  # a full step: p joins the active set
+            active.append(p)
+            return x, u, None
+        active.pop(drop)  # a partial step: the constraint whose multiplier reached zero leaves
+        u = np.delete(u, drop)
 
 
 def allocation_problem(M: np.ndarray, h: np.ndarray, wanted: np.ndarray, weights: np.ndarray, rho: float,
                        limits: tuple[float, float, np.ndarray],
                        a_max: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:  # fmt: skip
     """The quadratic program of one sample in the accelerations ``a``: ``(Q, c, A, b)`` for
-    :func:`solve_qp`. ``limits`` = (base force, base torque, joint torques (N,)); a negative bound is
-    unlimited."""
+    :func:`solve_qp`, the rows of Eq. 26 last. ``limits`` = (base force, base torque, joint torques
+    (N,)); a negative bound is unlimited."""
     n = len(wanted)
     Q = 2 * (np.diag(weights) + rho * M.T @ M)
     c = -2 * weights * wanted + 2 * rho * M.T @ h
@@ -105,3 +183,49 @@ def allocation_problem(M: np.ndarray, h: np.ndarray, wanted: np.ndarray, weights
     for k in range(3, n):  # Eq. 26 on the joint accelerations
         bound(np.eye(n)[k], 0.0, a_max)
     return Q, c, np.array(rows).reshape(-1, n), np.array(bounds)
+
+
+def clipped_command(M: np.ndarray, h: np.ndarray, wanted: np.ndarray,
+                    limits: tuple[float, float, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
+    """The fallback of level 2: the wanted command ``u = M wanted + h`` with the base force scaled into
+    the force polygon's inner circle and each torque clipped to its limit; ``(a, u)``, ``a = M^-1 (u -
+    h)`` (``wanted`` where M is not positive definite)."""
+    force, torque, joints = limits
+    u = M @ wanted + h
+    inner, size = force * math.cos(math.pi / FORCE_FACES), math.hypot(u[0], u[1])
+    if force >= 0 and size > inner:
+        u[:2] *= inner / size
+    bounds = np.concatenate([[torque], joints])
+    limited = bounds >= 0
+    u[2:][limited] = np.clip(u[2:][limited], -bounds[limited], bounds[limited])
+    a = _spd_solve(M, u - h)
+    return (np.array(wanted, dtype=float) if a is None else a), u
+
+
+def allocate(M: np.ndarray, h: np.ndarray, wanted: np.ndarray, weights: np.ndarray, rho: float,
+             limits: tuple[float, float, np.ndarray],
+             a_max: float) -> tuple[np.ndarray, np.ndarray, int]:  # fmt: skip
+    """One sample's allocation, by the module's priorities: ``(a, u, level)`` with the accelerations
+    ``a`` (n,), the command ``u = M a + h`` (n,) and the level reached, ``MET``, ``RELAXED`` or
+    ``FALLBACK``. Arguments as :func:`allocation_problem`'s."""
+    Q, c, A, b = allocation_problem(M, h, wanted, weights, rho, limits, a_max)
+    a, outcome = solve_qp(Q, c, A, b)
+    if outcome == OPTIMAL:
+        return a, M @ a + h, MET
+    actuators = len(b) - 2 * (len(wanted) - 3)  # the rows before Eq. 26's
+    best, outcome = solve_qp(Q, c, A[:actuators], b[:actuators])
+    if outcome != OPTIMAL:
+        a, u = clipped_command(M, h, wanted, limits)
+        return a, u, FALLBACK
+    lo, hi = a_max, max(a_max, float(np.abs(best[3:]).max()))
+    for _ in range(_BISECTIONS):  # the least bound of Eq. 26 the actuators allow, to TOLERANCE of it
+        if hi - lo <= TOLERANCE * hi:
+            break
+        mid = 0.5 * (lo + hi)
+        b[actuators:] = -mid
+        a, outcome = solve_qp(Q, c, A, b)
+        if outcome == OPTIMAL:
+            hi, best = mid, a
+        else:
+            lo = mid
+    return best, M @ best + h, RELAXED

@@ -80,7 +80,10 @@ class CompiledLaw:
         if found is None:
             return None
         address, p = found
-        return LawInC(address, p, self.params, self.state, self.out)
+        # the command and the channels the strategy declares: allocation_level, the buffer's last field,
+        # only allocated's (the law writes it only for allocated)
+        declared = len(self.out) - (0 if strategy.base_law == "allocated" else 1)
+        return LawInC(address, p, self.params, self.state, self.out[:declared])
 
     def finish(self, strategy: Any) -> None:
         """The strategy as the last sample in C left it: its channels and the state of its parts (the
@@ -100,6 +103,9 @@ class CompiledLaw:
         """The strategy's declared channels as the last sample left them (copies)."""
         strategy.ee_ref = self._out["ee_ref"].copy()
         strategy.joint_acceleration = self._out["joint_acceleration"].copy()
+        strategy.allocation_level = self._out["allocation_level"].copy()
+        state = IMPEDANCE_STATE.views(self.state, self.n_links)
+        strategy.allocation_counts = np.concatenate([state["alloc_relaxed"], state["alloc_fallback"]])
 
 
 #: The code of each base law in the parameter buffer.
@@ -111,7 +117,8 @@ def _state_of(s: Any) -> dict[str, np.ndarray]:
     return {"ref": s.reference.value, "adm_pose": s.admittance.pose, "adm_rate": s.admittance.rate,
             "angles": s.joints.angles, "rates": s.joints.rates, "accels": s.joints.accels,
             "base_pose_d": s.base.pose_d, "twist": s.twist, "joint_angles_f": s.joint_estimate[0],
-            "joint_rates_f": s.joint_estimate[1], **s.profile.state()}  # fmt: skip
+            "joint_rates_f": s.joint_estimate[1], "alloc_relaxed": s.allocation_counts[0],
+            "alloc_fallback": s.allocation_counts[1], **s.profile.state()}  # fmt: skip
 
 
 def _set_state(s: Any, state: dict[str, np.ndarray]) -> None:
@@ -123,4 +130,5 @@ def _set_state(s: Any, state: dict[str, np.ndarray]) -> None:
     s.base.pose_d = state["base_pose_d"].copy()
     s.twist = state["twist"].copy()
     s.joint_estimate = (state["joint_angles_f"].copy(), state["joint_rates_f"].copy())
+    s.allocation_counts = np.concatenate([state["alloc_relaxed"], state["alloc_fallback"]])
     s.profile.set_state(state)

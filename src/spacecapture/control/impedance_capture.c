@@ -9,164 +9,12 @@
  * q, qd: (n,) chaser coordinates and rates; rel: (6,) target pose and twist relative to the base;
  * p: chain parameters; cp: control parameters (CP_*), mem: controller state, updated in place (MEM_*),
  * out: the command and the declared channels (OUT_*): offsets from the buffers declared once in
- * spacecapture/buffers.py, generated into the header this file is compiled with.
+ * spacecapture/buffers.py, generated into the header this file is compiled with. The allocation and the
+ * linear algebra (cholesky_solve, dot) are allocation.c's, placed before this file.
  */
 #ifndef M_PI
 #define M_PI 3.14159265358979323846
 #endif
-
-/* A <- its Cholesky factor L (lower triangle, row-major size x size), A symmetric positive definite. */
-static void cholesky_factor(int size, double *A) {
-    for (int j = 0; j < size; ++j) {
-        double d = A[j * size + j];
-        for (int k = 0; k < j; ++k) d -= A[j * size + k] * A[j * size + k];
-        A[j * size + j] = sqrt(d);
-        for (int i = j + 1; i < size; ++i) {
-            double s = A[i * size + j];
-            for (int k = 0; k < j; ++k) s -= A[i * size + k] * A[j * size + k];
-            A[i * size + j] = s / A[j * size + j];
-        }
-    }
-}
-
-/* x <- (L L^T)^-1 x, L the factor cholesky_factor left in A. */
-static void cholesky_substitute(int size, const double *A, double *x) {
-    for (int i = 0; i < size; ++i) {
-        for (int k = 0; k < i; ++k) x[i] -= A[i * size + k] * x[k];
-        x[i] /= A[i * size + i];
-    }
-    for (int i = size - 1; i >= 0; --i) {
-        for (int k = i + 1; k < size; ++k) x[i] -= A[k * size + i] * x[k];
-        x[i] /= A[i * size + i];
-    }
-}
-
-/* x <- A^-1 x for a symmetric positive definite A (overwritten by its factor). */
-static void cholesky_solve(int size, double *A, double *x) {
-    cholesky_factor(size, A);
-    cholesky_substitute(size, A, x);
-}
-
-/* inv <- A^-1 (size x size) for a symmetric positive definite A (overwritten by its factor). */
-static void cholesky_inverse(int size, double *A, double *inv) {
-    cholesky_factor(size, A);
-    for (int c = 0; c < size; ++c) {
-        double e[size];
-        for (int i = 0; i < size; ++i) e[i] = i == c ? 1.0 : 0.0;
-        cholesky_substitute(size, A, e);
-        for (int i = 0; i < size; ++i) inv[i * size + c] = e[i];
-    }
-}
-
-static double dot(int size, const double *a, const double *b) {
-    double s = 0.0;
-    for (int i = 0; i < size; ++i) s += a[i] * b[i];
-    return s;
-}
-
-/* argmin 1/2 x'Qx + c'x subject to A x >= b (m rows), by Goldfarb and Idnani's dual active-set method:
- * control/allocation.py's solve_qp, its readable reference. Returns 1 if feasible (x is the solution),
- * 0 if not (x is the last iterate). Q is overwritten. */
-static int solve_qp(int n, int m, double *Q, const double *c, const double *A, const double *b, double *x) {
-    double Qi[n * n], QiA[n * n], u[n + 1], v[n], z[n], r[n], Mq[n * n];
-    int active[n], q = 0;
-    cholesky_inverse(n, Q, Qi);
-    for (int i = 0; i < n; ++i) x[i] = -dot(n, Qi + i * n, c);
-    for (int iter = 0; iter < 200; ++iter) {
-        int p = 0;
-        double worst = INFINITY;
-        for (int j = 0; j < m; ++j) {
-            const double slack = dot(n, A + j * n, x) - b[j];
-            if (slack < worst) worst = slack, p = j;
-        }
-        if (m == 0 || worst >= -1e-9) return 1;
-        u[q] = 0.0;
-        const double *np_ = A + p * n;
-        for (;;) {
-            for (int i = 0; i < n; ++i) v[i] = dot(n, Qi + i * n, np_);
-            for (int j = 0; j < q; ++j)
-                for (int i = 0; i < n; ++i) QiA[j * n + i] = dot(n, Qi + i * n, A + active[j] * n);
-            for (int j = 0; j < q; ++j) {
-                r[j] = dot(n, A + active[j] * n, v);
-                for (int k = 0; k < q; ++k) Mq[j * q + k] = dot(n, A + active[j] * n, QiA + k * n);
-            }
-            if (q) cholesky_solve(q, Mq, r);
-            for (int i = 0; i < n; ++i) {
-                z[i] = v[i];
-                for (int j = 0; j < q; ++j) z[i] -= QiA[j * n + i] * r[j];
-            }
-            double t1 = INFINITY;
-            int drop = -1;
-            for (int j = 0; j < q; ++j)
-                if (r[j] > 0 && u[j] / r[j] < t1) t1 = u[j] / r[j], drop = j;
-            /* the primal step is zero when p's normal lies in the span of the active ones (relative test) */
-            const double zn = dot(n, z, np_), scale = dot(n, v, np_);
-            const double t2 = zn > 1e-12 * scale ? -(dot(n, np_, x) - b[p]) / zn : INFINITY;
-            const double t = fmin(t1, t2);
-            if (isinf(t)) return 0;
-            if (!isinf(t2))
-                for (int i = 0; i < n; ++i) x[i] += t * z[i];
-            for (int j = 0; j < q; ++j) u[j] -= t * r[j];
-            u[q] += t;
-            if (t == t2) { /* a full step: p joins the active set */
-                active[q++] = p;
-                break;
-            }
-            for (int j = drop; j < q; ++j) active[j] = active[j + 1], u[j] = u[j + 1]; /* p's moves down */
-            q -= 1;
-        }
-    }
-    return 0;
-}
-
-/* The allocation of `allocated` (control/allocation.py): accelerations a within Eq. 26 whose generalized
- * force u = M a + h the actuators can give, nearest the wanted ones; out: u. Returns solve_qp's flag. */
-static int allocate(int n, const double *M, const double *h, const double *wanted, const double *cp,
-                    double *a, double *u) {
-    enum { FACES = 16 };
-    const int N = n - 3, rows = FACES + 2 + 4 * N;
-    double Q[n * n], c[n], A[rows * n], b[rows], w[n];
-    const double rho = cp[CP_ALLOC_RHO], a_max = cp[CP_ACCEL_LIMIT];
-    for (int i = 0; i < n; ++i) w[i] = i < 3 ? cp[CP_ALLOC_WEIGHTS + i] : 1.0;
-    for (int i = 0; i < n; ++i) {
-        for (int j = 0; j < n; ++j) {
-            double s = 0.0;
-            for (int k = 0; k < n; ++k) s += M[k * n + i] * M[k * n + j];
-            Q[i * n + j] = 2 * ((i == j ? w[i] : 0.0) + rho * s);
-        }
-        double s = 0.0;
-        for (int k = 0; k < n; ++k) s += M[k * n + i] * h[k];
-        c[i] = -2 * w[i] * wanted[i] + 2 * rho * s;
-    }
-    int m = 0;
-#define BOUND(ROW, OFFSET, LIMIT)                                                                       \
-    do {                                                                                                 \
-        for (int i = 0; i < n; ++i) A[m * n + i] = -(ROW)[i], A[(m + 1) * n + i] = (ROW)[i];             \
-        b[m] = (OFFSET) - (LIMIT), b[m + 1] = -(OFFSET) - (LIMIT);                                       \
-        m += 2;                                                                                          \
-    } while (0)
-    const double force = cp[CP_BASE_FORCE_LIMIT], torque = cp[CP_BASE_TORQUE_LIMIT];
-    if (force >= 0) {
-        const double inner = force * cos(M_PI / FACES);
-        for (int k = 0; k < FACES; ++k) {
-            const double angle = 2 * M_PI * k / FACES, ca = cos(angle), sa = sin(angle);
-            for (int i = 0; i < n; ++i) A[m * n + i] = -(ca * M[i] + sa * M[n + i]);
-            b[m++] = ca * h[0] + sa * h[1] - inner;
-        }
-    }
-    if (torque >= 0) BOUND(M + 2 * n, h[2], torque);
-    for (int k = 0; k < N; ++k)
-        if (cp[CP_JOINT_TORQUE_LIMIT + k] >= 0) BOUND(M + (3 + k) * n, h[3 + k], cp[CP_JOINT_TORQUE_LIMIT + k]);
-    for (int k = 3; k < n; ++k) {
-        double e[n];
-        for (int i = 0; i < n; ++i) e[i] = i == k ? 1.0 : 0.0;
-        BOUND(e, 0.0, a_max);
-    }
-#undef BOUND
-    const int feasible = solve_qp(n, m, Q, c, A, b, a);
-    for (int i = 0; i < n; ++i) u[i] = dot(n, M + i * n, a) + h[i];
-    return feasible;
-}
 
 /* The capture profile (spacecapture/control/profile.py, CaptureProfile.step and _drive, line for line):
  * 1 when it drove the admittance this sample (ref is then the admittance's pose), 0 otherwise. */
@@ -380,7 +228,15 @@ void impedance_capture(const double *restrict q_in, const double *restrict qd_in
             for (int i = 0; i < 3; ++i) jw += J[i * n + r] * wrench[i];
             h[r] = C[r] - jw;
         }
-        allocate(A, Maa, h, wanted_acc, cp, a_alloc, u_alloc);
+        double weights[A], limits[2 + N];
+        for (int i = 0; i < A; ++i) weights[i] = i < 3 ? cp[CP_ALLOC_WEIGHTS + i] : 1.0;
+        limits[0] = cp[CP_BASE_FORCE_LIMIT], limits[1] = cp[CP_BASE_TORQUE_LIMIT];
+        for (int k = 0; k < N; ++k) limits[2 + k] = cp[CP_JOINT_TORQUE_LIMIT + k];
+        const int level = allocate(A, Maa, h, wanted_acc, weights, cp[CP_ALLOC_RHO], limits, a_max, a_alloc,
+                                   u_alloc);
+        out[OUT_ALLOCATION_LEVEL] = level;
+        mem[MEM_ALLOC_RELAXED] += level == ALLOC_RELAXED;
+        mem[MEM_ALLOC_FALLBACK] += level == ALLOC_FALLBACK;
         for (int i = 0; i < 3; ++i) out[OUT_BASE_WRENCH + i] = u_alloc[i];
         for (int k = 0; k < N; ++k) out[OUT_JOINT_TORQUES + k] = u_alloc[3 + k];
         for (int k = 0; k < N; ++k) wanted_acc[3 + k] = a_alloc[3 + k];

@@ -3,13 +3,15 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
 from ..interface import Channel, Command, Measurement
 from ..layout import TASK_COORDINATES, TASK_UNITS
 from ..model import ChaserDynamics
 from ..scenario import Scenario
-from .allocation import allocation_problem, solve_qp
+from .allocation import FALLBACK, RELAXED, allocate
 from .base_pd import BasePD
 from .compiled import CompiledLaw, LawInC
 from .estimate import SpringSensor
@@ -116,8 +118,13 @@ class ImpedanceCapture:
         self._joints = self.layout.joints
         names = self.layout.joint_names
         self.channels = {**type(self).channels, "joint_acceleration": Channel(names, ("rad/s^2",) * N)}
+        if self.base_law == "allocated":  # the level the allocation reached (control/allocation.py)
+            self.channels["allocation_level"] = Channel(("allocation_level",), ("",))
         self.ee_ref = np.full(3, np.nan)
         self.joint_acceleration = np.zeros(N)
+        self.allocation_level = np.zeros(1)
+        #: The samples so far at the allocation's levels 1 (Eq. 26 relaxed) and 2 (the fallback).
+        self.allocation_counts = np.zeros(2)
         self._start(first)
         self._law: CompiledLaw | None = None
         if self.compiled is not False:
@@ -179,6 +186,15 @@ class ImpedanceCapture:
         if self._law is not None:
             self._law.finish(self)
 
+    def result_metadata(self) -> dict[str, Any]:
+        """What the run's metadata records of this controller: for ``allocated``, ``allocation``, the
+        samples at which Eq. 26 gave way (``relaxed``, level 1) and those commanded by the fallback
+        (``fallback``, level 2; control/allocation.py)."""
+        if self.base_law != "allocated":
+            return {}
+        relaxed, fallback = (int(k) for k in self.allocation_counts)
+        return {"allocation": {"relaxed": relaxed, "fallback": fallback}}
+
     def reference_step(self, m: Measurement) -> Command:
         """One sample of the control law in Python: the reference the compiled path is checked against."""
         dt, dyn = self.dt, self.dyn
@@ -224,11 +240,11 @@ class ImpedanceCapture:
             M, h = H[a, a], C[a] - J[:, a].T @ wrench
             wanted = np.concatenate([base_acc, joint_acc])
             weights = np.concatenate([self.allocation_weights, np.ones(len(joint_acc))])
-            Q, c, A, bounds = allocation_problem(M, h, wanted, weights, self.allocation_effort, self.limits,
-                                                 self.joints.accel_limit)  # fmt: skip
-            accelerations, _ = solve_qp(Q, c, A, bounds)
-            u = M @ accelerations + h
+            accelerations, u, level = allocate(M, h, wanted, weights, self.allocation_effort, self.limits,
+                                               self.joints.accel_limit)  # fmt: skip
             self.joint_acceleration = accelerations[j]
+            self.allocation_level = np.array([float(level)])
+            self.allocation_counts = self.allocation_counts + [level == RELAXED, level == FALLBACK]
             return Command(u[b], u[j])
         if self.torques == "coupled" or self.base_law == "coupled":
             u = H[a, a] @ np.concatenate([base_acc, joint_acc]) + C[a] - J[:, a].T @ wrench

@@ -51,7 +51,8 @@ def _structure_key(n_links: int, cc: str | None) -> str:
     here = Path(__file__)
     package = here.parent.parent
     sources = (here.with_name("symbolic.py"), here, here.with_name("names.py"), package / "layout.py",
-               package / "buffers.py", package / "control" / "impedance_capture.c")  # fmt: skip
+               package / "buffers.py", package / "control" / "allocation.c",
+               package / "control" / "impedance_capture.c")  # fmt: skip
     key = build_key(cc, *(path.read_bytes() for path in sources), f"N={n_links};sympy={version('sympy')}")
     return f"chain{n_links}-{key}"
 
@@ -188,11 +189,13 @@ def _generate(n_links: int, folder: Path, want_c: bool) -> None:
 
 
 def _control_source() -> str:
-    """The compiled control law of the built-in strategies (control/impedance_capture.c), compiled with
-    the chain's code so that it calls the model in C."""
+    """The compiled control law of the built-in strategies (control/impedance_capture.c, after the
+    allocation it calls, control/allocation.c), compiled with the chain's code so that it calls the model
+    in C."""
     from importlib.resources import files
 
-    return (files("spacecapture.control") / "impedance_capture.c").read_text()
+    control = files("spacecapture.control")
+    return (control / "allocation.c").read_text() + "\n" + (control / "impedance_capture.c").read_text()
 
 
 @dataclass

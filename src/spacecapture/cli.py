@@ -260,6 +260,8 @@ def run(
         from .feasibility import feasibility
 
         extra = {"message": result.message, "feasibility": feasibility(scn, result.metadata["duration"])}
+        if "allocation" in result.metadata:  # allocated: the samples at which Eq. 26 gave way, the fallback's
+            extra["allocation"] = result.metadata["allocation"]
         typer.echo(json.dumps(evaluation.to_dict() | extra, indent=2))
     elif not quiet:
         from rich.console import Console

@@ -75,6 +75,8 @@ def run_one(spec: RunSpec, base: dict, duration: float | None) -> dict:
         result = simulate(scenario, spec.runs or spec.strategy, duration=duration, progress=False)
         evaluation = evaluate(result, scenario)
         row.update({"status": result.status.value, "message": result.message})
+        for level, count in result.metadata.get("allocation", {}).items():  # allocated's relaxed, fallback
+            row[f"allocation_{level}"] = count
         if "traceback" in result.metadata:  # the controller's own fault, with where it happened
             row["traceback"] = result.metadata["traceback"]
         for name, check in evaluation.requirements.items():

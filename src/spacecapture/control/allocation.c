@@ -20,6 +20,7 @@ enum { ALLOC_MET = 0, ALLOC_RELAXED = 1, ALLOC_FALLBACK = 2 };
 #define QP_MAX_ITER 200
 #define QP_FEASIBLE 1e-9   /* a constraint is met when its slack is above -this */
 #define QP_DEPENDENT 1e-12 /* a normal is dependent on the active ones below this share of it */
+#define QP_DEGENERATE 1e-8 /* a violated row dependent on the active ones is met above -this (rounding) */
 #define ALLOC_FACES 16     /* faces of the polygon inside the base force's circle */
 #define ALLOC_TOLERANCE 1e-6 /* the relaxed bound of Eq. 26: within this share of the least */
 #define ALLOC_BISECTIONS 64   /* at most this many halvings of its bracket */
@@ -128,7 +129,8 @@ static int solve_qp(int n, int m, double *Q, const double *c, const double *A, c
             const int independent = q < n && zn > QP_DEPENDENT * scale;
             const double t2 = independent ? -(dot(n, np_, x) - b[p]) / zn : INFINITY;
             const double t = fmin(t1, t2);
-            if (isinf(t)) return QP_INFEASIBLE;
+            if (isinf(t)) /* p depends on the active rows: infeasible, unless violated at rounding's level */
+                return b[p] - dot(n, np_, x) <= QP_DEGENERATE ? QP_OPTIMAL : QP_INFEASIBLE;
             if (!isfinite(t)) return QP_FAILED;
             if (!isinf(t2))
                 for (int i = 0; i < n; ++i) x[i] += t * z[i];
@@ -174,17 +176,23 @@ static int actuator_rows(int n, const double *M, const double *h, const double *
     return m;
 }
 
+/* u <- u with the base force scaled into the circle of `radius` and each torque clipped to its limit
+ * (limits as actuator_rows'). */
+static void clip_command(int n, double *u, const double *limits, double radius) {
+    const double size = hypot(u[0], u[1]);
+    if (limits[0] >= 0 && size > radius)
+        for (int i = 0; i < 2; ++i) u[i] *= radius / size;
+    for (int k = 2; k < n; ++k)
+        if (limits[k - 1] >= 0) u[k] = fmin(fmax(u[k], -limits[k - 1]), limits[k - 1]);
+}
+
 /* The actuator-clipped wanted command, the fallback when no solve succeeded: u = M wanted + h with the
  * base force scaled into the polygon's inner circle and each torque clipped; a = M^-1 (u - h). */
 static void clipped_command(int n, const double *M, const double *h, const double *wanted,
                             const double *limits, double *a, double *u) {
     double Mc[n * n];
     for (int i = 0; i < n; ++i) u[i] = dot(n, M + i * n, wanted) + h[i];
-    const double inner = limits[0] * cos(M_PI / ALLOC_FACES), size = hypot(u[0], u[1]);
-    if (limits[0] >= 0 && size > inner)
-        for (int i = 0; i < 2; ++i) u[i] *= inner / size;
-    for (int k = 2; k < n; ++k)
-        if (limits[k - 1] >= 0) u[k] = fmin(fmax(u[k], -limits[k - 1]), limits[k - 1]);
+    clip_command(n, u, limits, limits[0] * cos(M_PI / ALLOC_FACES));
     for (int i = 0; i < n; ++i) a[i] = u[i] - h[i];
     for (int i = 0; i < n * n; ++i) Mc[i] = M[i];
     if (!cholesky_solve(n, Mc, a))
@@ -248,5 +256,6 @@ static int allocate(int n, const double *M, const double *h, const double *wante
         for (int i = 0; i < n; ++i) a[i] = best[i];
     }
     for (int i = 0; i < n; ++i) u[i] = dot(n, M + i * n, a) + h[i];
+    clip_command(n, u, limits, limits[0]); /* the rows are met to 1e-8: the limits exactly */
     return level;
 }

@@ -29,7 +29,7 @@ The actuator limits are hard, and they can always be met (``M`` is invertible, s
   "Kinematic control of redundant manipulators: generalizing the task-priority framework to inequality
   tasks", IEEE Trans. Robotics 27(4), 2011), each level a program of the dual method below. A slack
   with a heavy penalty was tried first: its program mixes weights 1e6 apart, and the dual method's
-  answers differed from DAQP's by up to 60 % in the accelerations on such samples;
+  answers differed from DAQP's by up to 6 % of the accelerations' scale on such samples;
 * level 2 (``FALLBACK``): no solve succeeded, not even with the actuator limits alone (Q not positive
   definite, the iterations spent, a non-finite value): the actuator-clipped wanted command
   (:func:`clipped_command`), within every actuator limit.
@@ -64,6 +64,9 @@ FORCE_FACES = 16
 _FEASIBLE = 1e-9
 #: A normal is dependent on the active ones when its share outside their span is below this.
 _DEPENDENT = 1e-12
+#: A violated row that depends on the active ones is met when its slack is above -this (the rounding at
+#: a degenerate vertex: measured up to 5e-9 where rows are combinations of others).
+_DEGENERATE = 1e-8
 #: Level 1: the relaxed bound of Eq. 26 is the least the actuators allow to within this share of it,
 #: found in at most ``_BISECTIONS`` halvings.
 TOLERANCE = 1e-6
@@ -137,8 +140,9 @@ def _add(Qinv: np.ndarray, A: np.ndarray, b: np.ndarray, x: np.ndarray, active: 
         independent = len(active) < len(x) and zn > _DEPENDENT * scale
         t2 = -(A[p] @ x - b[p]) / zn if independent else math.inf
         t = min(t1, t2)
-        if math.isinf(t):
-            return x, u[:-1], INFEASIBLE
+        if math.isinf(t):  # p depends on the active rows: infeasible, unless violated at rounding's level
+            met = b[p] - A[p] @ x <= _DEGENERATE
+            return x, u[:-1], OPTIMAL if met else INFEASIBLE
         if not math.isfinite(t):
             return x, u[:-1], FAILED
         if not math.isinf(t2):
@@ -185,19 +189,26 @@ def allocation_problem(M: np.ndarray, h: np.ndarray, wanted: np.ndarray, weights
     return Q, c, np.array(rows).reshape(-1, n), np.array(bounds)
 
 
+def _clip(u: np.ndarray, limits: tuple[float, float, np.ndarray], radius: float) -> np.ndarray:
+    """``u`` with the base force scaled into the circle of ``radius`` and each torque clipped to its
+    limit (a negative limit: unlimited)."""
+    force, torque, joints = limits
+    u = np.array(u, dtype=float)
+    size = math.hypot(u[0], u[1])
+    if force >= 0 and size > radius:
+        u[:2] *= radius / size
+    bounds = np.concatenate([[torque], joints])
+    limited = bounds >= 0
+    u[2:][limited] = np.clip(u[2:][limited], -bounds[limited], bounds[limited])
+    return u
+
+
 def clipped_command(M: np.ndarray, h: np.ndarray, wanted: np.ndarray,
                     limits: tuple[float, float, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
     """The fallback of level 2: the wanted command ``u = M wanted + h`` with the base force scaled into
     the force polygon's inner circle and each torque clipped to its limit; ``(a, u)``, ``a = M^-1 (u -
     h)`` (``wanted`` where M is not positive definite)."""
-    force, torque, joints = limits
-    u = M @ wanted + h
-    inner, size = force * math.cos(math.pi / FORCE_FACES), math.hypot(u[0], u[1])
-    if force >= 0 and size > inner:
-        u[:2] *= inner / size
-    bounds = np.concatenate([[torque], joints])
-    limited = bounds >= 0
-    u[2:][limited] = np.clip(u[2:][limited], -bounds[limited], bounds[limited])
+    u = _clip(M @ wanted + h, limits, limits[0] * math.cos(math.pi / FORCE_FACES))
     a = _spd_solve(M, u - h)
     return (np.array(wanted, dtype=float) if a is None else a), u
 
@@ -210,8 +221,8 @@ def allocate(M: np.ndarray, h: np.ndarray, wanted: np.ndarray, weights: np.ndarr
     ``FALLBACK``. Arguments as :func:`allocation_problem`'s."""
     Q, c, A, b = allocation_problem(M, h, wanted, weights, rho, limits, a_max)
     a, outcome = solve_qp(Q, c, A, b)
-    if outcome == OPTIMAL:
-        return a, M @ a + h, MET
+    if outcome == OPTIMAL:  # the rows are met to 1e-8 (_DEGENERATE): the limits exactly
+        return a, _clip(M @ a + h, limits, limits[0]), MET
     actuators = len(b) - 2 * (len(wanted) - 3)  # the rows before Eq. 26's
     best, outcome = solve_qp(Q, c, A[:actuators], b[:actuators])
     if outcome != OPTIMAL:
@@ -228,4 +239,4 @@ def allocate(M: np.ndarray, h: np.ndarray, wanted: np.ndarray, weights: np.ndarr
             hi, best = mid, a
         else:
             lo = mid
-    return best, M @ best + h, RELAXED
+    return best, _clip(M @ best + h, limits, limits[0]), RELAXED

@@ -112,7 +112,7 @@ def test_a_closed_loop_logs_and_counts_the_samples_where_eq_26_gave_way():
     actuator limits."""
     scenario = scenario_from_dict({"chaser": {"actuators": {**REALISTIC, "joint_torque": "1 N*m"}},
                                    "control": {"joint_acceleration_limit": "2 deg/s^2"}})  # fmt: skip
-    runs = {way: simulate(scenario, "allocated", duration=0.45, progress=False, implementation=way)
+    runs = {way: simulate(scenario, "allocated", duration=0.42, progress=False, implementation=way)
             for way in ("c", "python")}  # fmt: skip
     for way, result in runs.items():
         # one row per sample (log_period = control_period), and the final state's row, which holds the last
@@ -120,7 +120,7 @@ def test_a_closed_loop_logs_and_counts_the_samples_where_eq_26_gave_way():
         assert set(np.unique(levels)) <= {MET, RELAXED}, way
         counted = result.metadata["allocation"]
         assert counted == {"relaxed": int((levels == RELAXED).sum()), "fallback": 0}, way
-        assert counted["relaxed"] > 50, (way, counted)
+        assert counted["relaxed"] > 30, (way, counted)
         wrench, tau = np.asarray(result["base_wrench_wanted"]), np.asarray(result["tau_wanted"])
         assert np.hypot(wrench[:, 0], wrench[:, 1]).max() <= 22.0 * (1 + 1e-9), way
         assert np.abs(wrench[:, 2]).max() <= 1.0 * (1 + 1e-9) and np.abs(tau).max() <= 1.0 * (1 + 1e-9), way

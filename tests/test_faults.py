@@ -215,7 +215,7 @@ def test_bounded_sizes_are_checked_before_anything_is_allocated(tmp_path):
         (["campaign", "{uniform}", "--out", "{tmp}/u"], "is above high"),
         (["animate", "{garbled}"], "not a readable result"),
         (["run", "--scenario", "/dev/zero"], "not a regular file"),
-        (["run", "--scenario", "{tiny}", "--duration", "0.1", "--out", "{tmp}/t"], "mjMINVAL"),
+        (["run", "--scenario", "{tiny}", "--duration", "0.1", "--out", "{tmp}/t"], "target.mass = 1e-20"),
         (
             [
                 "campaign",
@@ -233,7 +233,8 @@ def test_bounded_sizes_are_checked_before_anything_is_allocated(tmp_path):
 )
 def test_cli_faults_are_one_line_and_exit_2(args, message, tmp_path):
     (tmp_path / "afile").write_text("x")
-    (tmp_path / "tiny.toml").write_text("[target]\nmass = 1e-20\n")  # below MuJoCo's least mass
+    # below the schema's least mass (schema.LEAST_MASS, itself above MuJoCo's 1e-15)
+    (tmp_path / "tiny.toml").write_text("[target]\nmass = 1e-20\n")
     (tmp_path / "c.toml").write_text(CAMPAIGN)
     (tmp_path / "uniform.toml").write_text(
         '[campaign]\nsamples = 2\n[[vary]]\nkey = "initial.target.speed"\ndistribution = "uniform"\n'
@@ -574,10 +575,12 @@ def test_a_wrong_command_is_the_controllers_fault_too(faults_module):
 
 
 def test_a_warning_that_resets_the_state_ends_the_run_and_writes_no_log_file(tmp_path, monkeypatch):
-    from spacecapture.scenario import scenario_from_dict
-
     monkeypatch.chdir(tmp_path)
-    huge = scenario_from_dict({"initial": {"target": {"speed": 1e300}}})
+    # the schema refuses such a speed (schema.LARGEST): the scene is built past it, unvalidated, to reach
+    # the engine's own guard
+    paper = load_scenario()
+    target = paper.initial.target.model_copy(update={"speed": 1e300})
+    huge = paper.model_copy(update={"initial": paper.initial.model_copy(update={"target": target})})
     for loop in ("c", "python"):
         result = simulate(huge, "none", duration=0.2, progress=False, implementation=loop)
         assert result.status is Status.DIVERGED and "huge velocity" in result.message, result.message
@@ -651,12 +654,16 @@ def test_a_mujoco_error_mid_run_is_an_error_with_the_rows_before_it_in_both_loop
     """MuJoCo's own error (here its stack overflowing when the contact appears, with a scene given too
     little memory) ends the run as ``error`` with MuJoCo's message, the rows before it kept and the process
     alive, in the loop in C (its own handler for the call) as in Python (the bindings' exception)."""
-    from spacecapture.plant import plant as plant_module
+    from spacecapture.plant import scene as scene_module
     from spacecapture.plant.stepper import c_loop_available
 
-    scene = plant_module.scene_mjcf
-    monkeypatch.setattr(plant_module, "scene_mjcf", lambda scenario: scene(scenario).replace(
-        "<worldbody>", '<size memory="20K" />\n  <worldbody>', 1))  # fmt: skip
+    def small(scenario):
+        spec = scene(scenario)
+        spec.memory = 20 * 1024  # MJCF's <size memory="20K"/>
+        return spec
+
+    scene = scene_module.scene_spec
+    monkeypatch.setattr(scene_module, "scene_spec", small)
     implementations = ["python", "c"] if c_loop_available() else ["python"]
     results = [simulate(load_scenario(), "combined", duration=1.0, progress=False, implementation=which)
                for which in implementations]  # fmt: skip
@@ -675,7 +682,7 @@ def test_a_mujoco_error_mid_run_is_an_error_with_the_rows_before_it_in_both_loop
     # the handler is MuJoCo's again: an error outside the loop is the bindings' exception as before
     import mujoco
 
-    model = mujoco.MjModel.from_xml_string(plant_module.scene_mjcf(load_scenario()))
+    model = scene_module.build_scene(load_scenario()).model
     data = mujoco.MjData(model)
     mujoco.mj_resetDataKeyframe(model, data, 0)
     with pytest.raises(mujoco.FatalError, match="mj_stackAlloc"):

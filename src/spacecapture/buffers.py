@@ -128,7 +128,9 @@ IMPEDANCE_PARAMS = Buffer("CP", (
     Field("twist_filter", 1, "time constant of the relative twist's low-pass filter [s]; 0: none"),
     Field("joint_filter", 1, "time constant of the joint angles' and rates' low-pass filter [s]; 0: none"),
     Field("held_base", 1, "1: the kinematics and model at the base pose the PD holds; 0: the measured"),
+    Field("contact_twist", 1, "1: in contact, the target's twist from the plate's (joints and springs)"),
     Field("target_mass", 1, "the target's mass, for the capture profile [kg]"),
+    Field("target_inertia", 1, "the target's inertia about its centre of mass, for the profile [kg*m^2]"),
     Field("momentum_budget", 1, "the capture profile's share of the wheels' torque; 0: no profile"),
     Field("profile_engage", 1, "the profile engages when the wheels need longer than this [s]"),
     Field("profile_end", 1, "the least time-to-go of its force law [s]"),
@@ -156,6 +158,7 @@ IMPEDANCE_STATE = Buffer("MEM", (
     Field("tangential_speed", 1, "the target's speed across the face at contact [m/s]"),
     Field("contact_pose", 3, "the admittance's pose at contact"),
     Field("travel", 1, "the profile's travel across the face since contact [m]"),
+    Field("last_contact", 1, "its clock when the springs last sensed the contact [s]"),
     Field("alloc_relaxed", 1, "allocated: the samples so far at which Eq. 26 gave way (level 1)"),
     Field("alloc_fallback", 1, "allocated: the samples so far commanded by the fallback (level 2)"),
 ))  # fmt: skip

@@ -17,20 +17,25 @@
 #endif
 
 /* The capture profile (spacecapture/control/profile.py, CaptureProfile.step and _drive, line for line):
- * 1 when it drove the admittance this sample (ref is then the admittance's pose), 0 otherwise. */
+ * 1 when it drove the admittance this sample (ref is then the admittance's pose), 0 otherwise. twist: the
+ * navigation's, for the plan at the first contact; sensed: the twist the force law follows after it. */
 static int profile(const double *cp, double *mem, double dt, const double *pose, const double *wrench,
-                   const double *target_pose, const double *twist) {
+                   const double *target_pose, const double *twist, const double *sensed) {
     const double budget = cp[CP_MOMENTUM_BUDGET];
     if (budget <= 0) return 0;
     double *clock = mem + MEM_CLOCK, *stage = mem + MEM_STAGE, *t_c = mem + MEM_CONTACT_TIME;
     double *T = mem + MEM_PROFILE_TIME, *axis = mem + MEM_AXIS, *v_tc = mem + MEM_TANGENTIAL_SPEED;
     double *p0 = mem + MEM_CONTACT_POSE, *travel = mem + MEM_TRAVEL, *ref = mem + MEM_REF;
+    double *last = mem + MEM_LAST_CONTACT;
     double *xc = mem + MEM_ADM_POSE, *xcd = mem + MEM_ADM_RATE;
     const double *am = cp + CP_ADM_M, *ab = cp + CP_ADM_B, *ak = cp + CP_ADM_K;
     const double m_t = cp[CP_TARGET_MASS], wheel = cp[CP_BASE_TORQUE_LIMIT];
     *clock += dt;
-    if (*stage == 0.0 && hypot(wrench[0], wrench[1]) > cp[CP_CONTACT_THRESHOLD]) { /* the first contact */
-        const double momentum = m_t * (target_pose[0] * twist[1] - target_pose[1] * twist[0]);
+    const double felt = hypot(wrench[0], wrench[1]);
+    if (*stage == 0.0 && felt > cp[CP_CONTACT_THRESHOLD]) { /* the first contact */
+        /* about the base's centre of mass: the target's translation and its spin */
+        const double momentum = m_t * (target_pose[0] * twist[1] - target_pose[1] * twist[0]) +
+                                cp[CP_TARGET_INERTIA] * twist[2];
         const int unlimited = wheel < 0;
         *T = unlimited ? 0.0 : fabs(momentum) / (budget * wheel);
         *stage = !unlimited && *T > cp[CP_PROFILE_ENGAGE] ? 1.0 : 2.0;
@@ -42,15 +47,17 @@ static int profile(const double *cp, double *mem, double dt, const double *pose,
         *travel = 0.0;
     }
     if (*stage != 1.0) return 0;
+    if (felt > 0.1 * cp[CP_CONTACT_THRESHOLD]) *last = *clock; /* profile.py's LEFT */
     const double elapsed = *clock - *t_c;
-    if (elapsed > *T + cp[CP_PROFILE_HANDBACK]) { /* handed back to the paper's reference */
+    /* handed back to the paper's reference after its time, or once the target has left the plate */
+    if (elapsed > *T + cp[CP_PROFILE_HANDBACK] || *clock - *last > cp[CP_PROFILE_END]) {
         *stage = 2.0;
         for (int i = 0; i < 3; ++i) ref[i] = pose[i];
         return 0;
     }
     const double n0 = axis[0], n1 = axis[1];
     const double to_go = fmax(*T - elapsed, cp[CP_PROFILE_END]);
-    const double v_n = twist[0] * n0 + twist[1] * n1;
+    const double v_n = sensed[0] * n0 + sensed[1] * n1;
     const double push = -(wrench[0] * n0 + wrench[1] * n1);
     const double wanted = m_t * fmax(0.0, -v_n) / to_go;
     const double rate_n = xcd[0] * n0 + xcd[1] * n1, rate_t = -xcd[0] * n1 + xcd[1] * n0;
@@ -127,7 +134,22 @@ void impedance_capture(const double *restrict q_in, const double *restrict qd_in
         for (int i = 0; i < 3; ++i) twist[i] = twist[i] + alpha * (rel[i] - twist[i]);
         rel = twist;
     }
-    if (!profile(cp, mem, dt, pose, wrench, target_pose, rel)) {
+    /* in contact (control.contact_twist): the target's relative twist the profile's force law follows is
+     * the plate's, from the joints and the springs, which see the target better than the navigation does
+     * (the profile plans at the first contact with the navigation's: the plate has not yet the target's
+     * velocity then; the paper's reference keeps the navigation's: fed the plate's own velocity, Eq. 25's
+     * shift would push the plate on) */
+    double plate[3];
+    const double *sensed = rel;
+    if (cp[CP_CONTACT_TWIST] != 0.0 && hypot(wrench[0], wrench[1]) > cp[CP_CONTACT_THRESHOLD]) {
+        for (int i = 0; i < 3; ++i) {
+            double s = -qd[i];
+            for (int k = 0; k < n; ++k) s += J[i * n + k] * qd[k];
+            plate[i] = s;
+        }
+        sensed = plate;
+    }
+    if (!profile(cp, mem, dt, pose, wrench, target_pose, rel, sensed)) {
         /* the reference (Eq. 23, 25), keyed on the target's velocity relative to the base */
         const double speed = hypot(rel[0], rel[1]), spin_rate = fabs(rel[2]);
         const double shift = speed >= eps ? lam * expm1(fmin(speed, 700.0)) : 0.0;

@@ -382,6 +382,9 @@ def simulate(
     design = getattr(controller, "design", None)  # a strategy's derived settings and capture plan
     if design is not None and hasattr(design, "as_dict"):
         metadata["design"] = design.as_dict()
+    own = getattr(controller, "result_metadata", None)  # what a controller records of its run, if anything
+    if callable(own):
+        metadata.update(own())
     if run.fault is not None:  # kept in the result: the text saved, the exception for raise_for_status
         metadata["traceback"] = "".join(traceback.format_exception(run.fault))
         metadata["exception"] = run.fault

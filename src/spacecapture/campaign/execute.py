@@ -117,6 +117,8 @@ def run_one(spec: RunSpec, base: dict, duration: float | None) -> dict:
         result = simulate(scenario, strategy, duration=duration, progress=False, scene=scene)
         evaluation = evaluate(result, scenario)
         row.update({"status": result.status.value, "message": result.message})
+        for level, count in result.metadata.get("allocation", {}).items():  # allocated's relaxed, fallback
+            row[f"allocation_{level}"] = count
         plan = result.metadata.get("design", {}).get("plan")
         if plan is not None:  # a strategy's capture plan (allocated's design rules): whether it can
             row.update({"plan_feasible": bool(plan["feasible"]), "plan_reason": str(plan["reason"]),

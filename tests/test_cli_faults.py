@@ -389,9 +389,9 @@ class Raises(_Late):
 
 @pytest.fixture
 def faulty(tmp_path, monkeypatch):
-    """A folder holding ``faulty.py`` (the strategies above), on the path of this process and of the
+    """A folder holding ``faultzoo.py`` (the strategies above), on the path of this process and of the
     processes it starts."""
-    (tmp_path / "faulty.py").write_text(FAULT_STRATEGIES)
+    (tmp_path / "faultzoo.py").write_text(FAULT_STRATEGIES)
     monkeypatch.syspath_prepend(str(tmp_path))
     paths = [str(tmp_path), os.environ.get("PYTHONPATH")]
     monkeypatch.setenv("PYTHONPATH", os.pathsep.join(filter(None, paths)))
@@ -417,7 +417,7 @@ def test_a_campaign_of_hanging_busy_segfaulting_and_exiting_runs_ends_in_bounded
 
     simulate(load_scenario(), "combined", duration=0.01, progress=False)  # the compiled law, built once
     names = ["Hangs", "Busy", "Segfault", "Exits", "Interrupts"]
-    strategies = ", ".join(f'"faulty:{name}"' for name in names)
+    strategies = ", ".join(f'"faultzoo:{name}"' for name in names)
     (faulty / "c.toml").write_text(f'[campaign]\nstrategies = [{strategies}, "combined"]\nduration = 0.3\n'
                                    'run_timeout = 8\n[[vary]]\nkey = "initial.target.speed"\n'
                                    "values = [0.1, 0.2]\n")  # fmt: skip
@@ -435,11 +435,13 @@ def test_a_campaign_of_hanging_busy_segfaulting_and_exiting_runs_ends_in_bounded
     table = pd.read_parquet(faulty / "o" / "campaign.parquet")
     assert sorted(table["index"]) == list(range(12))
     statuses = table.groupby("strategy")["status"].apply(set).to_dict()
-    assert statuses == {"faulty:Hangs": {"timeout"}, "faulty:Busy": {"timeout"},
-                        "faulty:Segfault": {"crashed"}, "faulty:Exits": {"crashed"},
-                        "faulty:Interrupts": {"error"}, "combined": {"completed"}}, statuses  # fmt: skip
-    assert table[table["strategy"] == "faulty:Interrupts"]["message"].str.contains("KeyboardInterrupt").all()
-    assert table[table["strategy"] == "faulty:Segfault"]["message"].str.contains("SIGSEGV").all()
+    assert statuses == {"faultzoo:Hangs": {"timeout"}, "faultzoo:Busy": {"timeout"},
+                        "faultzoo:Segfault": {"crashed"}, "faultzoo:Exits": {"crashed"},
+                        "faultzoo:Interrupts": {"error"}, "combined": {"completed"}}, statuses  # fmt: skip
+    assert (
+        table[table["strategy"] == "faultzoo:Interrupts"]["message"].str.contains("KeyboardInterrupt").all()
+    )
+    assert table[table["strategy"] == "faultzoo:Segfault"]["message"].str.contains("SIGSEGV").all()
     timed = table[table["status"] == "timeout"]["wall_time_s"]
     assert (timed >= 8).all() and (timed < 8 + 10).all(), timed
     assert json.loads(proc.stdout)["runs"] == 12
@@ -542,7 +544,7 @@ def test_files_are_written_under_a_fresh_name_then_renamed_never_through_a_link(
 def test_a_study_whose_every_run_raises_fails_in_one_line_and_writes_no_best(faulty):
     """Every run raising once made every trial COMPLETE with score 0 and a best.toml: now each such trial is
     FAIL with its run's message, and a study with none scored exits 1 in one line, no best.toml."""
-    (faulty / "t.toml").write_text(TUNE_FILE.replace('strategy = "none"', 'strategy = "faulty:Raises"'))
+    (faulty / "t.toml").write_text(TUNE_FILE.replace('strategy = "none"', 'strategy = "faultzoo:Raises"'))
     result = _invoke(["tune", str(faulty / "t.toml"), "--out", str(faulty / "o"), "--workers", "1"])
     assert result.exit_code == 1, result.output
     lines = _lines(result.stderr)

@@ -127,8 +127,10 @@ def test_unlimited_actuators_make_no_time_and_weak_ones_make_it_infeasible():
 
 
 def test_huge_values_give_an_answer_or_one_clear_error_never_an_overflow():
-    def at(speed):
-        return scenario_from_dict({"chaser": {"actuators": LIMITS}, "initial": {"target": {"speed": speed}}})
+    def at(speed):  # past the schema, which refuses speeds beyond 1e4 m/s: feasibility's own arithmetic
+        scenario = scenario_from_dict({"chaser": {"actuators": LIMITS}})
+        target = scenario.initial.target.model_copy(update={"speed": speed})
+        return scenario.model_copy(update={"initial": scenario.initial.model_copy(update={"target": target})})
 
     f = feasibility(at(1e200))  # finite: a (very long) answer
     assert not f["feasible"] and f["min_time"] == pytest.approx(115e200 / 20.0, rel=1e-9)

@@ -212,12 +212,16 @@ def test_a_diverging_run_stops_with_its_status_and_keeps_the_data():
     assert len(result.t) == len(result["contact_force"])
 
 
-@pytest.mark.parametrize(
-    "tiny", [{"chaser": {"base": {"mass": 1e-20}}}, {"target": {"inertia": 1e-20}}], ids=["base", "target"]
-)
-def test_a_scene_mujoco_refuses_is_a_scenario_error_naming_the_body(tiny):
+@pytest.mark.parametrize("body", ["base", "target"])
+def test_a_scene_mujoco_refuses_is_a_scenario_error_naming_the_body(body):
     """The one compile (the chaser's bodies too, which the chaser's own compile once raised as MuJoCo's bare
-    ValueError) refused as a ScenarioError that names the body and MuJoCo's least value."""
-    body = "base" if "chaser" in tiny else "target"
+    ValueError) refused as a ScenarioError that names the body and MuJoCo's least value. The schema refuses
+    such values first (its least mass and inertia); the scenario is built past it, to reach the engine."""
+    scenario = load_scenario()
+    if body == "base":
+        base = scenario.chaser.base.model_copy(update={"mass": 1e-20})
+        tiny = scenario.model_copy(update={"chaser": scenario.chaser.model_copy(update={"base": base})})
+    else:
+        tiny = scenario.model_copy(update={"target": scenario.target.model_copy(update={"inertia": 1e-20})})
     with pytest.raises(ScenarioError, match=f"does not compile in MuJoCo: .*'{body}'.*mjMINVAL"):
-        MujocoPlant(scenario_from_dict(tiny))
+        MujocoPlant(tiny)

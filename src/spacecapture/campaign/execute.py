@@ -29,6 +29,7 @@ from .folder import (
     write_identity,
     write_row,
 )
+from .isolate import run_isolated, warm_up
 from .spec import Campaign, RunSpec, apply_values, run_specs
 
 __all__ = [
@@ -66,7 +67,6 @@ def run_task(spec: RunSpec, base: dict, duration: float | None, timeout: float |
     (:mod:`.isolate`), ended at ``timeout`` seconds (a row with status ``timeout``); a child that dies under
     the run (a segfault, ``os._exit``) is started again for one more try, then the row is ``crashed``. The
     worker itself never runs the controller: it neither hangs nor dies with it."""
-    from .isolate import run_isolated
 
     _announce_start()
     start = time.perf_counter()
@@ -256,18 +256,6 @@ def _build_once(campaign: Campaign) -> None:
             )
         except Exception:  # noqa: BLE001, S112 (each run says what is wrong with it, as a row)
             continue
-
-
-def warm_up(scenario: Any, strategy: str) -> None:
-    """What a run costs beside its own steps, paid once: a short run of ``scenario`` through every step
-    :func:`run_one` takes (its feasibility, the run, its evaluation), which loads the unit registry and
-    builds or loads the compiled code the runs need."""
-    from ..feasibility import feasibility
-    from ..requirements import evaluate
-    from ..simulate import simulate
-
-    feasibility(scenario, 0.01)
-    evaluate(simulate(scenario, strategy, duration=0.01, progress=False), scenario)
 
 
 class Where(NamedTuple):

@@ -159,13 +159,24 @@ def _die_with_parent() -> None:
     threading.Thread(target=watch, name="spacecapture-parent-watch", daemon=True).start()
 
 
+def warm_up(scenario: Any, strategy: str) -> None:
+    """What a run costs beside its own steps, paid once: a short run of ``scenario`` through every step
+    :func:`~spacecapture.campaign.execute.run_one` takes (its feasibility, the run, its evaluation), which
+    loads the unit registry and builds or loads the compiled code the runs need."""
+    from ..feasibility import feasibility
+    from ..requirements import evaluate
+    from ..simulate import simulate
+
+    feasibility(scenario, 0.01)
+    evaluate(simulate(scenario, strategy, duration=0.01, progress=False), scenario)
+
+
 def _warm_up() -> None:
     """What a process's first run costs beside the run itself (the imports, the unit registry, loading the
     compiled code: seconds, over ten on a loaded machine), paid here, before any run's clock starts: a
     short run of the paper's scenario. A failure is left to the runs to report."""
     try:
         from spacecapture import load_scenario
-        from spacecapture.campaign.execute import warm_up
 
         warm_up(load_scenario(), "none")
     except Exception:  # noqa: BLE001, S110

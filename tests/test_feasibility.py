@@ -155,7 +155,8 @@ def test_the_cli_says_an_overflow_in_one_line_with_exit_2(tmp_path):
 
 #: The committed campaigns and the files that made them.
 CAMPAIGNS = {"realistic": "realistic", "realistic-heldout": "realistic-heldout",
-             "realism-costs": "realism-costs", "strategies": "strategies"}  # fmt: skip
+             "realism-costs": "realism-costs", "strategies": "strategies",
+             "realistic-grid": "realistic-grid"}  # fmt: skip
 
 
 @pytest.mark.parametrize("folder", sorted(CAMPAIGNS))

@@ -29,7 +29,6 @@ from .folder import (
     write_identity,
     write_row,
 )
-from .isolate import run_isolated, warm_up
 from .spec import Campaign, RunSpec, apply_values, run_specs
 
 __all__ = [
@@ -67,6 +66,8 @@ def run_task(spec: RunSpec, base: dict, duration: float | None, timeout: float |
     (:mod:`.isolate`), ended at ``timeout`` seconds (a row with status ``timeout``); a child that dies under
     the run (a segfault, ``os._exit``) is started again for one more try, then the row is ``crashed``. The
     worker itself never runs the controller: it neither hangs nor dies with it."""
+
+    from .isolate import run_isolated  # here: `python -m` runs isolate as the child, found imported otherwise
 
     _announce_start()
     start = time.perf_counter()
@@ -244,6 +245,7 @@ def _build_once(campaign: Campaign) -> None:
     strategy of the user's is never run here (it may hang): the chain and the loop are built with
     ``none``. A failure here is left to the runs to report."""
     from ..control import strategy_names
+    from .isolate import warm_up
 
     registered = set(strategy_names())
     for name in campaign.campaign.strategies:

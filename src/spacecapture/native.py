@@ -72,9 +72,14 @@ def _temporary(folder: Path, why: str) -> Path:
     import sys
 
     temporary = private_temporary("spacecapture-cache")
-    print(f"warning: cache folder {str(folder)!r} cannot be used ({why}); using {temporary} instead",
-          file=sys.stderr)  # fmt: skip
+    if not os.environ.get(CACHE_SAID):  # a campaign's run processes: their campaign has said it
+        print(f"warning: cache folder {str(folder)!r} cannot be used ({why}); using {temporary} instead",
+              file=sys.stderr)  # fmt: skip
     return temporary
+
+
+#: Set in a campaign's run processes: the cache's fallback is said once, by the campaign itself.
+CACHE_SAID = "SPACECAPTURE_CACHE_FALLBACK_SAID"
 
 
 def private_temporary(prefix: str) -> Path:

@@ -187,6 +187,7 @@ def main() -> None:
     """The child's loop: a request in, its answer out, until its stdin closes."""
     import importlib
 
+    os.environ["SPACECAPTURE_CACHE_FALLBACK_SAID"] = "1"  # native.CACHE_SAID: the campaign says it once
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the campaign's: it ends the worker, and us
     _die_with_parent()
     answers = os.fdopen(os.dup(1), "wb")

@@ -117,6 +117,11 @@ def test_scenario_is_frozen():
             ["axial_spring.stiffness", "-5", "greater than or equal to 0"],
         ),
         ('[simulation]\nintegrator = "leapfrog"\n', ["simulation.integrator", "'leapfrog'", "RK4"]),
+        # with no effort term a zero weight leaves a base acceleration free (every sample the fallback's)
+        (
+            "[control]\nallocation_weights = [100, 0, 100]\n",
+            ["control", "allocation_weights = [100.0, 0.0, 100.0]", "every weight > 0"],
+        ),
     ],
 )
 def test_bad_input_names_field_value_and_what_is_allowed(tmp_path, text, fragments):

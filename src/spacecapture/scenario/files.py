@@ -86,7 +86,9 @@ def format_validation_error(exc: ValidationError, source: str = "scenario") -> s
             lines.append(f"{source}: unknown key '{where}'{hint}")
             continue
         msg = msg.removeprefix("Value error, ")
-        if where:
+        if where and isinstance(value, dict):  # a check across a section's keys: its message names them
+            lines.append(f"{source}: {where}: {msg}")
+        elif where:
             lines.append(f"{source}: {where} = {value!r}: {msg}")
         else:  # a check across keys, one line per problem
             lines.extend(f"{source}: {line}" for line in msg.splitlines())

@@ -671,6 +671,17 @@ class Control(_Section):
         "design rules of spacecapture.control.design (false: the defaults as they are)",
     )
 
+    @model_validator(mode="after")
+    def _allocation_determined(self) -> Control:
+        # a zero weight without an effort term leaves that base acceleration free in the allocation's
+        # objective: its problem has no unique solution and every sample would be the fallback's
+        if self.allocation_effort == 0 and min(self.allocation_weights) == 0:
+            weights = list(self.allocation_weights)
+            raise ValueError(f"allocation_weights = {weights} with allocation_effort = 0: a weight of 0 "
+                             "leaves that base acceleration undetermined; give every weight > 0, or an "
+                             "allocation_effort > 0")  # fmt: skip
+        return self
+
 
 class Requirements(_Section):
     """The five compliance requirements of Section 4.1."""

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import textwrap
 from pathlib import Path
 
 import numpy as np
@@ -92,7 +93,7 @@ def margin_histograms(table, path: Path) -> Path:
             ax.hist(ratio, bins=40, range=(-12, 2), histtype="step", lw=1.4, color=strategy_color(strategy),
                     label=strategy)  # fmt: skip
         ax.axvline(0.0, color="k", ls=":", lw=1)
-        ax.set_title(req.text, fontsize=12)
+        ax.set_title(textwrap.fill(req.text, 40), fontsize=12)  # two lines where long: no overlap
         ax.set_xlabel("log10(value / threshold)" if req.sense == "max" else "log10(threshold / value)",
                       fontsize=11)  # fmt: skip
         ax.set_ylabel("runs", fontsize=11)

@@ -64,3 +64,15 @@ def test_the_papers_column_only_for_the_papers_scenario(tmp_path, eighty):
     page = (out / "report.html").read_text()
     assert "paper (combined)" not in page and "(a) distance to the target" in page
     assert "a_distance" not in page.split("<h2>Scenario")[0]
+
+
+def test_a_comparison_of_more_than_two_strategies_fits_80_columns_in_parts(tmp_path, eighty):
+    argv = ["compare", "--strategies", "combined,none,fixed_base", "--duration", "0.2", "--no-animation",
+            "--out", str(tmp_path / "c")]  # fmt: skip
+    compare = runner.invoke(app, argv)
+    assert compare.exit_code == 0, compare.output
+    assert max(len(line) for line in _lines(compare.output)) <= 80, compare.output
+    assert "…" not in compare.output
+    assert "(1 of 2: combined, none)" in compare.output and "(2 of 2: fixed_base)" in compare.output
+    for r in REQUIREMENTS:  # each strategy's table has every requirement
+        assert sum(line.lstrip().startswith(r.label) for line in _lines(compare.output)) == 2, r.label

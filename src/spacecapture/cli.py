@@ -238,6 +238,17 @@ def _requirements_table(evaluations: dict, title: str, paper: bool):
     return table
 
 
+def _table_parts(evaluations: dict, title: str) -> list[tuple[str, dict]]:
+    """The requirements tables of a comparison: one for up to two strategies (it fits 80 columns with the
+    paper's column), else one per two strategies, each titled with its part."""
+    names = list(evaluations)
+    if len(names) <= 2:
+        return [(title, evaluations)]
+    groups = [names[i : i + 2] for i in range(0, len(names), 2)]
+    return [(f"{title} ({k} of {len(groups)}: {', '.join(group)})", {n: evaluations[n] for n in group})
+            for k, group in enumerate(groups, 1)]  # fmt: skip
+
+
 def _paper_number(text: str) -> str:
     """The paper's value in the terminal's narrow column: its number and bound, without the unit the row's
     name gives ("< 0.1 cm/s" -> "< 0.1"), or its words in short ("plate attached ..." -> "attached")."""
@@ -423,8 +434,10 @@ def compare(
     elif runs:
         from rich.console import Console
 
-        Console().print(_requirements_table(evaluations, " vs ".join(names), is_papers_scenario(scn)))
-        Console().print(f"results, figures and report.html in {out}/")
+        console = Console()
+        for title, part in _table_parts(evaluations, " vs ".join(names)):
+            console.print(_requirements_table(part, title, is_papers_scenario(scn)))
+        console.print(f"results, figures and report.html in {out}/")
     if faults or failed:
         raise typer.Exit(EXIT_FAILED_RUN)
 

@@ -541,6 +541,29 @@ def test_files_are_written_under_a_fresh_name_then_renamed_never_through_a_link(
     assert not (tmp_path / "elsewhere").exists()
 
 
+def test_a_saved_result_and_a_video_replace_a_link_at_their_names_and_leave_its_target(tmp_path):
+    """Result.save (channels.parquet, metadata.json) and the video through the same writer: a link planted
+    at the final name is replaced, the file it points to untouched; the temporary name keeps the suffix
+    (ffmpeg picks the container by it) and nothing of it is left."""
+    import numpy as np
+
+    from spacecapture import Result, load_scenario, simulate
+    from spacecapture.plotting.animation import animate
+
+    result = simulate(load_scenario(), "none", duration=0.05, progress=False)
+    out = tmp_path / "r"
+    out.mkdir()
+    for name in ("channels.parquet", "metadata.json", "capture.gif"):
+        (tmp_path / f"theirs-{name}").write_text("theirs")
+        (out / name).symlink_to(tmp_path / f"theirs-{name}")
+    result.save(out)
+    animate(result, out / "capture.gif", fps=2)
+    for name in ("channels.parquet", "metadata.json", "capture.gif"):
+        assert (tmp_path / f"theirs-{name}").read_text() == "theirs" and not (out / name).is_symlink()
+    assert np.array_equal(Result.load(out)["q"], result["q"])
+    assert sorted(p.name for p in out.iterdir()) == ["capture.gif", "channels.parquet", "metadata.json"]
+
+
 def test_a_study_whose_every_run_raises_fails_in_one_line_and_writes_no_best(faulty):
     """Every run raising once made every trial COMPLETE with score 0 and a best.toml: now each such trial is
     FAIL with its run's message, and a study with none scored exits 1 in one line, no best.toml."""

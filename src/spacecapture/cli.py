@@ -465,6 +465,7 @@ def converge(
     from .outputs import prepare_folder, record_outputs
     from .plotting.convergence import convergence_figure
     from .scenario import load_scenario
+    from .writing import write_file
 
     started = prepare_folder(out)
     step_list = _parse_floats(steps, "steps", "s")
@@ -472,7 +473,7 @@ def converge(
     study = run_study(load_scenario(scenario), strategy, steps=step_list, integrators=names,
                       duration=duration, progress=not as_json)  # fmt: skip
     data = study.to_dict()
-    (out / "convergence.json").write_text(json.dumps(data, indent=2))
+    write_file(out / "convergence.json", json.dumps(data, indent=2))
     data["figure"] = str(convergence_figure(study, out / "convergence.png"))
     record_outputs(out, started)
     if as_json:

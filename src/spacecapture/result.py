@@ -10,6 +10,8 @@ from typing import Any
 
 import numpy as np
 
+from .writing import write_file, write_via
+
 __all__ = ["Result", "Status"]
 
 CHANNELS_FILE = "channels.parquet"
@@ -122,7 +124,8 @@ class Result:
         folder = Path(folder)
         folder.mkdir(parents=True, exist_ok=True)
         table = pa.table(self._columns())
-        pq.write_table(table, folder / CHANNELS_FILE, compression="zstd")
+        # never through a link planted at either name; each file appears whole or not at all
+        write_via(folder / CHANNELS_FILE, lambda tmp: pq.write_table(table, tmp, compression="zstd"))
         meta = {
             "status": self.status.value,
             "message": self.message,
@@ -136,7 +139,7 @@ class Result:
             },
             "metadata": {k: v for k, v in self.metadata.items() if k != "exception"},  # a live object
         }
-        (folder / METADATA_FILE).write_text(json.dumps(meta, indent=2, default=_json_default))
+        write_file(folder / METADATA_FILE, json.dumps(meta, indent=2, default=_json_default))
         return folder
 
     @classmethod

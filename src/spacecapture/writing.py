@@ -20,7 +20,8 @@ __all__ = ["open_private", "refuse_links", "write_file", "write_via"]
 
 
 def _temporary(path: Path) -> Path:
-    return path.with_name(f".{path.name}.{os.getpid()}.{uuid.uuid4().hex[:8]}.tmp")
+    # the final suffix kept at the end: a writer that picks the format by it (ffmpeg) picks the same one
+    return path.with_name(f".{path.name}.{os.getpid()}.{uuid.uuid4().hex[:8]}.tmp{path.suffix}")
 
 
 def write_via(path: Path, write: Callable[[Path], object]) -> Path:

@@ -10,6 +10,7 @@ import numpy as np
 from ..plant.plant import MujocoPlant
 from ..result import Result
 from ..scenario import Scenario
+from ..writing import write_via
 from ._common import plt
 
 __all__ = ["animate"]
@@ -154,6 +155,8 @@ def animate(
         writer: Any = animation.FFMpegWriter(fps=fps, codec="libx264", extra_args=["-pix_fmt", "yuv420p"])
     else:
         writer = animation.PillowWriter(fps=fps)
-    movie.save(path, writer=writer, dpi=dpi)
-    plt.close(fig)
+    try:  # a fresh name, then renamed: never through a link, never a video cut short
+        write_via(path, lambda tmp: movie.save(tmp, writer=writer, dpi=dpi))
+    finally:
+        plt.close(fig)
     return path

@@ -22,6 +22,7 @@ import numpy as np
 
 from ..result import Result
 from ..scenario import Scenario
+from ..writing import write_via
 
 __all__ = ["RenderingUnavailable", "render_video"]
 
@@ -202,39 +203,42 @@ def render_video(result: Result, path: str | Path, *, scenario: Scenario | None 
         raise ValueError(f"out = {str(path)!r}: the video is written as .mp4 or .gif")
     if scenario is None:
         scenario = Scenario.model_validate(result.metadata["scenario"])
-    extent = _extent(result)
-    model = _render_model(scenario, extent)
-    renderer = _renderer(model, width, height)
-    for flag in (mujoco.mjtRndFlag.mjRND_REFLECTION, mujoco.mjtRndFlag.mjRND_SHADOW):
-        renderer.scene.flags[flag] = False  # each a pass of its own in software GL
-    frames = _Frames(result, model, renderer, _camera(extent, width / height))
-    timeline = story(result.t, result["contact_force"], fps, speed)
-    images: list[np.ndarray] = []
-    bar = _Bar(progress and sys.stderr.isatty(), len(timeline.rows))
-    writer = _writer(path, width, height, fps)
 
-    def emit(image: np.ndarray) -> None:
-        if writer is not None:
-            writer.send(np.ascontiguousarray(image))
-        else:
-            images.append(image)
+    def write(target: Path) -> None:  # a fresh name, renamed at the end: never through a link
+        extent = _extent(result)
+        model = _render_model(scenario, extent)
+        renderer = _renderer(model, width, height)
+        for flag in (mujoco.mjtRndFlag.mjRND_REFLECTION, mujoco.mjtRndFlag.mjRND_SHADOW):
+            renderer.scene.flags[flag] = False  # each a pass of its own in software GL
+        frames = _Frames(result, model, renderer, _camera(extent, width / height))
+        timeline = story(result.t, result["contact_force"], fps, speed)
+        images: list[np.ndarray] = []
+        bar = _Bar(progress and sys.stderr.isatty(), len(timeline.rows))
+        writer = _writer(target, width, height, fps)
 
-    try:
-        for k, rate in zip(timeline.rows, timeline.speeds, strict=True):
-            image = frames.draw(int(k), float(rate))
-            emit(image)
-            bar.advance()
-        end = _verdict(image, frames.title, evaluate(result, scenario, metrics=False))
-        for _ in range(3 * fps):
-            emit(end)
-    finally:
-        bar.close()
-        if writer is not None:
-            writer.close()
-        renderer.close()
-    if writer is None:
-        _write_gif(path, images, fps)
-    return path
+        def emit(image: np.ndarray) -> None:
+            if writer is not None:
+                writer.send(np.ascontiguousarray(image))
+            else:
+                images.append(image)
+
+        try:
+            for k, rate in zip(timeline.rows, timeline.speeds, strict=True):
+                image = frames.draw(int(k), float(rate))
+                emit(image)
+                bar.advance()
+            end = _verdict(image, frames.title, evaluate(result, scenario, metrics=False))
+            for _ in range(3 * fps):
+                emit(end)
+        finally:
+            bar.close()
+            if writer is not None:
+                writer.close()
+            renderer.close()
+        if writer is None:
+            _write_gif(target, images, fps)
+
+    return write_via(path, write)
 
 
 class _Frames:

@@ -580,6 +580,21 @@ def test_a_study_whose_every_run_raises_fails_in_one_line_and_writes_no_best(fau
     assert [t.state.name for t in study.trials] == ["FAIL", "FAIL"]
 
 
+def test_a_study_whose_runs_hang_fails_each_trial_at_its_run_timeout(faulty):
+    """tune waited forever on a hanging controller: a run past [tune] run_timeout is ended, its trial is
+    FAIL with the timeout's message, and the study exits 1 in one line in bounded time."""
+    text = TUNE_FILE.replace('strategy = "none"', 'strategy = "faultzoo:Hangs"\nrun_timeout = 3')
+    (faulty / "t.toml").write_text(text)
+    started = time.monotonic()
+    result = _invoke(["tune", str(faulty / "t.toml"), "--out", str(faulty / "o"), "--workers", "1"])
+    assert time.monotonic() - started < 120, "the study waited on its hanging runs"
+    assert result.exit_code == 1, result.output
+    lines = _lines(result.stderr)
+    assert len(lines) == 1 and "no trial could be scored (2 failed)" in lines[0], result.output
+    assert "timeout" in lines[0] and "run_timeout = 3 s" in lines[0]
+    assert not (faulty / "o" / "best.toml").exists()
+
+
 def test_a_tuned_key_that_is_also_varied_is_refused(tmp_path):
     from spacecapture.errors import ScenarioError
     from spacecapture.tune import load_tune

@@ -49,6 +49,9 @@ class TuneSection(BaseModel):
     seed: int = Field(0, ge=0)
     samples: int = Field(0, ge=0, description="random draws of the distribution keys of [[vary]]")
     duration: float | None = Field(None, gt=0)
+    run_timeout: float = Field(
+        1800.0, gt=0, description="s of wall time after which a run is stopped; its trial fails ('timeout')"
+    )
 
 
 class TuneFile(BaseModel):
@@ -76,7 +79,7 @@ class Tune(BaseModel):
 def _campaign(section: TuneSection, vary: list[dict[str, Any]], path: Path) -> Campaign:
     head: dict[str, Any] = {"strategies": [section.strategy], "seed": section.seed,
                             "samples": section.samples, "duration": section.duration,
-                            "scenario": section.scenario}  # fmt: skip
+                            "scenario": section.scenario, "run_timeout": section.run_timeout}  # fmt: skip
     head = {k: v for k, v in head.items() if v is not None}
     return campaign_from_data({"campaign": head, "vary": vary}, path)
 
@@ -340,6 +343,7 @@ def _optimize(study: Any, tune: Tune, client: Any) -> None:
     from .campaign.execute import run_task
 
     base, duration = tune.training.base, tune.training.campaign.duration
+    timeout = tune.training.campaign.run_timeout  # a run past it is a fault: its trial fails
     specs = run_specs(tune.training)
     done = sum(t.state.is_finished() and not t.user_attrs.get("interrupted") for t in study.trials)
     width = max(1, len(client.scheduler_info().get("workers", {})))
@@ -356,7 +360,7 @@ def _optimize(study: Any, tune: Tune, client: Any) -> None:
         for key, (low, high, log) in tune.bounds.items():
             params[key] = trial.suggest_float(key, low, high, log=log)
         trials[trial.number], rows[trial.number] = trial, []
-        futures[trial.number] = [client.submit(run_task, spec, base, duration, None, pure=False)
+        futures[trial.number] = [client.submit(run_task, spec, base, duration, timeout, pure=False)
                                  for spec in _with(specs, params)]  # fmt: skip
         for future in futures[trial.number]:
             flying[future] = trial
@@ -421,9 +425,11 @@ def _summarize(study: Any, tune: Tune, client: Any, out: Path) -> dict[str, Any]
     if tune.held_out is not None:
         specs = run_specs(tune.held_out)
         base, duration = tune.held_out.base, tune.held_out.campaign.duration
-        tuned = client.gather([client.submit(run_task, s, base, duration, None, pure=False)
+        timeout = tune.held_out.campaign.run_timeout
+        tuned = client.gather([client.submit(run_task, s, base, duration, timeout, pure=False)
                                for s in _with(specs, best.params)])  # fmt: skip
-        start = client.gather([client.submit(run_task, s, base, duration, None, pure=False) for s in specs])
+        start = client.gather([client.submit(run_task, s, base, duration, timeout, pure=False)
+                               for s in specs])  # fmt: skip
         a = [bool(r.get("all_passed")) for r in tuned]
         b = [bool(r.get("all_passed")) for r in start]
         only_a = sum(x and not y for x, y in zip(a, b, strict=True))

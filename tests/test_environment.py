@@ -158,3 +158,18 @@ def test_a_mujoco_gl_that_mujoco_does_not_know_is_taken_out_before_its_import(mo
     for known in ("egl", "osmesa", "OSMesa ", "disable", ""):
         monkeypatch.setenv("MUJOCO_GL", known)
         assert render.unknown_gl_backend() is None and os.environ["MUJOCO_GL"] == known
+
+
+def test_the_command_line_starts_without_the_heavy_libraries():
+    """A command that refuses its input, or prints help, starts on what it needs: importing the command
+    line (and the package with it) loads none of the libraries that cost a second or more of start each
+    (scipy alone was 1.6 s of a refused scenario's 2.4 s; the paper's base gains as unit strings imported
+    pint for every scenario); each is imported where it is used."""
+    heavy = ("scipy", "pint", "sympy", "mujoco", "matplotlib", "pandas", "pyarrow", "distributed", "optuna")
+    code = f"import sys, spacecapture.cli, spacecapture; print([m for m in {heavy!r} if m in sys.modules])"
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.strip() == "[]", proc.stdout
+    code = "import sys; from spacecapture import load_scenario; load_scenario(); print('pint' in sys.modules)"
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert proc.stdout.strip() == "False", proc.stdout + proc.stderr

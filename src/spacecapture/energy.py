@@ -6,7 +6,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.integrate import cumulative_trapezoid
 
 from .plant.plant import MujocoPlant
 from .result import Result
@@ -102,6 +101,8 @@ def energy_budget(result: Result, scenario: Scenario | None = None) -> EnergyBud
         damping_power[k] = data.qfrc_damper @ data.qvel
         contact_power[k] = data.qfrc_constraint @ data.qvel
         kinetic[k] = data.energy[1]
+
+    from scipy.integrate import cumulative_trapezoid  # here: scipy.integrate costs a command's start
 
     target = scenario.target
     kinetic_target = 0.5 * target.mass * (target_twist[:, 0] ** 2 + target_twist[:, 1] ** 2)

@@ -5,7 +5,6 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.integrate import solve_ivp
 
 from .errors import ScenarioError
 from .model import ChaserDynamics
@@ -173,6 +172,8 @@ def validate_model(
     wrench = np.zeros(3)
     tau = np.array(torques)
     qdd_m = np.array([dyn.forward_dynamics(q_e[k], qd_e[k], wrench, tau) for k in range(steps + 1)])
+
+    from scipy.integrate import solve_ivp  # here: scipy.integrate costs a command's start
 
     calls = [0]
 

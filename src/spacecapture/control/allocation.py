@@ -51,7 +51,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy.linalg import LinAlgError, cho_factor, cho_solve
 
 __all__ = [
     "FAILED", "FALLBACK", "FORCE_FACES", "INFEASIBLE", "MET", "OPTIMAL", "RELAXED", "TOLERANCE", "allocate",
@@ -79,6 +78,8 @@ MET, RELAXED, FALLBACK = 0, 1, 2
 
 def _spd_factor(A: np.ndarray) -> tuple[np.ndarray, bool] | None:
     """The Cholesky factor of a symmetric positive definite ``A``; None where a pivot is not positive."""
+    from scipy.linalg import LinAlgError, cho_factor  # here: scipy costs a command's start a second
+
     try:
         factor = cho_factor(A, lower=True, check_finite=False)
     except LinAlgError:
@@ -88,6 +89,8 @@ def _spd_factor(A: np.ndarray) -> tuple[np.ndarray, bool] | None:
 
 def _spd_solve(A: np.ndarray, rhs: np.ndarray) -> np.ndarray | None:
     """``A^-1 rhs`` for a symmetric positive definite ``A``; None if it is not."""
+    from scipy.linalg import cho_solve
+
     factor = _spd_factor(A)
     return None if factor is None else cho_solve(factor, rhs, check_finite=False)
 

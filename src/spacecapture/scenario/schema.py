@@ -771,9 +771,11 @@ def _base_gains_as_accelerations(control: dict, chaser: Any) -> dict:
     return out
 
 
-#: The paper's base gains (Section 4.3), read as force gains (docs/paper-mapping.md says why).
-PAPER_BASE_KP = ("5000 N/m", "5000 N/m", "1000 N*m/rad")
-PAPER_BASE_KD = ("1000 N*s/m", "1000 N*s/m", "500 N*m*s/rad")
+#: The paper's base gains (Section 4.3), read as force gains (docs/paper-mapping.md says why), in SI:
+#: Kp [N/m, N/m, N*m/rad], Kd [N*s/m, N*s/m, N*m*s/rad]. Numbers, not unit strings: every scenario
+#: resolves them, and parsing a unit costs the unit registry's import (a second of a command's start).
+PAPER_BASE_KP = (5000.0, 5000.0, 1000.0)
+PAPER_BASE_KD = (1000.0, 1000.0, 500.0)
 
 
 def _resolve_base_gains(control: Any, chaser: Any) -> Any:
@@ -784,10 +786,10 @@ def _resolve_base_gains(control: Any, chaser: Any) -> Any:
             return control
         control = control.model_dump(exclude_none=True)
     data = dict(control) if isinstance(control, dict) else {}
-    if data.get("base_kp") is None:
-        data["base_kp"] = PAPER_BASE_KP
-    if data.get("base_kd") is None:
-        data["base_kd"] = PAPER_BASE_KD
+    for key, paper in (("base_kp", PAPER_BASE_KP), ("base_kd", PAPER_BASE_KD)):
+        if data.get(key) is None:  # the paper's force gains through the base's own D0
+            mass, inertia = _base_inertia(chaser)
+            data[key] = [value / (mass if i < 2 else inertia) for i, value in enumerate(paper)]
     return _base_gains_as_accelerations(data, chaser)
 
 

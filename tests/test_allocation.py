@@ -184,10 +184,9 @@ def test_the_compiled_allocation_equals_the_reference_on_saturated_states(n_link
         compiled.reset(scenario, first)
         for k in range(3):
             m = _near_limits(rng, scenario, 1e-3 * (k + 1))
-            from spacecapture.buffers import IMPEDANCE_STATE
-            from spacecapture.control.compiled import _state_of
+            from spacecapture.buffers import IMPEDANCE_LAW
 
-            compiled._law.state[:] = IMPEDANCE_STATE.pack(n_links, _state_of(python))
+            compiled._law.state[:] = IMPEDANCE_LAW.pack(python, "state", n_links)
             x, y = python(m.t, m), compiled(m.t, m)
             for u, v in ((x.base_wrench, y.base_wrench), (x.joint_torques, y.joint_torques)):
                 worst = max(worst, float(np.abs(u - v).max()) / max(1.0, float(np.abs(u).max())))

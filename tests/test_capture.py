@@ -91,9 +91,8 @@ def test_joint_limits_hold_for_the_commanded_motion(paper_runs):
     assert np.all(q[:, 3:6] >= lo) and np.all(q[:, 3:6] <= hi)
     assert np.abs(qd[:, 3:6]).max() <= ctrl.joint_rate_limit
 
-    limits = np.array(ctrl.joint_angle_limits)
     rate, accel = ctrl.joint_rate_limit, ctrl.joint_acceleration_limit
-    command = JointCommand(limits, rate, accel, ctrl.ik_gain, ctrl.command_time_constant)
+    command = JointCommand(lo, hi, rate, accel, ctrl.ik_gain, ctrl.command_time_constant)
     command.reset(np.radians([260.0, 0.0, 0.0]))
     jac = np.eye(3)
     previous = command.rates.copy()
@@ -108,7 +107,7 @@ def test_joint_limits_hold_for_the_commanded_motion(paper_runs):
 
 
 def test_spring_sensor_signs():
-    sensor = SpringSensor(load_scenario().chaser)
+    sensor = SpringSensor.from_scenario(load_scenario())
     f_e, t_e = sensor.force_torque(np.array([-0.01, 0.02]), np.zeros(2))
     assert f_e == pytest.approx(5.0)  # 1 cm compression of the 500 N/m spring
     assert t_e == pytest.approx(0.02 * 0.5 / math.radians(1.0))

@@ -11,14 +11,15 @@ visits, not of two integrations whose rounding drifts apart.
 from __future__ import annotations
 
 import math
+import re
 
 import numpy as np
 import pytest
 
 from spacecapture import Measurement, load_scenario, simulate
-from spacecapture.buffers import IMPEDANCE_STATE
+from spacecapture.buffers import IMPEDANCE_LAW, BaseLaw, Choice, SettingsFields
 from spacecapture.control import make_controller
-from spacecapture.control.compiled import _state_of
+from spacecapture.control.impedance import Admittance
 from spacecapture.control.strategies import ImpedanceCapture
 from spacecapture.layout import ChainLayout
 from spacecapture.native import find_compiler
@@ -66,7 +67,7 @@ def _worst(python: ImpedanceCapture, compiled: ImpedanceCapture, m: Measurement)
     relative to each output's scale and to what rounding allows: machine epsilon times the condition
     number of the inverse kinematics' solve."""
     assert compiled._law is not None
-    compiled._law.state[:] = IMPEDANCE_STATE.pack(python.layout.n_links, _state_of(python))
+    compiled._law.state[:] = IMPEDANCE_LAW.pack(python, "state", python.layout.n_links)
     allowed = np.finfo(float).eps * _conditioning(python, m)
     a, b = python(m.t, m), compiled(m.t, m)
     worst = 0.0
@@ -129,7 +130,7 @@ def test_compiled_law_agrees_near_the_joint_limits(n_links, strategy):
             cmd = python.joints
             room = min((cmd.hi - cmd.angles).min(), (cmd.angles - cmd.lo).min())
             w, a = cmd.rate_limit, cmd.accel_limit
-            braking += room < w * (w + a * python.dt) / (2 * a)
+            braking += room < w * (w + a * python.settings.dt) / (2 * a)
             worst = _worst(python, compiled, _near_limits(rng, scenario, 1e-3 * (k + 1)))
             assert worst <= SAMPLE_TOLERANCE, (trial, k, worst)
     assert braking >= 50, f"only {braking} of 100 samples reached the braking branch"
@@ -143,12 +144,12 @@ def test_the_controller_state_after_a_run_is_the_same_whichever_path_ran_it():
             pytest.skip("no C compiler here")
         controller = make_controller("combined")
         simulate(scenario, controller, duration=0.5, progress=False, implementation=implementation)
-        states.append({k: np.array(v) for k, v in _state_of(controller).items()})
+        states.append({k: np.array(v) for k, v in IMPEDANCE_LAW.values(controller, "state").items()})
         states[-1]["ee_ref"] = controller.ee_ref
     for key in states[0]:
         scale = max(1.0, float(np.abs(states[1][key]).max()))
         assert np.abs(states[0][key] - states[1][key]).max() <= STATE_TOLERANCE * scale, key
-    assert not np.allclose(states[0]["angles"], load_scenario().initial.arm_angles), "the state moved"
+    assert not np.allclose(states[0]["joints_angles"], load_scenario().initial.arm_angles), "the state moved"
 
 
 def test_user_strategies_and_the_python_path_keep_working():
@@ -184,12 +185,14 @@ def test_compiled_law_agrees_with_the_reference_with_the_estimator_and_the_profi
     python, compiled = _pair(strategy, scenario, samples[0])
     assert max(_worst(python, compiled, m) for m in samples) <= SAMPLE_TOLERANCE
     assert compiled._law is not None
-    views = IMPEDANCE_STATE.views(compiled._law.state, 3)
-    np.testing.assert_allclose(views["joint_angles_f"], python.joint_estimate[0], rtol=0, atol=1e-15)
-    assert python.profile.stage == views["stage"][0]
+    views = IMPEDANCE_LAW.state.views(compiled._law.state, 3)
+    np.testing.assert_allclose(
+        views["estimator_joint_angles"], python.estimator.joint_angles, rtol=0, atol=1e-15
+    )
+    assert python.profile.stage == views["profile_stage"][0]
     if strategy == "allocated":  # engaged at contact (combined diverges before it on these actuators)
         assert python.profile.stage == 1.0
-    np.testing.assert_allclose(views["travel"], python.profile.travel, rtol=1e-9)
+    np.testing.assert_allclose(views["profile_travel"], python.profile.travel, rtol=1e-9)
 
 
 def test_the_joint_filter_is_a_first_order_low_pass_and_the_held_base_the_pds_pose():
@@ -207,15 +210,92 @@ def test_the_joint_filter_is_a_first_order_low_pass_and_the_held_base_the_pds_po
     python.compiled = False
     python.reset(scenario, Measurement(states[0], layout))
     held = python.base.pose_d.copy()
+    dt = scenario.simulation.control_period
     seen = []
     for k in range(1, 50):
-        q, qd = python._estimated(Measurement(states[k], layout))
+        q, qd = python.estimator.estimated(dt, Measurement(states[k], layout), python.base.pose_d)
         np.testing.assert_array_equal(q[layout.base], held)
         seen.append(np.concatenate([q[layout.joints], qd[layout.joints]]))
-    dt = scenario.simulation.control_period
     alpha = dt / (0.05 + dt)
     x = np.column_stack([states[:, 1 + layout.joints.start : 1 + layout.joints.stop],
                          states[:, 1 + nq + layout.joints.start : 1 + nq + layout.joints.stop]])  # fmt: skip
     # y_k = y_{k-1} + alpha (x_k - y_{k-1}) from y_0 = x_0
     expected, _ = lfilter([alpha], [1, alpha - 1], x[1:], axis=0, zi=[(1 - alpha) * x[0]])
     np.testing.assert_allclose(np.array(seen), expected, rtol=1e-12, atol=1e-15)
+
+
+def _reset(strategy: str, scenario=None) -> ImpedanceCapture:
+    scenario = scenario or load_scenario()
+    controller = make_controller(strategy)
+    assert isinstance(controller, ImpedanceCapture)
+    controller.compiled = False
+    layout = ChainLayout(scenario.chaser.n_links)
+    state = np.zeros(1 + 2 * (layout.n + 3))
+    state[1 + layout.joints.start : 1 + layout.joints.stop] = scenario.initial.arm_angles
+    controller.reset(scenario, Measurement(state, layout))
+    return controller
+
+
+def test_every_declared_field_is_read_by_the_compiled_law_and_it_reads_no_other():
+    """The header's names are the declarations' (CP_<PART>_<FIELD>, MEM_<PART>_<FIELD>, OUT_<FIELD>), and
+    impedance_capture.c uses each of them: a setting declared but forgotten in C, or C reading a name
+    that no longer exists, fails here with its name."""
+    from importlib.resources import files
+
+    from spacecapture.buffers import IMPEDANCE_OUT, LAW_BUFFERS, c_header
+
+    source = (files("spacecapture.control") / "impedance_capture.c").read_text()
+    used = set(re.findall(r"\b(?:CP|MEM|OUT)_[A-Z0-9_]+\b", source))
+    header = c_header(LAW_BUFFERS, 3)
+    defined = {name for name in re.findall(r"#define (\w+) ", header) if not name.endswith("_SIZE")}
+    offsets = {name for name in defined if name.split("_")[0] in ("CP", "MEM", "OUT")}
+    expected = {f"CP_{f.name.upper()}" for f in IMPEDANCE_LAW.params.fields}
+    expected |= {f"MEM_{f.name.upper()}" for f in IMPEDANCE_LAW.state.fields}
+    expected |= {f"OUT_{f.name.upper()}" for f in IMPEDANCE_OUT.fields}
+    assert offsets == expected
+    assert sorted(expected - used) == [], "declared but not read by the compiled law"
+    assert sorted(used - expected) == [], "read by the compiled law but not declared"
+    assert "#define BASE_LAW_ALLOCATED 3" in header and "#define JACOBIAN_GENERALIZED 1" in header
+    assert not re.search(r"cp\[CP_SETTINGS_\w+\] == \d", source), "a choice compared with a bare number"
+
+
+@pytest.mark.parametrize("n_links", [2, 3])
+def test_the_state_buffer_and_the_parts_round_trip_bit_for_bit(n_links):
+    """Any state buffer copied back into the strategy's parts packs to itself (each slot is one field of
+    one part: none shared, none lost), and the parameters packed are the parts' fields, each at its
+    declared offset, a choice as its code."""
+    scenario = load_scenario() if n_links == 3 else scenario_with_links(n_links)
+    controller = _reset("allocated", scenario)
+    rng = np.random.default_rng(n_links)
+    buffer = rng.normal(size=IMPEDANCE_LAW.state.size(n_links))
+    IMPEDANCE_LAW.restore(controller, buffer, n_links)
+    assert isinstance(controller.profile.stage, float) and controller.joints.angles.shape == (n_links,)
+    np.testing.assert_array_equal(IMPEDANCE_LAW.pack(controller, "state", n_links), buffer)
+    params = IMPEDANCE_LAW.params.views(IMPEDANCE_LAW.pack(controller, "param", n_links), n_links)
+    for attr, part in IMPEDANCE_LAW.parts:
+        for name, slot in part.slots().items():
+            if slot.kind == "param":
+                value = getattr(getattr(controller, attr), name)
+                want = value.code if isinstance(value, Choice) else value
+                np.testing.assert_array_equal(
+                    params[f"{attr}_{name}"], np.reshape(want, -1), f"{attr}.{name}"
+                )
+    assert params["settings_base_law"][0] == BaseLaw.ALLOCATED.code == 3
+
+
+def test_a_part_is_built_from_its_declaration_and_says_what_is_wrong():
+    from spacecapture.control.joints import JointCommand
+    from spacecapture.control.reference import ReferenceTrajectory
+
+    scenario = load_scenario()
+    ref = ReferenceTrajectory.from_scenario(scenario)
+    assert (ref.xi, ref.lam, ref.eps) == (scenario.control.xi, scenario.control.lam, scenario.control.eps)
+    np.testing.assert_array_equal(ref.value, np.zeros(3))
+    cmd = JointCommand.from_scenario(scenario)
+    np.testing.assert_array_equal(np.column_stack([cmd.lo, cmd.hi]), scenario.control.joint_angle_limits)
+    with pytest.raises(TypeError, match="SettingsFields.base_law has no source"):
+        SettingsFields.from_scenario(scenario)
+    with pytest.raises(ValueError, match=r"Admittance.m = \(1.0, 2.0\): 2 values; expected 3"):
+        Admittance((1.0, 2.0), (1.0, 1.0, 1.0), (1.0, 1.0, 1.0))
+    with pytest.raises(ValueError, match="ReferenceTrajectory.xi"):
+        ReferenceTrajectory("much", 0.1, 0.01)

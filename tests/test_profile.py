@@ -29,34 +29,34 @@ def _contact(profile, twist, target=(3.5, 0.0, 0.0), push=10.0):
 
 
 def test_it_plans_the_time_the_wheels_need_and_engages_only_past_engage():
-    profile = CaptureProfile((100.0, 0.0), 1.0, 0.5, 3.0, 1.0, 0.5, 5.0)
+    profile = CaptureProfile(100.0, 0.0, 1.0, 0.5, 3.0, 1.0, 0.5, 5.0)
     driven, _, _ = _contact(profile, (-0.1, -0.02, 0.0))
     # L = m (x vy - y vx) = 100 * 3.5 * -0.02 = -7 N*m*s; T = 7 / (0.5 * 1) = 14 s
     assert driven and profile.stage == ENGAGED
     assert profile.duration == pytest.approx(14.0, rel=1e-12)
     assert profile.tangential_speed == pytest.approx(-0.02, rel=1e-12)
-    head_on = CaptureProfile((100.0, 0.0), 1.0, 0.5, 3.0, 1.0, 0.5, 5.0)
+    head_on = CaptureProfile(100.0, 0.0, 1.0, 0.5, 3.0, 1.0, 0.5, 5.0)
     assert not _contact(head_on, (-0.1, -0.001, 0.0))[0] and head_on.stage == OFF  # 0.7 s < 3 s
-    unlimited = CaptureProfile((100.0, 0.0), -1.0, 0.5, 3.0, 1.0, 0.5, 5.0)
+    unlimited = CaptureProfile(100.0, 0.0, -1.0, 0.5, 3.0, 1.0, 0.5, 5.0)
     assert not _contact(unlimited, (-0.1, -0.02, 0.0))[0] and unlimited.stage == OFF
 
 
 def test_the_plan_counts_the_targets_spin():
-    spinning = CaptureProfile((100.0, 10.0), 1.0, 0.5, 3.0, 1.0, 0.5, 5.0)
+    spinning = CaptureProfile(100.0, 10.0, 1.0, 0.5, 3.0, 1.0, 0.5, 5.0)
     _contact(spinning, (-0.1, -0.02, 0.3))
     # L = 100 * 3.5 * -0.02 + 10 * 0.3 = -4 N*m*s: the spin gives back 3 of the orbit's 7; T = 8 s
     assert spinning.duration == pytest.approx(8.0, rel=1e-12)
 
 
 def test_nothing_happens_before_the_contact_or_without_a_budget():
-    waiting = CaptureProfile((100.0, 0.0), 1.0, 0.5, 3.0, 1.0, 0.5, 5.0)
+    waiting = CaptureProfile(100.0, 0.0, 1.0, 0.5, 3.0, 1.0, 0.5, 5.0)
     assert not _contact(waiting, (-0.1, -0.02, 0.0), push=4.9)[0] and waiting.stage == WAITING
-    none = CaptureProfile((100.0, 0.0), 1.0, 0.0, 3.0, 1.0, 0.5, 5.0)
+    none = CaptureProfile(100.0, 0.0, 1.0, 0.0, 3.0, 1.0, 0.5, 5.0)
     assert not _contact(none, (-0.1, -0.02, 0.0))[0] and none.stage == WAITING and none.clock == 0.0
 
 
 def test_the_ramp_across_the_face_and_the_push_along_it():
-    profile = CaptureProfile((100.0, 0.0), 1.0, 0.5, 3.0, 1.0, 0.5, 5.0)
+    profile = CaptureProfile(100.0, 0.0, 1.0, 0.5, 3.0, 1.0, 0.5, 5.0)
     _, admittance, reference = _contact(profile, (-0.1, -0.02, 0.0))
     T, twist = profile.duration, np.array([-0.1, -0.02, 0.0])
     wanted = 100.0 * 0.1 / T  # the push that stops 0.1 m/s in T with 100 kg
@@ -74,7 +74,7 @@ def test_the_ramp_across_the_face_and_the_push_along_it():
 
 
 def test_it_hands_back_to_the_papers_reference_after_its_time():
-    profile = CaptureProfile((100.0, 0.0), 1.0, 0.5, 3.0, 1.0, 0.5, 5.0)
+    profile = CaptureProfile(100.0, 0.0, 1.0, 0.5, 3.0, 1.0, 0.5, 5.0)
     _, admittance, reference = _contact(profile, (-0.1, -0.02, 0.0))
     steps = int(math.ceil((profile.duration + 0.5) / DT)) + 1
     pose = np.array([2.0, -0.1, 0.05])

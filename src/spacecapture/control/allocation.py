@@ -53,9 +53,11 @@ import math
 import numpy as np
 from scipy.linalg import LinAlgError, cho_factor, cho_solve
 
+from ..buffers import AllocationFields
+
 __all__ = [
-    "FAILED", "FALLBACK", "FORCE_FACES", "INFEASIBLE", "MET", "OPTIMAL", "RELAXED", "TOLERANCE", "allocate",
-    "allocation_problem", "clipped_command", "solve_qp",
+    "FAILED", "FALLBACK", "FORCE_FACES", "INFEASIBLE", "MET", "OPTIMAL", "RELAXED", "TOLERANCE",
+    "AllocationSettings", "allocate", "allocation_problem", "clipped_command", "solve_qp",
 ]  # fmt: skip
 
 #: Faces of the polygon inside the base force's circle.
@@ -240,3 +242,18 @@ def allocate(M: np.ndarray, h: np.ndarray, wanted: np.ndarray, weights: np.ndarr
         else:
             lo = mid
     return best, _clip(M @ best + h, limits, limits[0]), RELAXED
+
+
+class AllocationSettings(AllocationFields):
+    """What the allocation of ``allocated`` may ask of the actuators and the samples at each level so far;
+    its fields are declared in :class:`~spacecapture.buffers.AllocationFields`."""
+
+    @property
+    def limits(self) -> tuple[float, float, np.ndarray]:
+        """(base force, base torque, joint torques) bounds as :func:`allocate` takes them; < 0: unlimited."""
+        return self.base_force, self.base_torque, self.joint_torques
+
+    def count(self, level: int) -> None:
+        """Count a sample at ``level`` (``RELAXED``, ``FALLBACK``; ``MET`` is not counted)."""
+        self.relaxed += level == RELAXED
+        self.fallback += level == FALLBACK

@@ -3,22 +3,19 @@
 from __future__ import annotations
 
 import numpy as np
-from numpy.typing import ArrayLike
+
+from ..buffers import BasePDFields
 
 __all__ = ["BasePD"]
 
 
-class BasePD:
+class BasePD(BasePDFields):
     """Eq. 9: the desired base acceleration ``Kp (X0d - X0) + Kd (X0d_dot - X0_dot)`` holding the base at its
     initial pose. :meth:`wrench_decoupled` is Eq. 12-13, ``F_b = D0 a`` with D0 = diag(M0, M0, J0), the base
     taken alone; the combined strategy instead passes the acceleration through the coupled model (Eq. 10-14).
+    Its fields (``kp``, ``kd``, ``d0``; the state ``pose_d``) are declared in
+    :class:`~spacecapture.buffers.BasePDFields`.
     """
-
-    def __init__(self, kp: ArrayLike, kd: ArrayLike, mass: float, inertia: float) -> None:
-        self.kp = np.asarray(kp, dtype=float)
-        self.kd = np.asarray(kd, dtype=float)
-        self.d0 = np.array([mass, mass, inertia])
-        self.pose_d = np.zeros(3)
 
     def reset(self, pose: np.ndarray) -> None:
         self.pose_d = np.array(pose, dtype=float)

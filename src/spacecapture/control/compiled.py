@@ -10,10 +10,10 @@ from typing import Any
 
 import numpy as np
 
-from ..buffers import IMPEDANCE_OUT, IMPEDANCE_PARAMS, IMPEDANCE_STATE
+from ..buffers import IMPEDANCE_LAW, IMPEDANCE_OUT, BaseLaw
 from ..interface import Command, Measurement
 
-__all__ = ["BASE_LAW_CODES", "CompiledLaw", "LawInC"]
+__all__ = ["CompiledLaw", "LawInC"]
 
 
 @dataclass(frozen=True)
@@ -38,36 +38,20 @@ class LawInC:
 
 
 class CompiledLaw:
-    """The control law of one strategy (an ``ImpedanceCapture``) in C, its state packed from the Python
-    reference after ``reset``. Parameters, state and outputs travel in the flat float64 buffers declared
-    once in :mod:`spacecapture.buffers` (``IMPEDANCE_PARAMS``, ``IMPEDANCE_STATE``, ``IMPEDANCE_OUT``), whose
-    named offsets ``impedance_capture.c`` is compiled with."""
+    """The control law of one strategy (an ``ImpedanceCapture``) in C, its parameters and state packed from
+    the strategy's parts after ``reset``. Parameters, state and outputs travel in the flat float64 buffers
+    of the parts declared once in :mod:`spacecapture.buffers` (``IMPEDANCE_LAW``, ``IMPEDANCE_OUT``), whose
+    named offsets and choices ``impedance_capture.c`` is compiled with."""
 
     def __init__(self, strategy: Any) -> None:
-        s, lay = strategy, strategy.layout
+        lay = strategy.layout
         self.n_links = N = lay.n_links
-        adm, ref, cmd, base = s.admittance, s.reference, s.joints, s.base
-        self.params = IMPEDANCE_PARAMS.pack(N, {
-            "dt": s.dt, "xi": ref.xi, "lam": ref.lam, "eps": ref.eps, "adm_m": adm.m, "adm_b": adm.b,
-            "adm_k": adm.k, "spring_k": s.sensor.k, "spring_c": s.sensor.c, "angle_lo": cmd.lo,
-            "angle_hi": cmd.hi, "rate_limit": cmd.rate_limit, "accel_limit": cmd.accel_limit,
-            "ik_gain": cmd.ik_gain, "tau": cmd.tau, "joint_kp": s.kp, "joint_kd": s.kd, "base_kp": base.kp,
-            "base_kd": base.kd, "d0": base.d0, "base_law": BASE_LAW_CODES[s.base_law],
-            "generalized": s.jacobian == "generalized", "torques_coupled": s.torques == "coupled",
-            "base_force_limit": s.limits[0], "base_torque_limit": s.limits[1],
-            "joint_torque_limit": s.limits[2], "alloc_weights": s.allocation_weights,
-            "alloc_rho": s.allocation_effort, "twist_filter": s.twist_filter,
-            "joint_filter": s.joint_filter, "held_base": s.held_base, "contact_twist": s.contact_twist,
-            "target_mass": s.profile.target_mass, "target_inertia": s.profile.target_inertia,
-            "momentum_budget": s.profile.budget,
-            "profile_engage": s.profile.engage, "profile_end": s.profile.end,
-            "profile_handback": s.profile.handback, "contact_threshold": s.profile.threshold,
-        })  # fmt: skip
-        self.state = IMPEDANCE_STATE.pack(N, _state_of(strategy))
+        self.params = IMPEDANCE_LAW.pack(strategy, "param", N)
+        self.state = IMPEDANCE_LAW.pack(strategy, "state", N)
         self.q, self.qd, self.rel = np.zeros(lay.n), np.zeros(lay.n), np.zeros(6)
         self.out = np.zeros(IMPEDANCE_OUT.size(N))
         self._out = IMPEDANCE_OUT.views(self.out, N)
-        self._run = s.dyn.bind_compiled(
+        self._run = strategy.dyn.bind_compiled(
             "impedance_capture", (self.q, self.qd, self.rel), (self.params, self.state, self.out)
         )
 
@@ -83,13 +67,13 @@ class CompiledLaw:
         address, p = found
         # the command and the channels the strategy declares: allocation_level, the buffer's last field,
         # only allocated's (the law writes it only for allocated)
-        declared = len(self.out) - (0 if strategy.base_law == "allocated" else 1)
+        declared = len(self.out) - (0 if strategy.base_law == BaseLaw.ALLOCATED else 1)
         return LawInC(address, p, self.params, self.state, self.out[:declared])
 
     def finish(self, strategy: Any) -> None:
-        """The strategy as the last sample in C left it: its channels and the state of its parts (the
-        reference, the admittance, the joint command, the base PD), as the Python reference would."""
-        _set_state(strategy, IMPEDANCE_STATE.views(self.state, self.n_links))
+        """The strategy as the last sample in C left it: its channels and the state of its parts, as the
+        Python reference would."""
+        IMPEDANCE_LAW.restore(strategy, self.state, self.n_links)
         self._channels(strategy)
 
     def __call__(self, strategy: Any, m: Measurement) -> Command:
@@ -105,31 +89,6 @@ class CompiledLaw:
         strategy.ee_ref = self._out["ee_ref"].copy()
         strategy.joint_acceleration = self._out["joint_acceleration"].copy()
         strategy.allocation_level = self._out["allocation_level"].copy()
-        state = IMPEDANCE_STATE.views(self.state, self.n_links)
-        strategy.allocation_counts = np.concatenate([state["alloc_relaxed"], state["alloc_fallback"]])
-
-
-#: The code of each base law in the parameter buffer.
-BASE_LAW_CODES = {"decoupled": 0, "coupled": 1, "given_torques": 2, "allocated": 3}
-
-
-def _state_of(s: Any) -> dict[str, np.ndarray]:
-    """The state of an impedance capture's parts, by the names of ``IMPEDANCE_STATE``."""
-    return {"ref": s.reference.value, "adm_pose": s.admittance.pose, "adm_rate": s.admittance.rate,
-            "angles": s.joints.angles, "rates": s.joints.rates, "accels": s.joints.accels,
-            "base_pose_d": s.base.pose_d, "twist": s.twist, "joint_angles_f": s.joint_estimate[0],
-            "joint_rates_f": s.joint_estimate[1], "alloc_relaxed": s.allocation_counts[0],
-            "alloc_fallback": s.allocation_counts[1], **s.profile.state()}  # fmt: skip
-
-
-def _set_state(s: Any, state: dict[str, np.ndarray]) -> None:
-    """Set the state of an impedance capture's parts from ``state`` (copies)."""
-    s.reference.value = state["ref"].copy()
-    s.admittance.pose, s.admittance.rate = state["adm_pose"].copy(), state["adm_rate"].copy()
-    s.joints.angles, s.joints.rates = state["angles"].copy(), state["rates"].copy()
-    s.joints.accels = state["accels"].copy()
-    s.base.pose_d = state["base_pose_d"].copy()
-    s.twist = state["twist"].copy()
-    s.joint_estimate = (state["joint_angles_f"].copy(), state["joint_rates_f"].copy())
-    s.allocation_counts = np.concatenate([state["alloc_relaxed"], state["alloc_fallback"]])
-    s.profile.set_state(state)
+        state = IMPEDANCE_LAW.state.views(self.state, self.n_links)
+        strategy.allocation.relaxed = float(state["allocation_relaxed"][0])
+        strategy.allocation.fallback = float(state["allocation_fallback"][0])

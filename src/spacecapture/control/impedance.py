@@ -3,34 +3,28 @@
 from __future__ import annotations
 
 import numpy as np
-from numpy.typing import ArrayLike
+
+from ..buffers import AdmittanceFields
 
 __all__ = ["Admittance"]
 
 
-class Admittance:
+class Admittance(AdmittanceFields):
     """The commanded end-effector pose X_c obeys the target impedance of Eq. 15 under the sensed wrench:
 
         Mc Xc_ddot + Bc Xc_dot + Kc (Xc - X_ed) = F_ext
 
     per task coordinate (x, y, phi; diagonal matrices), integrated at the control period (semi-implicit
     Euler). The reference X_ed is a set point, not differentiated: Bc damps the commanded motion itself.
+    Its fields (``m``, ``b``, ``k``; the state ``pose``, ``rate``) are declared in
+    :class:`~spacecapture.buffers.AdmittanceFields`.
     """
-
-    def __init__(self, mass: ArrayLike, damping: ArrayLike, stiffness: ArrayLike) -> None:
-        self.m = np.asarray(mass, dtype=float)
-        self.b = np.asarray(damping, dtype=float)
-        self.k = np.asarray(stiffness, dtype=float)
-        self.pose = np.zeros(3)
-        self.rate = np.zeros(3)
-        self.accel = np.zeros(3)
 
     def reset(self, pose: np.ndarray, rate: np.ndarray | None = None) -> None:
         self.pose = np.array(pose, dtype=float)
         self.rate = np.zeros(3) if rate is None else np.array(rate, dtype=float)
-        self.accel = np.zeros(3)
 
     def step(self, dt: float, reference: np.ndarray, wrench: np.ndarray) -> None:
-        self.accel = (wrench - self.b * self.rate - self.k * (self.pose - reference)) / self.m
-        self.rate = self.rate + self.accel * dt
+        accel = (wrench - self.b * self.rate - self.k * (self.pose - reference)) / self.m
+        self.rate = self.rate + accel * dt
         self.pose = self.pose + self.rate * dt

@@ -8,8 +8,10 @@
  *
  * q, qd: (n,) chaser coordinates and rates; rel: (6,) target pose and twist relative to the base;
  * p: chain parameters; cp: control parameters (CP_*), mem: controller state, updated in place (MEM_*),
- * out: the command and the declared channels (OUT_*): offsets from the buffers declared once in
- * spacecapture/buffers.py, generated into the header this file is compiled with. The allocation and the
+ * out: the command and the declared channels (OUT_*): CP_<PART>_<FIELD> and MEM_<PART>_<FIELD> are the
+ * offsets of the parts' fields declared once in spacecapture/buffers.py (IMPEDANCE_LAW), the strategy's
+ * choices their named codes (BASE_LAW_*, JACOBIAN_*, TORQUES_*), generated into the header this file is
+ * compiled with. The allocation and the
  * linear algebra (cholesky_solve, dot) are allocation.c's, placed before this file.
  */
 #ifndef M_PI
@@ -21,21 +23,21 @@
  * navigation's, for the plan at the first contact; sensed: the twist the force law follows after it. */
 static int profile(const double *cp, double *mem, double dt, const double *pose, const double *wrench,
                    const double *target_pose, const double *twist, const double *sensed) {
-    const double budget = cp[CP_MOMENTUM_BUDGET];
+    const double budget = cp[CP_PROFILE_BUDGET];
     if (budget <= 0) return 0;
-    double *clock = mem + MEM_CLOCK, *stage = mem + MEM_STAGE, *t_c = mem + MEM_CONTACT_TIME;
-    double *T = mem + MEM_PROFILE_TIME, *axis = mem + MEM_AXIS, *v_tc = mem + MEM_TANGENTIAL_SPEED;
-    double *p0 = mem + MEM_CONTACT_POSE, *travel = mem + MEM_TRAVEL, *ref = mem + MEM_REF;
-    double *last = mem + MEM_LAST_CONTACT;
-    double *xc = mem + MEM_ADM_POSE, *xcd = mem + MEM_ADM_RATE;
-    const double *am = cp + CP_ADM_M, *ab = cp + CP_ADM_B, *ak = cp + CP_ADM_K;
-    const double m_t = cp[CP_TARGET_MASS], wheel = cp[CP_BASE_TORQUE_LIMIT];
+    double *clock = mem + MEM_PROFILE_CLOCK, *stage = mem + MEM_PROFILE_STAGE, *t_c = mem + MEM_PROFILE_CONTACT_TIME;
+    double *T = mem + MEM_PROFILE_DURATION, *axis = mem + MEM_PROFILE_AXIS, *v_tc = mem + MEM_PROFILE_TANGENTIAL_SPEED;
+    double *p0 = mem + MEM_PROFILE_CONTACT_POSE, *travel = mem + MEM_PROFILE_TRAVEL, *ref = mem + MEM_REFERENCE_VALUE;
+    double *last = mem + MEM_PROFILE_LAST_CONTACT;
+    double *xc = mem + MEM_ADMITTANCE_POSE, *xcd = mem + MEM_ADMITTANCE_RATE;
+    const double *am = cp + CP_ADMITTANCE_M, *ab = cp + CP_ADMITTANCE_B, *ak = cp + CP_ADMITTANCE_K;
+    const double m_t = cp[CP_PROFILE_TARGET_MASS], wheel = cp[CP_PROFILE_WHEEL_TORQUE];
     *clock += dt;
     const double felt = hypot(wrench[0], wrench[1]);
-    if (*stage == 0.0 && felt > cp[CP_CONTACT_THRESHOLD]) { /* the first contact */
+    if (*stage == 0.0 && felt > cp[CP_PROFILE_THRESHOLD]) { /* the first contact */
         /* about the base's centre of mass: the target's translation and its spin */
         const double momentum = m_t * (target_pose[0] * twist[1] - target_pose[1] * twist[0]) +
-                                cp[CP_TARGET_INERTIA] * twist[2];
+                                cp[CP_PROFILE_TARGET_INERTIA] * twist[2];
         const int unlimited = wheel < 0;
         *T = unlimited ? 0.0 : fabs(momentum) / (budget * wheel);
         *stage = !unlimited && *T > cp[CP_PROFILE_ENGAGE] ? 1.0 : 2.0;
@@ -47,7 +49,7 @@ static int profile(const double *cp, double *mem, double dt, const double *pose,
         *travel = 0.0;
     }
     if (*stage != 1.0) return 0;
-    if (felt > 0.1 * cp[CP_CONTACT_THRESHOLD]) *last = *clock; /* profile.py's LEFT */
+    if (felt > 0.1 * cp[CP_PROFILE_THRESHOLD]) *last = *clock; /* profile.py's LEFT */
     const double elapsed = *clock - *t_c;
     /* handed back to the paper's reference after its time, or once the target has left the plate */
     if (elapsed > *T + cp[CP_PROFILE_HANDBACK] || *clock - *last > cp[CP_PROFILE_END]) {
@@ -82,9 +84,9 @@ static void estimated(const double *q_in, const double *qd_in, const double *cp,
                       double *qd) {
     enum { n = @n@, N = @N@ };
     for (int i = 0; i < n; ++i) q[i] = q_in[i], qd[i] = qd_in[i];
-    if (cp[CP_JOINT_FILTER] > 0) {
-        const double alpha = cp[CP_DT] / (cp[CP_JOINT_FILTER] + cp[CP_DT]);
-        double *angles = mem + MEM_JOINT_ANGLES_F, *rates = mem + MEM_JOINT_RATES_F;
+    if (cp[CP_ESTIMATOR_JOINT_FILTER] > 0) {
+        const double alpha = cp[CP_SETTINGS_DT] / (cp[CP_ESTIMATOR_JOINT_FILTER] + cp[CP_SETTINGS_DT]);
+        double *angles = mem + MEM_ESTIMATOR_JOINT_ANGLES, *rates = mem + MEM_ESTIMATOR_JOINT_RATES;
         for (int k = 0; k < N; ++k) {
             angles[k] = angles[k] + alpha * (q[3 + k] - angles[k]);
             rates[k] = rates[k] + alpha * (qd[3 + k] - rates[k]);
@@ -92,7 +94,7 @@ static void estimated(const double *q_in, const double *qd_in, const double *cp,
             qd[3 + k] = rates[k];
         }
     }
-    if (cp[CP_HELD_BASE] != 0.0)
+    if (cp[CP_ESTIMATOR_HELD_BASE] != 0.0)
         for (int i = 0; i < 3; ++i) q[i] = mem[MEM_BASE_POSE_D + i];
 }
 
@@ -103,17 +105,19 @@ void impedance_capture(const double *restrict q_in, const double *restrict qd_in
     double H[n * n], C[n], J[3 * n], Jg[3 * N], pose[3], wrench[3], qc[n], ee_c[3], err[3], v[3];
     double q[n], qd[n];
     estimated(q_in, qd_in, cp, mem, q, qd);
-    const double dt = cp[CP_DT], xi = cp[CP_XI], lam = cp[CP_LAM], eps = cp[CP_EPS];
-    const double *am = cp + CP_ADM_M, *ab = cp + CP_ADM_B, *ak = cp + CP_ADM_K;
-    const double *sk = cp + CP_SPRING_K, *sc = cp + CP_SPRING_C;
-    const double *lo = cp + CP_ANGLE_LO, *hi = cp + CP_ANGLE_HI;
-    const double w_max = cp[CP_RATE_LIMIT], a_max = cp[CP_ACCEL_LIMIT], ik = cp[CP_IK_GAIN];
-    const double tau_c = cp[CP_TAU], kp = cp[CP_JOINT_KP], kd = cp[CP_JOINT_KD];
-    const double *bkp = cp + CP_BASE_KP, *bkd = cp + CP_BASE_KD, *d0 = cp + CP_D0;
-    const int base_coupled = cp[CP_BASE_LAW] == 1.0, generalized = cp[CP_GENERALIZED] != 0.0;
-    const int torques_coupled = cp[CP_TORQUES_COUPLED] != 0.0;
-    double *ref = mem + MEM_REF, *xc = mem + MEM_ADM_POSE, *xcd = mem + MEM_ADM_RATE;
-    double *ang = mem + MEM_ANGLES, *rat = mem + MEM_RATES, *acc = mem + MEM_ACCELS;
+    const double dt = cp[CP_SETTINGS_DT], xi = cp[CP_REFERENCE_XI], lam = cp[CP_REFERENCE_LAM], eps = cp[CP_REFERENCE_EPS];
+    const double *am = cp + CP_ADMITTANCE_M, *ab = cp + CP_ADMITTANCE_B, *ak = cp + CP_ADMITTANCE_K;
+    const double *sk = cp + CP_SENSOR_K, *sc = cp + CP_SENSOR_C;
+    const double *lo = cp + CP_JOINTS_LO, *hi = cp + CP_JOINTS_HI;
+    const double w_max = cp[CP_JOINTS_RATE_LIMIT], a_max = cp[CP_JOINTS_ACCEL_LIMIT], ik = cp[CP_JOINTS_IK_GAIN];
+    const double tau_c = cp[CP_JOINTS_TAU], kp = cp[CP_SETTINGS_JOINT_KP], kd = cp[CP_SETTINGS_JOINT_KD];
+    const double *bkp = cp + CP_BASE_KP, *bkd = cp + CP_BASE_KD, *d0 = cp + CP_BASE_D0;
+    const double base_law = cp[CP_SETTINGS_BASE_LAW];
+    const int base_coupled = base_law == BASE_LAW_COUPLED;
+    const int generalized = cp[CP_SETTINGS_JACOBIAN] == JACOBIAN_GENERALIZED;
+    const int torques_coupled = cp[CP_SETTINGS_TORQUES] == TORQUES_COUPLED;
+    double *ref = mem + MEM_REFERENCE_VALUE, *xc = mem + MEM_ADMITTANCE_POSE, *xcd = mem + MEM_ADMITTANCE_RATE;
+    double *ang = mem + MEM_JOINTS_ANGLES, *rat = mem + MEM_JOINTS_RATES, *acc = mem + MEM_JOINTS_ACCELS;
     double *pose_d = mem + MEM_BASE_POSE_D;
 
     terms_jg(q, qd, p, H, C, J, Jg);
@@ -128,9 +132,9 @@ void impedance_capture(const double *restrict q_in, const double *restrict qd_in
     /* the target's twist relative to the base, low-passed when control.relative_twist_filter > 0 */
     const double *target_pose = rel;
     rel = rel + 3;
-    double *twist = mem + MEM_TWIST;
-    if (cp[CP_TWIST_FILTER] > 0) {
-        const double alpha = dt / (cp[CP_TWIST_FILTER] + dt);
+    double *twist = mem + MEM_ESTIMATOR_TWIST;
+    if (cp[CP_ESTIMATOR_TWIST_FILTER] > 0) {
+        const double alpha = dt / (cp[CP_ESTIMATOR_TWIST_FILTER] + dt);
         for (int i = 0; i < 3; ++i) twist[i] = twist[i] + alpha * (rel[i] - twist[i]);
         rel = twist;
     }
@@ -141,7 +145,7 @@ void impedance_capture(const double *restrict q_in, const double *restrict qd_in
      * shift would push the plate on) */
     double plate[3];
     const double *sensed = rel;
-    if (cp[CP_CONTACT_TWIST] != 0.0 && hypot(wrench[0], wrench[1]) > cp[CP_CONTACT_THRESHOLD]) {
+    if (cp[CP_ESTIMATOR_CONTACT_TWIST] != 0.0 && hypot(wrench[0], wrench[1]) > cp[CP_PROFILE_THRESHOLD]) {
         for (int i = 0; i < 3; ++i) {
             double s = -qd[i];
             for (int k = 0; k < n; ++k) s += J[i * n + k] * qd[k];
@@ -242,7 +246,7 @@ void impedance_capture(const double *restrict q_in, const double *restrict qd_in
             out[OUT_JOINT_TORQUES + k] = s + C[3 + k] - jw;
         }
     }
-    if (cp[CP_BASE_LAW] == 3.0) { /* allocated: the command the actuators can give, Eq. 26 as constraints */
+    if (base_law == BASE_LAW_ALLOCATED) { /* allocated: the command the actuators can give, Eq. 26 as constraints */
         double Maa[A * A], h[A], a_alloc[A], u_alloc[A];
         for (int r = 0; r < A; ++r) {
             for (int c = 0; c < A; ++c) Maa[r * A + c] = H[r * n + c];
@@ -251,19 +255,19 @@ void impedance_capture(const double *restrict q_in, const double *restrict qd_in
             h[r] = C[r] - jw;
         }
         double weights[A], limits[2 + N];
-        for (int i = 0; i < A; ++i) weights[i] = i < 3 ? cp[CP_ALLOC_WEIGHTS + i] : 1.0;
-        limits[0] = cp[CP_BASE_FORCE_LIMIT], limits[1] = cp[CP_BASE_TORQUE_LIMIT];
-        for (int k = 0; k < N; ++k) limits[2 + k] = cp[CP_JOINT_TORQUE_LIMIT + k];
-        const int level = allocate(A, Maa, h, wanted_acc, weights, cp[CP_ALLOC_RHO], limits, a_max, a_alloc,
+        for (int i = 0; i < A; ++i) weights[i] = i < 3 ? cp[CP_ALLOCATION_WEIGHTS + i] : 1.0;
+        limits[0] = cp[CP_ALLOCATION_BASE_FORCE], limits[1] = cp[CP_ALLOCATION_BASE_TORQUE];
+        for (int k = 0; k < N; ++k) limits[2 + k] = cp[CP_ALLOCATION_JOINT_TORQUES + k];
+        const int level = allocate(A, Maa, h, wanted_acc, weights, cp[CP_ALLOCATION_EFFORT], limits, a_max, a_alloc,
                                    u_alloc);
         out[OUT_ALLOCATION_LEVEL] = level;
-        mem[MEM_ALLOC_RELAXED] += level == ALLOC_RELAXED;
-        mem[MEM_ALLOC_FALLBACK] += level == ALLOC_FALLBACK;
+        mem[MEM_ALLOCATION_RELAXED] += level == ALLOC_RELAXED;
+        mem[MEM_ALLOCATION_FALLBACK] += level == ALLOC_FALLBACK;
         for (int i = 0; i < 3; ++i) out[OUT_BASE_WRENCH + i] = u_alloc[i];
         for (int k = 0; k < N; ++k) out[OUT_JOINT_TORQUES + k] = u_alloc[3 + k];
         for (int k = 0; k < N; ++k) wanted_acc[3 + k] = a_alloc[3 + k];
     }
-    if (cp[CP_BASE_LAW] == 2.0) { /* Eq. 11-14: the base rows given the joint torques and the contact */
+    if (base_law == BASE_LAW_GIVEN_TORQUES) { /* Eq. 11-14: the base rows given the joint torques and the contact */
         double Hjj[N * N], a_j[N];
         for (int k = 0; k < N; ++k) {
             double jw = 0.0, hb = 0.0;

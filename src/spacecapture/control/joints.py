@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..buffers import JointCommandFields
+
 __all__ = ["JointCommand", "damped_inverse"]
 
 #: mu^2 of the damped least squares (mu = 1e-3).
@@ -17,23 +19,16 @@ def damped_inverse(jacobian: np.ndarray, twist: np.ndarray) -> np.ndarray:
     return jacobian.T @ np.linalg.solve(jacobian @ jacobian.T + _DAMPING2 * np.eye(3), twist)
 
 
-class JointCommand:
+class JointCommand(JointCommandFields):
     """Joint angles, rates and accelerations commanded to the joint loop.
 
     Each sample, closed-loop inverse kinematics through the given Jacobian (generalized or fixed-base) gives
     the wanted rates ``J^+ (Xc_dot + k_ik (Xc - X(th_c)))``; the commanded rates approach them with the time
     constant ``tau`` (a deadbeat approach would saturate the acceleration limit from sample to sample and
     chatter), within the limits of Eq. 26 on acceleration, rate and angle, so the command never leaves them.
+    Its fields (``lo``, ``hi``, ``rate_limit``, ``accel_limit``, ``ik_gain``, ``tau``; the state ``angles``,
+    ``rates``, ``accels``) are declared in :class:`~spacecapture.buffers.JointCommandFields`.
     """
-
-    def __init__(
-        self, angle_limits: np.ndarray, rate_limit: float, accel_limit: float, ik_gain: float, tau: float
-    ) -> None:
-        self.lo, self.hi = np.asarray(angle_limits, dtype=float).T
-        self.rate_limit, self.accel_limit, self.ik_gain, self.tau = rate_limit, accel_limit, ik_gain, tau
-        self.angles = np.zeros(len(self.lo))
-        self.rates = np.zeros(len(self.lo))
-        self.accels = np.zeros(len(self.lo))
 
     def reset(self, angles: np.ndarray) -> None:
         self.angles = np.clip(np.array(angles, dtype=float), self.lo, self.hi)

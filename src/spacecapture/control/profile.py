@@ -32,6 +32,7 @@ import math
 
 import numpy as np
 
+from ..buffers import ProfileFields
 from .impedance import Admittance
 from .reference import ReferenceTrajectory
 
@@ -45,43 +46,14 @@ WAITING, ENGAGED, OFF = 0.0, 1.0, 2.0
 LEFT = 0.1
 
 
-class CaptureProfile:
+class CaptureProfile(ProfileFields):
     """The capture profile's parameters and state (module docstring); ``step`` runs one control sample.
-
-    Parameters
-    ----------
-    target_mass, target_inertia : float
-        The target's mass [kg] and inertia about its centre of mass [kg*m^2] (the controller's knowledge
-        of them).
-    wheel_torque : float
-        The wheels' bound [N*m]; < 0: unlimited (the profile is then never needed).
-    budget, engage, end, handback, threshold : float
-        ``control.momentum_budget``, ``profile_engage`` [s], ``profile_end`` [s], ``profile_handback``
-        [s], ``contact_threshold`` [N].
+    Its fields (the target's mass and inertia as the controller knows them, the wheels' bound
+    ``wheel_torque`` (< 0: unlimited, the profile then never needed), ``budget``, ``engage``, ``end``,
+    ``handback``, ``threshold`` from ``control.momentum_budget``, ``profile_engage``, ``profile_end``,
+    ``profile_handback``, ``contact_threshold``; its state) are declared in
+    :class:`~spacecapture.buffers.ProfileFields`.
     """
-
-    def __init__(self, target: tuple[float, float], wheel_torque: float, budget: float, engage: float,
-                 end: float, handback: float, threshold: float) -> None:  # fmt: skip
-        (self.target_mass, self.target_inertia), self.wheel_torque = target, wheel_torque
-        self.budget = budget
-        self.engage, self.end, self.handback, self.threshold = engage, end, handback, threshold
-        self.clock = self.stage = self.contact_time = self.duration = self.tangential_speed = 0.0
-        self.travel = self.last_contact = 0.0
-        self.axis, self.contact_pose = np.array([1.0, 0.0]), np.zeros(3)
-
-    def state(self) -> dict[str, np.ndarray | float]:
-        """The state, by the names of the compiled law's state buffer."""
-        return {"clock": self.clock, "stage": self.stage, "contact_time": self.contact_time,
-                "profile_time": self.duration, "axis": self.axis, "tangential_speed": self.tangential_speed,
-                "contact_pose": self.contact_pose, "travel": self.travel,
-                "last_contact": self.last_contact}  # fmt: skip
-
-    def set_state(self, state: dict[str, np.ndarray]) -> None:
-        self.clock, self.stage = float(state["clock"][0]), float(state["stage"][0])
-        self.contact_time, self.duration = float(state["contact_time"][0]), float(state["profile_time"][0])
-        self.axis, self.contact_pose = state["axis"].copy(), state["contact_pose"].copy()
-        self.tangential_speed, self.travel = float(state["tangential_speed"][0]), float(state["travel"][0])
-        self.last_contact = float(state["last_contact"][0])
 
     def _contact(self, pose: np.ndarray, target_pose: np.ndarray, twist: np.ndarray,
                  admittance: Admittance) -> None:  # fmt: skip
@@ -141,6 +113,6 @@ class CaptureProfile:
         across = -(ad.pose[0] - self.contact_pose[0]) * n1 + (ad.pose[1] - self.contact_pose[1]) * n0
         acc_t = (-ad.b[1] * (rate_t - speed) - ad.k[1] * (across - self.travel)) / ad.m[1]
         acc_phi = (wrench[2] - ad.b[2] * ad.rate[2] - ad.k[2] * (ad.pose[2] - self.contact_pose[2])) / ad.m[2]
-        ad.accel = np.array([acc_n * n0 - acc_t * n1, acc_n * n1 + acc_t * n0, acc_phi])
-        ad.rate = ad.rate + ad.accel * dt
+        accel = np.array([acc_n * n0 - acc_t * n1, acc_n * n1 + acc_t * n0, acc_phi])
+        ad.rate = ad.rate + accel * dt
         ad.pose = ad.pose + ad.rate * dt

@@ -6,6 +6,8 @@ import math
 
 import numpy as np
 
+from ..buffers import ReferenceFields
+
 __all__ = ["ReferenceTrajectory", "shift"]
 
 
@@ -20,7 +22,7 @@ def shift(speed: float, lam: float, eps: float) -> float:
     return lam * math.expm1(min(speed, 700.0)) if speed >= eps else 0.0
 
 
-class ReferenceTrajectory:
+class ReferenceTrajectory(ReferenceFields):
     """x_ed = xi x_e + G(v_ct) (Eq. 23), applied per sample as a low-pass follow of the end-effector:
 
     while the relative speed is at least eps, ``x_ed <- xi x_e + (1 - xi) x_ed + G(v_ct)``, so the
@@ -28,15 +30,10 @@ class ReferenceTrajectory:
     damper) and leads it by G/xi along the impact direction (Eq. 22); below eps it is held.
     The translation is keyed on the relative linear speed, the attitude on the relative angular speed.
 
-    Parameters
-    ----------
-    xi, lam, eps : float
-        Eq. 23 and 25: weight, scale of G [m], threshold [m/s] (also used in rad/s for the attitude).
+    Its fields (``xi``, ``lam``, ``eps``: Eq. 23 and 25's weight, scale of G [m], threshold [m/s], also
+    used in rad/s for the attitude; the state ``value``) are declared in
+    :class:`~spacecapture.buffers.ReferenceFields`.
     """
-
-    def __init__(self, xi: float, lam: float, eps: float) -> None:
-        self.xi, self.lam, self.eps = xi, lam, eps
-        self.value = np.zeros(3)
 
     def reset(self, pose: np.ndarray) -> None:
         self.value = np.array(pose, dtype=float)

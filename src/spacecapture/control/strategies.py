@@ -7,15 +7,16 @@ from typing import Any
 
 import numpy as np
 
+from ..buffers import BaseLaw, Jacobian, SettingsFields, Torques
 from ..interface import Channel, Command, Measurement
 from ..layout import TASK_COORDINATES, TASK_UNITS
 from ..model import ChaserDynamics
 from ..scenario import Scenario
-from .allocation import FALLBACK, RELAXED, allocate
+from .allocation import AllocationSettings, allocate
 from .base_pd import BasePD
 from .compiled import CompiledLaw, LawInC
 from .design import Design, designed_scenario
-from .estimate import SpringSensor
+from .estimate import Estimator, SpringSensor
 from .impedance import Admittance
 from .joints import JointCommand
 from .profile import CaptureProfile
@@ -73,9 +74,9 @@ class ImpedanceCapture:
         "arm": ``tau = H_jj a_joints + C_j - J_j^T F_e``, the base's motion ignored.
     """
 
-    base_law: str = "coupled"
-    jacobian: str = "generalized"
-    torques: str = "coupled"
+    base_law: BaseLaw = BaseLaw.COUPLED
+    jacobian: Jacobian = Jacobian.GENERALIZED
+    torques: Torques = Torques.COUPLED
     #: True: the compiled law (one C call per sample) where the model is compiled; False: the Python
     #: reference; None: as the run's ``implementation`` says (:func:`~spacecapture.simulate`). The two
     #: agree to 1e-9 of each output's scale on every sample (tests/test_compiled.py).
@@ -86,52 +87,30 @@ class ImpedanceCapture:
         self.dyn = ChaserDynamics(scenario.chaser)
         #: The settings the design rules gave and the capture plan (``allocated``; control.design).
         self.design: Design | None = None
-        if self.base_law == "allocated":
+        if self.base_law == BaseLaw.ALLOCATED:
             scenario, self.design = designed_scenario(scenario, first, self.dyn)
-        ctrl, chaser = scenario.control, scenario.chaser
-        N = chaser.n_links
-        self.dt = scenario.simulation.control_period
-        self.sensor = SpringSensor(chaser)
-        self.reference = ReferenceTrajectory(ctrl.xi, ctrl.lam, ctrl.eps)
-        self.admittance = Admittance(ctrl.impedance_mass, ctrl.impedance_damping, ctrl.impedance_stiffness)
-        self.joints = JointCommand(
-            np.array(ctrl.joint_angle_limits),
-            ctrl.joint_rate_limit,
-            ctrl.joint_acceleration_limit,
-            ctrl.ik_gain,
-            ctrl.command_time_constant,
-        )
-        assert ctrl.base_kp is not None and ctrl.base_kd is not None  # resolved by the Scenario
-        self.base = BasePD(ctrl.base_kp, ctrl.base_kd, chaser.base.mass, chaser.base.inertia)
-        self.kp, self.kd = ctrl.joint_kp, ctrl.joint_kd
-        act = chaser.actuators
-        joint_limits = act.joint_limits(N)
-        #: What the allocation may ask of the actuators (a negative bound: unlimited).
-        self.limits = (-1.0 if act.base_force is None else act.base_force,
-                       -1.0 if act.base_torque is None else act.base_torque,
-                       np.full(N, -1.0) if joint_limits is None else np.array(joint_limits))  # fmt: skip
-        self.allocation_weights = np.array(ctrl.allocation_weights)
-        self.allocation_effort = ctrl.allocation_effort
-        self.twist_filter = ctrl.relative_twist_filter or 0.0  # unset: none (allocated's rules set it)
-        self.twist: np.ndarray = np.zeros(3)
-        self.joint_filter, self.held_base = ctrl.joint_filter or 0.0, bool(ctrl.held_base_kinematics)
-        self.contact_twist = bool(ctrl.contact_twist)
-        self.joint_estimate: tuple[np.ndarray, np.ndarray] = (np.zeros(N), np.zeros(N))
-        self.profile = CaptureProfile((scenario.target.mass, scenario.target.inertia), self.limits[1],
-                                      ctrl.momentum_budget or 0.0,
-                                      ctrl.profile_engage, ctrl.profile_end, ctrl.profile_handback,
-                                      ctrl.contact_threshold)  # fmt: skip
+        # the law's parts, each read from the scenario as its declaration in spacecapture/buffers.py says
+        # (IMPEDANCE_LAW), the compiled law's buffers packed from them
+        choices = {"base_law": self.base_law, "jacobian": self.jacobian, "torques": self.torques}
+        self.settings = SettingsFields.from_scenario(scenario, **choices)
+        self.sensor = SpringSensor.from_scenario(scenario)
+        self.reference = ReferenceTrajectory.from_scenario(scenario)
+        self.admittance = Admittance.from_scenario(scenario)
+        self.joints = JointCommand.from_scenario(scenario)
+        self.base = BasePD.from_scenario(scenario)
+        self.estimator = Estimator.from_scenario(scenario)
+        self.allocation = AllocationSettings.from_scenario(scenario)
+        self.profile = CaptureProfile.from_scenario(scenario)
+        N = scenario.chaser.n_links
         self.layout = self.dyn.layout
         self._joints = self.layout.joints
         names = self.layout.joint_names
         self.channels = {**type(self).channels, "joint_acceleration": Channel(names, ("rad/s^2",) * N)}
-        if self.base_law == "allocated":  # the level the allocation reached (control/allocation.py)
+        if self.base_law == BaseLaw.ALLOCATED:  # the level the allocation reached (control/allocation.py)
             self.channels["allocation_level"] = Channel(("allocation_level",), ("",))
         self.ee_ref = np.full(3, np.nan)
         self.joint_acceleration = np.zeros(N)
         self.allocation_level = np.zeros(1)
-        #: The samples so far at the allocation's levels 1 (Eq. 26 relaxed) and 2 (the fallback).
-        self.allocation_counts = np.zeros(2)
         self._start(first)
         self._law: CompiledLaw | None = None
         if self.compiled is not False:
@@ -144,36 +123,9 @@ class ImpedanceCapture:
         rigid[self.layout.springs] = 0.0
         return rigid
 
-    def _filtered(self, twist: np.ndarray) -> np.ndarray:
-        """The target's relative twist, low-passed with ``control.relative_twist_filter`` (first order,
-        discretized at the control period) when it is > 0; as measured otherwise."""
-        if self.twist_filter <= 0:
-            return twist
-        alpha = self.dt / (self.twist_filter + self.dt)
-        self.twist = self.twist + alpha * (twist - self.twist)
-        return self.twist
-
-    def _estimated(self, m: Measurement) -> tuple[np.ndarray, np.ndarray]:
-        """The chaser's coordinates and rates the law works with: the joints low-passed with
-        ``control.joint_filter`` (first order, discretized at the control period) when it is > 0, and with
-        ``control.held_base_kinematics`` the base at the pose its PD holds; the measurement otherwise. The
-        base PD itself always reads the measured base."""
-        q, qd = m.q.copy(), m.qd.copy()
-        j = self._joints
-        if self.joint_filter > 0:
-            alpha = self.dt / (self.joint_filter + self.dt)
-            angles, rates = self.joint_estimate
-            angles += alpha * (q[j] - angles)
-            rates += alpha * (qd[j] - rates)
-            q[j], qd[j] = angles, rates
-        if self.held_base:
-            q[self.layout.base] = self.base.pose_d
-        return q, qd
-
     def _start(self, m: Measurement) -> None:
         q = m.q
-        self.twist = np.array(m.target_twist, dtype=float)
-        self.joint_estimate = (np.array(m.joint_angles, dtype=float), np.array(m.joint_rates, dtype=float))
+        self.estimator.reset(m)
         self.base.reset(m.base_pose)
         self.joints.reset(m.joint_angles)
         self.admittance.reset(self.dyn.ee_pose(self._rigid(q)))
@@ -197,15 +149,15 @@ class ImpedanceCapture:
         """What the run's metadata records of this controller: for ``allocated``, ``allocation``, the
         samples at which Eq. 26 gave way (``relaxed``, level 1) and those commanded by the fallback
         (``fallback``, level 2; control/allocation.py)."""
-        if self.base_law != "allocated":
+        if self.base_law != BaseLaw.ALLOCATED:
             return {}
-        relaxed, fallback = (int(k) for k in self.allocation_counts)
+        relaxed, fallback = int(self.allocation.relaxed), int(self.allocation.fallback)
         return {"allocation": {"relaxed": relaxed, "fallback": fallback}}
 
     def reference_step(self, m: Measurement) -> Command:
         """One sample of the control law in Python: the reference the compiled path is checked against."""
-        dt, dyn = self.dt, self.dyn
-        q, qd = self._estimated(m)
+        dt, dyn, est = self.settings.dt, self.dyn, self.estimator
+        q, qd = est.estimated(dt, m, self.base.pose_d)
         H, C, J, Jg = dyn.terms(q, qd)
         pose = dyn.ee_pose(q)
         wrench = self.sensor.wrench(m.spring_offsets, m.spring_rates, pose[2] - q[self.layout.torsional])
@@ -215,9 +167,9 @@ class ImpedanceCapture:
         # plate's, from the joints and springs (it plans at the first contact with the navigation's: the
         # plate has not yet the target's velocity then; fed to Eq. 25 the plate's own velocity would
         # shift the reference ahead of the plate and push it on)
-        relative = self._filtered(m.target_twist)
+        relative = est.filtered(dt, m.target_twist)
         sensed = relative
-        if self.contact_twist and np.hypot(wrench[0], wrench[1]) > self.profile.threshold:
+        if est.contact_twist and np.hypot(wrench[0], wrench[1]) > self.profile.threshold:
             sensed = J @ qd - qd[self.layout.base]
         if self.profile.step(dt, pose, wrench, m.target_pose, relative, self.admittance, self.reference,
                              sensed=sensed):  # fmt: skip
@@ -233,15 +185,13 @@ class ImpedanceCapture:
         commanded[self.layout.springs] = 0.0
         error = self.admittance.pose - dyn.ee_pose(commanded)
         error[2] = (error[2] + np.pi) % (2 * np.pi) - np.pi
-        jacobian = Jg if self.jacobian == "generalized" else J[:, self._joints]
+        jacobian = Jg if self.settings.jacobian == Jacobian.GENERALIZED else J[:, self._joints]
         self.joints.step(dt, jacobian, error, self.admittance.rate)
 
         # accelerations wanted of the base (Eq. 9) and of the joints (tracking the command); Eq. 26 bounds
         # the whole joint acceleration asked of the plant, the feedback included, not only the command's
-        cmd = self.joints
-        joint_acc = (
-            cmd.accels + self.kd * (cmd.rates - qd[self._joints]) + self.kp * (cmd.angles - q[self._joints])
-        )
+        cmd, kp, kd = self.joints, self.settings.joint_kp, self.settings.joint_kd
+        joint_acc = cmd.accels + kd * (cmd.rates - qd[self._joints]) + kp * (cmd.angles - q[self._joints])
         a_max = cmd.accel_limit
         joint_acc = self.joint_acceleration = np.minimum(np.maximum(joint_acc, -a_max), a_max)
         base_acc = self.base.acceleration(m.base_pose, m.base_twist)
@@ -249,27 +199,27 @@ class ImpedanceCapture:
 
     def _torques(self, H, C, J, base_acc, joint_acc, wrench) -> Command:
         """The base wrench and joint torques that realize the wanted accelerations (the three choices)."""
-        lay = self.layout
+        lay, alloc, law = self.layout, self.allocation, self.settings
         a, b, j = lay.actuated, lay.base, lay.joints
-        if self.base_law == "allocated":
+        if law.base_law == BaseLaw.ALLOCATED:
             M, h = H[a, a], C[a] - J[:, a].T @ wrench
             wanted = np.concatenate([base_acc, joint_acc])
-            weights = np.concatenate([self.allocation_weights, np.ones(len(joint_acc))])
-            accelerations, u, level = allocate(M, h, wanted, weights, self.allocation_effort, self.limits,
+            weights = np.concatenate([alloc.weights, np.ones(len(joint_acc))])
+            accelerations, u, level = allocate(M, h, wanted, weights, alloc.effort, alloc.limits,
                                                self.joints.accel_limit)  # fmt: skip
             self.joint_acceleration = accelerations[j]
             self.allocation_level = np.array([float(level)])
-            self.allocation_counts = self.allocation_counts + [level == RELAXED, level == FALLBACK]
+            alloc.count(level)
             return Command(u[b], u[j])
-        if self.torques == "coupled" or self.base_law == "coupled":
+        if law.torques == Torques.COUPLED or law.base_law == BaseLaw.COUPLED:
             u = H[a, a] @ np.concatenate([base_acc, joint_acc]) + C[a] - J[:, a].T @ wrench
-        if self.torques == "coupled":
+        if law.torques == Torques.COUPLED:
             tau = u[j]
         else:
             tau = H[j, j] @ joint_acc + C[j] - J[:, j].T @ wrench
-        if self.base_law == "coupled":
+        if law.base_law == BaseLaw.COUPLED:
             base = u[b]
-        elif self.base_law == "given_torques":  # Eq. 11-14: the base rows, given tau and the contact
+        elif law.base_law == BaseLaw.GIVEN_TORQUES:  # Eq. 11-14: the base rows, given tau and the contact
             a_j = np.linalg.solve(H[j, j], tau + J[:, j].T @ wrench - C[j] - H[j, b] @ base_acc)
             base = H[b, b] @ base_acc + H[b, j] @ a_j + C[b] - J[:, b].T @ wrench
         else:
@@ -290,8 +240,8 @@ def _strategy(name: str, base_law: str, jacobian: str, torques: str, doc: str) -
     cls: type[ImpedanceCapture] = type(
         f"{name.title().replace('_', '')}Strategy",
         (ImpedanceCapture,),
-        {"base_law": base_law, "jacobian": jacobian, "torques": torques, "__doc__": doc,
-         "__module__": __name__},
+        {"base_law": BaseLaw(base_law), "jacobian": Jacobian(jacobian), "torques": Torques(torques),
+         "__doc__": doc, "__module__": __name__},
     )  # fmt: skip
     cls.describe = cls.table_entry()  # type: ignore[attr-defined]
     register_strategy(name)(cls)

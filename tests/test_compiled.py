@@ -256,7 +256,9 @@ def test_every_declared_field_is_read_by_the_compiled_law_and_it_reads_no_other(
     assert sorted(expected - used) == [], "declared but not read by the compiled law"
     assert sorted(used - expected) == [], "read by the compiled law but not declared"
     assert "#define BASE_LAW_ALLOCATED 3" in header and "#define JACOBIAN_GENERALIZED 1" in header
+    assert "#define PROFILE_STAGE_ENGAGED 1" in header
     assert not re.search(r"cp\[CP_SETTINGS_\w+\] == \d", source), "a choice compared with a bare number"
+    assert not re.search(r"\*stage [!=]= \d|\*stage = \d", source), "a stage written as a bare number"
 
 
 @pytest.mark.parametrize("n_links", [2, 3])

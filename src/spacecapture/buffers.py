@@ -26,7 +26,7 @@ import dataclasses
 import re
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
-from enum import StrEnum
+from enum import IntEnum, StrEnum
 from typing import TYPE_CHECKING, Any, Protocol
 
 import numpy as np
@@ -41,6 +41,7 @@ __all__ = [
     "BasePDFields",
     "Buffer",
     "Choice",
+    "Code",
     "EstimatorFields",
     "Field",
     "JointCommandFields",
@@ -48,6 +49,7 @@ __all__ = [
     "Law",
     "Part",
     "ProfileFields",
+    "ProfileStage",
     "ReferenceFields",
     "SensorFields",
     "SettingsFields",
@@ -142,8 +144,21 @@ class Choice(StrEnum):
     @classmethod
     def c_defines(cls) -> str:
         """``#define PREFIX_MEMBER code`` for each member, the prefix the class's name in capitals."""
-        prefix = re.sub(r"(?<!^)(?=[A-Z])", "_", cls.__name__).upper()
-        return "\n".join(f"#define {prefix}_{m.name} {m.code}" for m in cls)
+        return "\n".join(f"#define {_c_prefix(cls)}_{m.name} {m.code}" for m in cls)
+
+
+def _c_prefix(cls: type) -> str:
+    """``BaseLaw`` -> ``BASE_LAW``."""
+    return re.sub(r"(?<!^)(?=[A-Z])", "_", cls.__name__).upper()
+
+
+class Code(IntEnum):
+    """The named values of a state field (``ProfileStage``), emitted into the header as
+    ``#define PROFILE_STAGE_ENGAGED 1`` so that C compares names."""
+
+    @classmethod
+    def c_defines(cls) -> str:
+        return "\n".join(f"#define {_c_prefix(cls)}_{m.name} {m.value}" for m in cls)
 
 
 class BaseLaw(Choice):
@@ -160,6 +175,15 @@ class Jacobian(Choice):
 
     FIXED_BASE = ("fixed_base", 0)
     GENERALIZED = ("generalized", 1)
+
+
+class ProfileStage(Code):
+    """The capture profile's stage (``ProfileFields.stage``): waiting for the first contact, the profile
+    driving the admittance, off (not needed, or handed back to the paper's reference)."""
+
+    WAITING = 0
+    ENGAGED = 1
+    OFF = 2
 
 
 class Torques(Choice):
@@ -183,7 +207,9 @@ class Slot:
     size: int | str
     doc: str
     source: Source = None
-    type: type = float
+    python_type: type = float
+    codes: type[Code] | None = None
+    fixed: bool = False
 
     def length(self, n_links: int) -> int:
         return Field("", self.size).length(n_links)
@@ -192,7 +218,7 @@ class Slot:
         """The value as the Python reference holds it: a float, a bool or a choice for a size of 1, a
         float64 array of the field's size otherwise."""
         if self.size == 1:
-            return self.type(value)
+            return self.python_type(value)
         out = np.array(value, dtype=float).reshape(-1)
         if isinstance(self.size, int) and out.size != self.size:
             raise ValueError(f"{out.size} values; expected {self.size}")
@@ -207,14 +233,18 @@ class Slot:
         return float(view[0]) if self.size == 1 else view.copy()
 
 
-def param(size: int | str, doc: str, source: Source = None, *, type: type = float) -> Any:  # noqa: A002
-    """A part's setting: ``size`` values (a whole number or ``"N"``), read from ``source`` at reset."""
-    return dataclasses.field(metadata={"slot": Slot("param", size, doc, source, type)})
+def param(size: int | str, doc: str, source: Source = None, *, type: type = float,  # noqa: A002
+          default: Any = dataclasses.MISSING) -> Any:  # fmt: skip
+    """A part's setting: ``size`` values (a whole number or ``"N"``), read from ``source`` at reset;
+    ``default``: a constant of the law (no source), the value unless one is given."""
+    slot = Slot("param", size, doc, source, type, fixed=default is not dataclasses.MISSING)
+    return dataclasses.field(default=default, metadata={"slot": slot})
 
 
-def state(size: int | str, doc: str) -> Any:
-    """A part's state, updated at every sample: zeros of ``size`` until the part is reset."""
-    return dataclasses.field(default=None, metadata={"slot": Slot("state", size, doc)})
+def state(size: int | str, doc: str, *, codes: type[Code] | None = None) -> Any:
+    """A part's state, updated at every sample: zeros of ``size`` until the part is reset; ``codes``:
+    its named values."""
+    return dataclasses.field(default=None, metadata={"slot": Slot("state", size, doc, codes=codes)})
 
 
 def _lookup(scenario: Any, dotted: str) -> Any:
@@ -260,6 +290,8 @@ class Part:
                 values[name] = given[name]
             elif slot.kind == "state":
                 values[name] = np.zeros(slot.length(scenario.chaser.n_links)) if slot.size != 1 else 0.0
+            elif slot.source is None and slot.fixed:
+                continue
             elif slot.source is None:
                 raise TypeError(f"{cls.__name__}.{name} has no source in the scenario: give it")
             elif isinstance(slot.source, str):
@@ -303,15 +335,17 @@ class Law:
         for a, n, s in self._slots["state"]:
             setattr(getattr(owner, a), n, s.decode(views[f"{a}_{n}"]))
 
-    def choices(self) -> tuple[type[Choice], ...]:
-        """The choices among the parameters, in order."""
-        found = [s.type for _, _, s in self._slots["param"] if issubclass(s.type, Choice)]
+    def named_codes(self) -> tuple[type[Choice] | type[Code], ...]:
+        """The choices among the parameters and the named values of the state, in order."""
+        found: list[type[Choice] | type[Code]] = []
+        found += [s.python_type for _, _, s in self._slots["param"] if issubclass(s.python_type, Choice)]
+        found += [s.codes for _, _, s in self._slots["state"] if s.codes is not None]
         return tuple(dict.fromkeys(found))
 
     def c_defines(self, n_links: int) -> str:
-        """The named offsets of both buffers and the choices' named codes."""
+        """The named offsets of both buffers and the named codes."""
         parts = [self.params.c_defines(n_links), self.state.c_defines(n_links)]
-        return "\n".join(parts + [c.c_defines() for c in self.choices()])
+        return "\n".join(parts + [c.c_defines() for c in self.named_codes()])
 
 
 class _Declares(Protocol):
@@ -463,11 +497,14 @@ class ProfileFields(Part):
     end: float = param(1, "the least time-to-go of its force law [s]", "control.profile_end")
     handback: float = param(1, "time after its end when the paper's reference takes over [s]",
                             "control.profile_handback")  # fmt: skip
-    threshold: float = param(
-        1, "the spring-sensed force of the first contact [N]", "control.contact_threshold"
-    )
+    threshold: float = param(1, "the spring-sensed force of the first contact [N]",
+                             "control.contact_threshold")  # fmt: skip
+    left: float = param(1, "the share of threshold below which the springs no longer feel the target (the "
+                        "push its force law holds is a few newtons, below the first impact's)",
+                        default=0.1)  # fmt: skip
     clock: float = state(1, "the time since the start [s]")
-    stage: float = state(1, "0: waiting for contact, 1: the profile drives the admittance, 2: off")
+    stage: float = state(1, "waiting for contact, the profile driving the admittance, off",
+                         codes=ProfileStage)  # fmt: skip
     contact_time: float = state(1, "its clock at the first contact [s]")
     duration: float = state(1, "T, the wheels' time to remove the momentum at the budget [s]")
     axis: np.ndarray = state(2, "the face's normal at contact (world)")

@@ -25,22 +25,24 @@ static int profile(const double *cp, double *mem, double dt, const double *pose,
                    const double *target_pose, const double *twist, const double *sensed) {
     const double budget = cp[CP_PROFILE_BUDGET];
     if (budget <= 0) return 0;
-    double *clock = mem + MEM_PROFILE_CLOCK, *stage = mem + MEM_PROFILE_STAGE, *t_c = mem + MEM_PROFILE_CONTACT_TIME;
-    double *T = mem + MEM_PROFILE_DURATION, *axis = mem + MEM_PROFILE_AXIS, *v_tc = mem + MEM_PROFILE_TANGENTIAL_SPEED;
-    double *p0 = mem + MEM_PROFILE_CONTACT_POSE, *travel = mem + MEM_PROFILE_TRAVEL, *ref = mem + MEM_REFERENCE_VALUE;
+    double *clock = mem + MEM_PROFILE_CLOCK, *stage = mem + MEM_PROFILE_STAGE;
+    double *t_c = mem + MEM_PROFILE_CONTACT_TIME, *T = mem + MEM_PROFILE_DURATION;
+    double *axis = mem + MEM_PROFILE_AXIS;
+    double *v_tc = mem + MEM_PROFILE_TANGENTIAL_SPEED, *p0 = mem + MEM_PROFILE_CONTACT_POSE;
+    double *travel = mem + MEM_PROFILE_TRAVEL, *ref = mem + MEM_REFERENCE_VALUE;
     double *last = mem + MEM_PROFILE_LAST_CONTACT;
     double *xc = mem + MEM_ADMITTANCE_POSE, *xcd = mem + MEM_ADMITTANCE_RATE;
     const double *am = cp + CP_ADMITTANCE_M, *ab = cp + CP_ADMITTANCE_B, *ak = cp + CP_ADMITTANCE_K;
     const double m_t = cp[CP_PROFILE_TARGET_MASS], wheel = cp[CP_PROFILE_WHEEL_TORQUE];
     *clock += dt;
     const double felt = hypot(wrench[0], wrench[1]);
-    if (*stage == 0.0 && felt > cp[CP_PROFILE_THRESHOLD]) { /* the first contact */
+    if (*stage == PROFILE_STAGE_WAITING && felt > cp[CP_PROFILE_THRESHOLD]) { /* the first contact */
         /* about the base's centre of mass: the target's translation and its spin */
         const double momentum = m_t * (target_pose[0] * twist[1] - target_pose[1] * twist[0]) +
                                 cp[CP_PROFILE_TARGET_INERTIA] * twist[2];
         const int unlimited = wheel < 0;
         *T = unlimited ? 0.0 : fabs(momentum) / (budget * wheel);
-        *stage = !unlimited && *T > cp[CP_PROFILE_ENGAGE] ? 1.0 : 2.0;
+        *stage = !unlimited && *T > cp[CP_PROFILE_ENGAGE] ? PROFILE_STAGE_ENGAGED : PROFILE_STAGE_OFF;
         *t_c = *clock;
         axis[0] = cos(pose[2]);
         axis[1] = sin(pose[2]);
@@ -48,12 +50,12 @@ static int profile(const double *cp, double *mem, double dt, const double *pose,
         for (int i = 0; i < 3; ++i) p0[i] = xc[i];
         *travel = 0.0;
     }
-    if (*stage != 1.0) return 0;
-    if (felt > 0.1 * cp[CP_PROFILE_THRESHOLD]) *last = *clock; /* profile.py's LEFT */
+    if (*stage != PROFILE_STAGE_ENGAGED) return 0;
+    if (felt > cp[CP_PROFILE_LEFT] * cp[CP_PROFILE_THRESHOLD]) *last = *clock;
     const double elapsed = *clock - *t_c;
     /* handed back to the paper's reference after its time, or once the target has left the plate */
     if (elapsed > *T + cp[CP_PROFILE_HANDBACK] || *clock - *last > cp[CP_PROFILE_END]) {
-        *stage = 2.0;
+        *stage = PROFILE_STAGE_OFF;
         for (int i = 0; i < 3; ++i) ref[i] = pose[i];
         return 0;
     }
@@ -105,18 +107,21 @@ void impedance_capture(const double *restrict q_in, const double *restrict qd_in
     double H[n * n], C[n], J[3 * n], Jg[3 * N], pose[3], wrench[3], qc[n], ee_c[3], err[3], v[3];
     double q[n], qd[n];
     estimated(q_in, qd_in, cp, mem, q, qd);
-    const double dt = cp[CP_SETTINGS_DT], xi = cp[CP_REFERENCE_XI], lam = cp[CP_REFERENCE_LAM], eps = cp[CP_REFERENCE_EPS];
+    const double dt = cp[CP_SETTINGS_DT];
+    const double xi = cp[CP_REFERENCE_XI], lam = cp[CP_REFERENCE_LAM], eps = cp[CP_REFERENCE_EPS];
     const double *am = cp + CP_ADMITTANCE_M, *ab = cp + CP_ADMITTANCE_B, *ak = cp + CP_ADMITTANCE_K;
     const double *sk = cp + CP_SENSOR_K, *sc = cp + CP_SENSOR_C;
     const double *lo = cp + CP_JOINTS_LO, *hi = cp + CP_JOINTS_HI;
-    const double w_max = cp[CP_JOINTS_RATE_LIMIT], a_max = cp[CP_JOINTS_ACCEL_LIMIT], ik = cp[CP_JOINTS_IK_GAIN];
+    const double w_max = cp[CP_JOINTS_RATE_LIMIT], a_max = cp[CP_JOINTS_ACCEL_LIMIT];
+    const double ik = cp[CP_JOINTS_IK_GAIN];
     const double tau_c = cp[CP_JOINTS_TAU], kp = cp[CP_SETTINGS_JOINT_KP], kd = cp[CP_SETTINGS_JOINT_KD];
     const double *bkp = cp + CP_BASE_KP, *bkd = cp + CP_BASE_KD, *d0 = cp + CP_BASE_D0;
     const double base_law = cp[CP_SETTINGS_BASE_LAW];
     const int base_coupled = base_law == BASE_LAW_COUPLED;
     const int generalized = cp[CP_SETTINGS_JACOBIAN] == JACOBIAN_GENERALIZED;
     const int torques_coupled = cp[CP_SETTINGS_TORQUES] == TORQUES_COUPLED;
-    double *ref = mem + MEM_REFERENCE_VALUE, *xc = mem + MEM_ADMITTANCE_POSE, *xcd = mem + MEM_ADMITTANCE_RATE;
+    double *ref = mem + MEM_REFERENCE_VALUE;
+    double *xc = mem + MEM_ADMITTANCE_POSE, *xcd = mem + MEM_ADMITTANCE_RATE;
     double *ang = mem + MEM_JOINTS_ANGLES, *rat = mem + MEM_JOINTS_RATES, *acc = mem + MEM_JOINTS_ACCELS;
     double *pose_d = mem + MEM_BASE_POSE_D;
 
@@ -246,7 +251,8 @@ void impedance_capture(const double *restrict q_in, const double *restrict qd_in
             out[OUT_JOINT_TORQUES + k] = s + C[3 + k] - jw;
         }
     }
-    if (base_law == BASE_LAW_ALLOCATED) { /* allocated: the command the actuators can give, Eq. 26 as constraints */
+    /* allocated: the command the actuators can give, Eq. 26 as constraints */
+    if (base_law == BASE_LAW_ALLOCATED) {
         double Maa[A * A], h[A], a_alloc[A], u_alloc[A];
         for (int r = 0; r < A; ++r) {
             for (int c = 0; c < A; ++c) Maa[r * A + c] = H[r * n + c];
@@ -258,8 +264,8 @@ void impedance_capture(const double *restrict q_in, const double *restrict qd_in
         for (int i = 0; i < A; ++i) weights[i] = i < 3 ? cp[CP_ALLOCATION_WEIGHTS + i] : 1.0;
         limits[0] = cp[CP_ALLOCATION_BASE_FORCE], limits[1] = cp[CP_ALLOCATION_BASE_TORQUE];
         for (int k = 0; k < N; ++k) limits[2 + k] = cp[CP_ALLOCATION_JOINT_TORQUES + k];
-        const int level = allocate(A, Maa, h, wanted_acc, weights, cp[CP_ALLOCATION_EFFORT], limits, a_max, a_alloc,
-                                   u_alloc);
+        const int level = allocate(A, Maa, h, wanted_acc, weights, cp[CP_ALLOCATION_EFFORT], limits, a_max,
+                                   a_alloc, u_alloc);
         out[OUT_ALLOCATION_LEVEL] = level;
         mem[MEM_ALLOCATION_RELAXED] += level == ALLOC_RELAXED;
         mem[MEM_ALLOCATION_FALLBACK] += level == ALLOC_FALLBACK;
@@ -267,7 +273,8 @@ void impedance_capture(const double *restrict q_in, const double *restrict qd_in
         for (int k = 0; k < N; ++k) out[OUT_JOINT_TORQUES + k] = u_alloc[3 + k];
         for (int k = 0; k < N; ++k) wanted_acc[3 + k] = a_alloc[3 + k];
     }
-    if (base_law == BASE_LAW_GIVEN_TORQUES) { /* Eq. 11-14: the base rows given the joint torques and the contact */
+    /* Eq. 11-14: the base rows given the joint torques and the contact */
+    if (base_law == BASE_LAW_GIVEN_TORQUES) {
         double Hjj[N * N], a_j[N];
         for (int k = 0; k < N; ++k) {
             double jw = 0.0, hb = 0.0;

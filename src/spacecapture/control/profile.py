@@ -32,18 +32,15 @@ import math
 
 import numpy as np
 
-from ..buffers import ProfileFields
+from ..buffers import ProfileFields, ProfileStage
 from .impedance import Admittance
 from .reference import ReferenceTrajectory
 
 __all__ = ["CaptureProfile"]
 
-#: Stages: waiting for the first contact, the profile driving the admittance, and off (not needed, or
-#: handed back to the paper's reference).
-WAITING, ENGAGED, OFF = 0.0, 1.0, 2.0
-#: The share of control.contact_threshold below which the springs no longer feel the target (the push
-#: the profile's force law holds is a few newtons, below the threshold that marks the first impact).
-LEFT = 0.1
+#: Stages (:class:`~spacecapture.buffers.ProfileStage`) as the state holds them: waiting for the first
+#: contact, the profile driving the admittance, off (not needed, or handed back to the paper's reference).
+WAITING, ENGAGED, OFF = (float(stage) for stage in ProfileStage)
 
 
 class CaptureProfile(ProfileFields):
@@ -84,7 +81,7 @@ class CaptureProfile(ProfileFields):
             self._contact(pose, target_pose, twist, admittance)
         if self.stage != ENGAGED:
             return False
-        if felt > LEFT * self.threshold:
+        if felt > self.left * self.threshold:
             self.last_contact = self.clock
         elapsed = self.clock - self.contact_time
         # handed back after its time, or once the springs have not felt the target for profile_end: the

@@ -128,6 +128,6 @@ def test_a_run_records_its_design_and_flies_it():
     assert not recorded["plan"]["feasible"] and "the run leaves 0 s" in recorded["plan"]["reason"]
     controller = make_controller("allocated")
     simulate(scenario, controller, duration=0.01, progress=False)
-    assert controller.joint_filter == pytest.approx(0.02)
+    assert controller.estimator.joint_filter == pytest.approx(0.02)
     assert np.allclose(controller.base.kp, recorded["settings"]["base_kp"])
     assert "design" not in simulate(scenario, "combined", duration=0.01, progress=False).metadata

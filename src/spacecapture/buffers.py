@@ -254,9 +254,10 @@ def _lookup(scenario: Any, dotted: str) -> Any:
     return value
 
 
-@dataclass
+@dataclass(eq=False)
 class Part:
-    """A part of a compiled law: its dataclass fields (:func:`param`, :func:`state`) are its layout."""
+    """A part of a compiled law: its dataclass fields (:func:`param`, :func:`state`) are its layout. Parts
+    compare by identity (their fields are arrays)."""
 
     def __post_init__(self) -> None:
         slots = self.slots()
@@ -381,7 +382,7 @@ def _joint_torques(s: Any) -> Any:
     return np.full(s.chaser.n_links, -1.0) if limits is None else limits
 
 
-@dataclass
+@dataclass(eq=False)
 class SettingsFields(Part):
     """The law's own settings: its period, the strategy's three choices, the joint tracking loop."""
 
@@ -393,7 +394,7 @@ class SettingsFields(Part):
     joint_kd: float = param(1, "joint tracking damping [1/s]", "control.joint_kd")
 
 
-@dataclass
+@dataclass(eq=False)
 class SensorFields(Part):
     """The contact wrench sensed through the end-effector's springs (Eq. 1-2)."""
 
@@ -401,7 +402,7 @@ class SensorFields(Part):
     c: np.ndarray = param(2, "axial and torsional spring damping", _springs("damping"))
 
 
-@dataclass
+@dataclass(eq=False)
 class ReferenceFields(Part):
     """The reference trajectory of Eq. 22-23 and 25."""
 
@@ -411,7 +412,7 @@ class ReferenceFields(Part):
     value: np.ndarray = state(3, "the reference x_ed of Eq. 23")
 
 
-@dataclass
+@dataclass(eq=False)
 class AdmittanceFields(Part):
     """The admittance of Eq. 15 (diagonal per task coordinate x, y, phi)."""
 
@@ -422,7 +423,7 @@ class AdmittanceFields(Part):
     rate: np.ndarray = state(3, "its rate")
 
 
-@dataclass
+@dataclass(eq=False)
 class JointCommandFields(Part):
     """The joint command of Eq. 24 within the limits of Eq. 26."""
 
@@ -439,7 +440,7 @@ class JointCommandFields(Part):
     accels: np.ndarray = state("N", "commanded joint accelerations")
 
 
-@dataclass
+@dataclass(eq=False)
 class BasePDFields(Part):
     """The base PD of Eq. 9 and the decoupled base wrench of Eq. 12-13."""
 
@@ -449,7 +450,7 @@ class BasePDFields(Part):
     pose_d: np.ndarray = state(3, "the base pose the PD holds")
 
 
-@dataclass
+@dataclass(eq=False)
 class EstimatorFields(Part):
     """What the law makes of the measurements: the low-pass filters of the target's relative twist and of
     the joints, the base at the pose its PD holds, the target's twist from the plate's in contact."""
@@ -467,7 +468,7 @@ class EstimatorFields(Part):
     joint_rates: np.ndarray = state("N", "the joint rates as filtered")
 
 
-@dataclass
+@dataclass(eq=False)
 class AllocationFields(Part):
     """What ``allocated``'s allocation may ask of the actuators (control/allocation.py); < 0: unlimited."""
 
@@ -482,7 +483,7 @@ class AllocationFields(Part):
     fallback: float = state(1, "the samples so far commanded by the fallback (level 2)")
 
 
-@dataclass
+@dataclass(eq=False)
 class ProfileFields(Part):
     """The capture profile (control/profile.py)."""
 

@@ -17,10 +17,11 @@ from pydantic import BaseModel, ValidationError
 
 from ..errors import ScenarioError
 from .schema import Dim, Scenario
+from .spatial import NOT_BUILT, SpatialScenario, dimension_of, planar_refusals
 
 __all__ = [
-    "default_dict", "format_validation_error", "load_scenario", "merge", "read_small_file",
-    "scenario_from_dict", "scenario_to_toml",
+    "default_dict", "format_validation_error", "load_any_scenario", "load_scenario", "merge",
+    "read_small_file", "scenario_from_dict", "scenario_to_toml", "spatial_scenario_from_dict",
 ]  # fmt: skip
 
 
@@ -67,8 +68,9 @@ def _allowed_keys(model: type[BaseModel], loc: tuple[Any, ...]) -> list[str] | N
     return sorted(fields) if isinstance(fields, dict) else None
 
 
-def format_validation_error(exc: ValidationError, source: str = "scenario") -> str:
-    """One line per problem: field, value, what is allowed."""
+def format_validation_error(exc: ValidationError, source: str = "scenario",
+                            model: type[BaseModel] = Scenario) -> str:  # fmt: skip
+    """One line per problem: field, value, what is allowed (``model``: the schema validated against)."""
     lines: list[str] = []
     seen: set[str] = set()
     for err in exc.errors():
@@ -81,7 +83,7 @@ def format_validation_error(exc: ValidationError, source: str = "scenario") -> s
         kind = err.get("type", "")
         msg = err.get("msg", "")
         if kind == "extra_forbidden":
-            allowed = _allowed_keys(Scenario, loc[:-1])
+            allowed = _allowed_keys(model, loc[:-1])
             hint = f"; allowed keys here: {', '.join(allowed)}" if allowed else ""
             lines.append(f"{source}: unknown key '{where}'{hint}")
             continue
@@ -115,10 +117,57 @@ def scenario_from_dict(data: dict[str, Any], source: str = "scenario") -> Scenar
     """Validate ``data`` merged over the defaults. Raises :class:`ScenarioError`."""
     if not isinstance(data, dict):
         raise ScenarioError(f"{source}: expected a table of sections, got {type(data).__name__}")
+    data = _planar_data(data, source)
     try:
         return Scenario.model_validate(merge(default_dict(), data))
     except ValidationError as exc:
         raise ScenarioError(format_validation_error(exc, source)) from None
+
+
+def _planar_data(data: dict[str, Any], source: str) -> dict[str, Any]:
+    """``data`` of a planar scenario without its ``chaser.dimension = "planar"`` (the planar schema is the one
+    it always was); a spatial scenario, or a spatial value in a planar one, a :class:`ScenarioError`."""
+    if dimension_of(data, source) == "spatial":
+        raise ScenarioError(f'{source}: chaser.dimension = "spatial": {NOT_BUILT}')
+    problems = planar_refusals(data, source)
+    if problems:
+        raise ScenarioError("\n".join(problems))
+    chaser = data.get("chaser")
+    if isinstance(chaser, dict) and "dimension" in chaser:
+        data = {**data, "chaser": {k: v for k, v in chaser.items() if k != "dimension"}}
+    return data
+
+
+def spatial_scenario_from_dict(data: dict[str, Any], source: str = "scenario") -> SpatialScenario:
+    """Validate spatial scenario data merged over the defaults (keys left out keep them: the paper's chaser
+    and target with Table 1's full inertias, every joint about z; a ``[[chaser.links]]`` list replaces the
+    whole list). Raises :class:`ScenarioError`, one line per problem."""
+    defaults = SpatialScenario().model_dump()
+    defaults["initial"]["arm_angles"] = None  # derived from the links given
+    try:
+        return SpatialScenario.model_validate(merge(defaults, data))
+    except ValidationError as exc:
+        raise ScenarioError(format_validation_error(exc, source, SpatialScenario)) from None
+
+
+def load_any_scenario(path: str | Path | None = None) -> Scenario | SpatialScenario:
+    """A planar (:func:`load_scenario`) or spatial (``chaser.dimension = "spatial"``,
+    :class:`~spacecapture.scenario.spatial.SpatialScenario`) scenario file, for the commands that take
+    both (``mjcf``, ``scenario show``). Raises :class:`ScenarioError`."""
+    if path is None:
+        return Scenario()
+    data = _toml_of(Path(path))
+    if dimension_of(data, str(path)) == "spatial":
+        return spatial_scenario_from_dict(data, source=str(path))
+    return scenario_from_dict(data, source=str(path))
+
+
+def _toml_of(path: Path) -> dict[str, Any]:
+    text = read_small_file(path, "scenario file")
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError(f"{path}: not valid TOML: {exc}") from None
 
 
 def load_scenario(path: str | Path | None = None) -> Scenario:
@@ -136,13 +185,7 @@ def load_scenario(path: str | Path | None = None) -> Scenario:
     """
     if path is None:
         return Scenario()
-    path = Path(path)
-    text = read_small_file(path, "scenario file")
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise ScenarioError(f"{path}: not valid TOML: {exc}") from None
-    return scenario_from_dict(data, source=str(path))
+    return scenario_from_dict(_toml_of(Path(path)), source=str(path))
 
 
 #: A scenario or campaign file larger than this is refused unread (they are a few kB).

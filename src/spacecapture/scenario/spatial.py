@@ -1,0 +1,371 @@
+"""Spatial scenarios (issue 30, item 1): ``chaser.dimension = "spatial"``, a chaser whose base has six degrees
+of freedom, hinge links about any axis and the paper's compliant end-effector, and a target tumbling about any
+axis; validated (:func:`~spacecapture.scenario.files.spatial_scenario_from_dict`) and frozen like the
+planar :class:`~spacecapture.scenario.schema.Scenario`, which stays as it is (a planar file loads exactly as
+before: ``chaser.dimension = "planar"`` is its default and is taken out before the planar schema sees it).
+
+Conventions (docs/spatial.md):
+
+- the base's centre of mass is its body origin; joint 1 sits ``mount`` along the base's x axis;
+- each link's joint is at its proximal end, its ``axis`` in its parent's frame at that point; at zero joint
+  angles every link's frame is its parent's, moved along x; the link extends along its own x to the next
+  joint, its centre of mass at ``length / 2`` on x, ``inertia`` the principal moments about it (axes the
+  link's own);
+- the end-effector: the housing welded to the last link, the slider on the axial spring (a slide along the
+  tool axis, x), the plate on two hinges at the slider's tip: about the plate's z axis first (the paper's
+  torsional spring, the plane's normal in the planar case) then about its y axis (``tilt_spring``, its twin
+  out of the plane); both let the face tilt to lie flush on the target's, which is what the paper's spring
+  does; there is no twist about the tool axis (it does not bring the face flush, and the paper gives no
+  stiffness for it);
+- the target is a free body: ``inertia`` its principal moments, ``size`` its box's extents along them,
+  ``attitude`` its turn from parallel to the plate (about the plate's z, then y, then x: ``[yaw, pitch,
+  roll]``; the first is the planar ``attitude``), ``spin`` its angular velocity in its own principal axes,
+  moving at ``speed`` toward the plate along the tool axis turned by ``approach_angle`` about the plate's z
+  axis (in the base's plane when the plate's z is the base's) and by ``approach_elevation`` out of it.
+
+What is built on it today: the scene (:mod:`spacecapture.plant.spatial_scene`) and its model checks; the
+spatial capture law is not (:data:`NOT_BUILT`).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Annotated, Any, Literal
+
+from pydantic import AfterValidator, BeforeValidator, Field, field_validator, model_validator
+
+from ..errors import ScenarioError
+from .schema import (
+    DEG,
+    MAX_LINKS,
+    Angle,
+    AngularSpeed,
+    AxialSpring,
+    Contact,
+    Gap,
+    Inertia,
+    Length,
+    Mass,
+    NonNegSpeed,
+    Position,
+    Requirements,
+    Simulation,
+    Speed,
+    TorsionalSpring,
+    _Section,
+    default_arm_angles,
+)
+
+__all__ = [
+    "NOT_BUILT", "SpatialBase", "SpatialChaser", "SpatialEndEffector", "SpatialInitial",
+    "SpatialInitialTarget", "SpatialLink", "SpatialPart", "SpatialPlate", "SpatialScenario", "SpatialTarget",
+    "dimension_of", "planar_refusals",
+]  # fmt: skip
+
+#: What a spatial scenario cannot do yet, said by every command that would need it.
+NOT_BUILT = (
+    "the spatial capture law is not built yet (issue 30): a spatial scenario builds its scene "
+    "('spacecapture mjcf', 'spacecapture scenario show'); run, compare, campaign, tune, validate, converge, "
+    "animate and view take planar scenarios only"
+)
+
+_PLANAR = 'the chaser is planar (chaser.dimension = "planar", the default)'
+_SPATIAL = 'the chaser is spatial (chaser.dimension = "spatial")'
+
+
+def _three(what: str) -> Any:
+    """A before-validator: the planar form (one number, or the planar pair) refused in one line saying the
+    three values wanted."""
+
+    def check(value: Any) -> Any:
+        if not isinstance(value, list | tuple):
+            raise ValueError(f"one value, the planar form; {_SPATIAL} and takes {what}")
+        if len(value) != 3:
+            raise ValueError(f"{len(value)} values; {_SPATIAL} and takes {what}")
+        return value
+
+    return BeforeValidator(check)
+
+
+def _unit_axis(value: tuple[float, float, float]) -> tuple[float, float, float]:
+    norm = math.sqrt(sum(v * v for v in value))
+    if not norm > 1e-12:
+        raise ValueError("a joint axis has a direction: give a non-zero [x, y, z]")
+    return (value[0] / norm, value[1] / norm, value[2] / norm)
+
+
+def _triangle(moments: tuple[float, float, float]) -> tuple[float, float, float]:
+    """A rigid body's principal moments satisfy the triangle inequality (MuJoCo refuses them otherwise)."""
+    a, b, c = moments
+    if a + b < c or b + c < a or a + c < b:
+        raise ValueError("principal moments of a rigid body satisfy Ixx + Iyy >= Izz, Iyy + Izz >= Ixx and "
+                         "Izz + Ixx >= Iyy")  # fmt: skip
+    return moments
+
+
+Finite = Annotated[float, Field(allow_inf_nan=False)]
+Moments = Annotated[
+    tuple[Inertia, Inertia, Inertia],
+    _three("the principal moments [Ixx, Iyy, Izz]"),
+    AfterValidator(_triangle),
+]
+Axis = Annotated[tuple[Finite, Finite, Finite], AfterValidator(_unit_axis)]
+
+
+class SpatialBase(_Section):
+    """The chaser base (Table 1), six degrees of freedom."""
+
+    mass: Mass = Field(364.07, description="base mass")
+    inertia: Moments = Field((16.58, 15.57, 6.29), description="principal moments about the centre of mass")
+    mount: Length = Field(
+        0.45, description="b0: from the base centre of mass to joint 1, along the base x axis"
+    )
+
+
+class SpatialLink(_Section):
+    """One hinge link: joint at its proximal end about ``axis``, extending along its own x."""
+
+    mass: Mass = Field(description="link mass")
+    length: Length = Field(description="joint-to-joint length, along the link's x")
+    inertia: Moments = Field(
+        description="principal moments about the link's centre of mass (length / 2 on x)"
+    )
+    axis: Axis = Field((0.0, 0.0, 1.0), description="the joint's axis in its parent's frame (normalized)")
+
+
+class SpatialPart(_Section):
+    """A rigid part of the end-effector, along the tool axis (x)."""
+
+    mass: Mass = Field(description="mass")
+    length: Length = Field(description="length along the tool axis")
+    inertia: Moments = Field(description="principal moments about its centre of mass (length / 2 on x)")
+
+
+class SpatialPlate(SpatialPart):
+    """The contact plane, on the two hinges of the plate's compliance."""
+
+    width: Length = Field(0.46, description="extent of the contact face along the plate's y axis")
+    height: Length = Field(0.46, description="extent of the contact face along the plate's z axis")
+
+
+#: Table 1's full inertias, diag(Ixx, Iyy, Izz) in kg*m^2 (the planar ones are the third entries).
+PAPER_SPATIAL_LINKS = (
+    SpatialLink(mass=17.10, length=1.0, inertia=(4.33e-2, 1.52, 1.52)),
+    SpatialLink(mass=17.10, length=1.0, inertia=(4.33e-2, 1.52, 1.52)),
+    SpatialLink(mass=17.35, length=1.075, inertia=(4.47e-2, 1.59, 1.59)),
+)
+
+
+class SpatialEndEffector(_Section):
+    housing: SpatialPart = Field(
+        SpatialPart(mass=0.88, length=0.3, inertia=(1.58e-3, 5.42e-3, 5.42e-3)),
+        description="prismatic part 1, welded to the last link",
+    )
+    slider: SpatialPart = Field(
+        SpatialPart(mass=0.71, length=0.3, inertia=(5.83e-4, 3.74e-3, 3.74e-3)),
+        description="prismatic part 2, on the axial spring",
+    )
+    plate: SpatialPlate = Field(
+        SpatialPlate(mass=3.75, length=0.05, inertia=(6.89e-2, 0.1062, 6.89e-2)), description="contact plane"
+    )
+    axial_spring: AxialSpring = Field(AxialSpring(), description="spring-damper along the tool axis")
+    torsional_spring: TorsionalSpring = Field(
+        TorsionalSpring(), description="spring-damper of the plate about its z axis (the paper's)"
+    )
+    tilt_spring: TorsionalSpring = Field(
+        TorsionalSpring(),
+        description="spring-damper of the plate about its y axis (default: the paper's values)",
+    )
+
+
+class SpatialChaser(_Section):
+    dimension: Literal["spatial"] = Field("spatial", description='"spatial" (the planar default: "planar")')
+    base: SpatialBase = Field(SpatialBase(), description="the free-floating base, six degrees of freedom")
+    links: tuple[SpatialLink, ...] = Field(
+        PAPER_SPATIAL_LINKS, description=f"hinge links, base outward (1 to {MAX_LINKS})"
+    )
+    end_effector: SpatialEndEffector = Field(SpatialEndEffector(), description="the compliant end-effector")
+
+    @field_validator("links")
+    @classmethod
+    def _count(cls, links: tuple[SpatialLink, ...]) -> tuple[SpatialLink, ...]:
+        # checked here, not by min_length/max_length: pydantic adds a second line ("at least 1 item after
+        # validation, not 0") to every error of a link's own
+        if not 1 <= len(links) <= MAX_LINKS:
+            raise ValueError(f"{len(links)} links; give 1 to {MAX_LINKS}")
+        return links
+
+    @property
+    def n_links(self) -> int:
+        return len(self.links)
+
+
+class SpatialTarget(_Section):
+    mass: Mass = Field(115.0, description="target mass")
+    inertia: Moments = Field(
+        (11.54, 11.12, 6.11), description="principal moments about the centre of mass (Section 4)"
+    )
+    size: Annotated[tuple[Length, Length, Length], _three("a box's extents [a, b, c]")] = Field(
+        (0.55, 0.58, 0.93),
+        description="[a, b, c]: box extents along its principal axes, a along the approach (assumption: the "
+        "uniform box of the paper's inertias at 115 kg, 0.545 x 0.584 x 0.929 m)",
+    )
+
+
+Angles3 = Annotated[tuple[Angle, Angle, Angle], _three("three angles [yaw, pitch, roll]")]
+
+
+class SpatialInitialTarget(_Section):
+    gap: Gap = Field(0.05, description="distance from the contact face to the target's near face")
+    lateral_offset: Position = Field(0.0, description="offset of the target centre along the plate's y")
+    vertical_offset: Position = Field(0.0, description="offset of the target centre along the plate's z")
+    speed: NonNegSpeed = Field(0.17, description="approach speed toward the plate")
+    spin: Annotated[tuple[AngularSpeed, AngularSpeed, AngularSpeed], _three("[wx, wy, wz]")] = Field(
+        (0.0, 0.0, 1.4 * DEG),
+        description="angular velocity in the target's principal axes (paper: 1.4 deg/s)",
+    )
+    approach_angle: Angle = Field(
+        0.0, description="approach direction from the tool axis, about the plate's z"
+    )
+    approach_elevation: Angle = Field(0.0, description="approach direction out of the plate's x-y plane")
+    attitude: Angles3 = Field(
+        (0.0, 0.0, 0.0), description="[yaw, pitch, roll] of the target from parallel to the plate (z, y, x)"
+    )
+
+
+class SpatialInitial(_Section):
+    arm_angles: tuple[Angle, ...] | None = Field(None, description="th1..thN (default as in the planar case)")
+    base_pose: tuple[Position, Position, Position, Angle, Angle, Angle] = Field(
+        (0.0,) * 6,
+        description="[x, y, z, yaw, pitch, roll]: the base's centre of mass and attitude (z, y, x)",
+    )
+    base_twist: tuple[Speed, Speed, Speed, AngularSpeed, AngularSpeed, AngularSpeed] = Field(
+        (0.0,) * 6, description="[vx, vy, vz] in world axes, [wx, wy, wz] in the base's own axes"
+    )
+    target: SpatialInitialTarget = Field(
+        SpatialInitialTarget(), description="the target relative to the plate"
+    )
+
+    @field_validator("base_pose", "base_twist", mode="before")
+    @classmethod
+    def _six(cls, value: Any) -> Any:
+        if isinstance(value, list | tuple) and len(value) == 3:
+            raise ValueError(f"three values, the planar form; {_SPATIAL} and takes six")
+        return value
+
+
+#: The planar sections a spatial scenario does not take yet: their law is not built.
+_UNBUILT_SECTIONS = ("control", "sensing", "validation")
+
+
+class SpatialScenario(_Section):
+    """A spatial capture scenario (module docstring); from data: ``files.spatial_scenario_from_dict``."""
+
+    chaser: SpatialChaser = Field(SpatialChaser(), description="the chaser spacecraft")
+    target: SpatialTarget = Field(SpatialTarget(), description="the target spacecraft")
+    initial: SpatialInitial = Field(SpatialInitial(), description="initial conditions")
+    contact: Contact = Field(Contact(), description="plate-target contact")
+    simulation: Simulation = Field(Simulation(), description="time steps and duration")
+    requirements: Requirements = Field(Requirements(), description="the requirements of Section 4.1")
+
+    @model_validator(mode="before")
+    @classmethod
+    def _derived_defaults(cls, data: Any) -> Any:
+        """The sections whose law is not built refused; the arm angles' default (as the planar one) filled
+        into the input."""
+        if not isinstance(data, dict):
+            return data
+        for key in _UNBUILT_SECTIONS:
+            if key in data:
+                raise ValueError(f"[{key}]: not taken by a spatial scenario: {NOT_BUILT}")
+        chaser, initial = data.get("chaser", {}), data.get("initial", {})
+        links = chaser.get("links", PAPER_SPATIAL_LINKS) if isinstance(chaser, dict) else None
+        if isinstance(links, list | tuple) and links and isinstance(initial, dict):
+            if initial.get("arm_angles") is None:
+                data = {**data, "initial": {**initial, "arm_angles": default_arm_angles(len(links))}}
+        return data
+
+    @model_validator(mode="after")
+    def _arm_angles(self) -> SpatialScenario:
+        n, angles = self.chaser.n_links, self.arm_angles
+        if len(angles) != n:
+            raise ValueError(
+                f"initial.arm_angles: {len(angles)} angles given for {n} links; give one per link"
+            )
+        return self
+
+    @property
+    def arm_angles(self) -> tuple[float, ...]:
+        angles = self.initial.arm_angles
+        assert angles is not None  # filled on construction
+        return angles
+
+
+def dimension_of(data: Any, source: str = "scenario") -> str:
+    """``chaser.dimension`` of raw scenario data: "planar" (the default) or "spatial"; anything else a
+    :class:`ScenarioError` naming the value and what is allowed."""
+    chaser = data.get("chaser") if isinstance(data, dict) else None
+    value = chaser.get("dimension", "planar") if isinstance(chaser, dict) else "planar"
+    if value not in ("planar", "spatial"):
+        raise ScenarioError(f'{source}: chaser.dimension = {value!r}: give "planar" (the default, the '
+                            'paper\'s) or "spatial"')  # fmt: skip
+    return value
+
+
+def _get(data: Any, path: tuple[Any, ...]) -> Any:
+    for part in path:
+        if isinstance(part, int):
+            if not isinstance(data, list) or part >= len(data):
+                return None
+            data = data[part]
+        elif isinstance(data, dict):
+            data = data.get(part)
+        else:
+            return None
+    return data
+
+
+def _dotted(path: tuple[Any, ...]) -> str:
+    return "".join(f"[{p}]" if isinstance(p, int) else f".{p}" for p in path).lstrip(".")
+
+
+def _spatial_values(data: dict) -> list[tuple[tuple[Any, ...], str]]:
+    """Each (key, the planar form) where ``data`` may hold a spatial value."""
+    links = _get(data, ("chaser", "links"))
+    n = len(links) if isinstance(links, list) else 0
+    parts = [("chaser", "end_effector", p) for p in ("housing", "slider", "plate")]
+    moments = [("chaser", "base"), *(("chaser", "links", i) for i in range(n)), *parts, ("target",)]
+    out: list[tuple[tuple[Any, ...], str]] = [(p + ("inertia",), "one moment about z") for p in moments]
+    out += [(("chaser", "links", i, "axis"), "no axis (every joint is about z)") for i in range(n)]
+    out += [(("chaser", "end_effector", "tilt_spring"), "the torsional spring alone"),
+            (("chaser", "end_effector", "plate", "height"), "the plate's width alone"),
+            (("initial", "target", "approach_elevation"), "the approach angle alone"),
+            (("initial", "target", "vertical_offset"), "the lateral offset alone")]  # fmt: skip
+    out += [(("initial", "target", k), "one value") for k in ("spin", "attitude")]
+    return out
+
+
+#: The keys whose spatial form is longer than the planar one: (key, planar length, spatial length).
+_SIZED = ((("target", "size"), 2, 3), (("initial", "base_pose"), 3, 6), (("initial", "base_twist"), 3, 6))
+
+
+def planar_refusals(data: Any, source: str = "scenario") -> list[str]:
+    """One line for each spatial value in the raw data of a planar scenario: the key, the value and what the
+    planar schema takes, or ``chaser.dimension = "spatial"``."""
+    if not isinstance(data, dict):
+        return []
+    lines = []
+    for path, planar in _spatial_values(data):
+        value = _get(data, path)
+        listed = isinstance(value, list)
+        if value is None or (path[-1] in ("inertia", "spin", "attitude") and not listed):
+            continue
+        lines.append(f"{source}: {_dotted(path)} = {value!r}: a spatial value, and {_PLANAR}: it takes "
+                     f'{planar}; set chaser.dimension = "spatial" for a spatial scenario')  # fmt: skip
+    for path, count, spatial in _SIZED:
+        value = _get(data, path)
+        if isinstance(value, list) and len(value) == spatial:
+            lines.append(f"{source}: {_dotted(path)} = {value!r}: a spatial value, and {_PLANAR}: it takes "
+                         f'{count} values; set chaser.dimension = "spatial" for a spatial '
+                         "scenario")  # fmt: skip
+    return lines

@@ -1,12 +1,21 @@
-"""Spatial scenarios (issue 30, item 1): the schema and its refusals."""
+"""Spatial scenarios (issue 30, items 1 and 2): the schema and its refusals, the spatial scene as one MjSpec
+and its MJCF, the commands that refuse a spatial scenario."""
 
 from __future__ import annotations
 
 from pathlib import Path
 
+import mujoco
+import numpy as np
 import pytest
+from typer.testing import CliRunner
 
+from spacecapture.cli import app
 from spacecapture.errors import ScenarioError
+from spacecapture.plant.spatial_scene import (
+    build_spatial_scene,
+    quat_zyx,
+)
 from spacecapture.scenario import Scenario, load_scenario, scenario_from_dict
 from spacecapture.scenario.files import load_any_scenario, spatial_scenario_from_dict
 from spacecapture.scenario.spatial import SpatialScenario
@@ -108,3 +117,83 @@ def test_a_planar_loader_refuses_a_spatial_scenario_in_one_line():
         load_scenario(PAPER_3D)
     (line,) = str(caught.value).splitlines()
     assert 'chaser.dimension = "spatial"' in line and "spatial capture law is not built yet" in line
+
+
+# --- the command line -----------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("command", ["run", "compare", "validate", "converge", "campaign"])
+def test_commands_that_need_the_spatial_law_exit_2_in_one_line(command, tmp_path):
+    """Nothing that would need the spatial capture law (or the planar model) runs on a spatial scenario: one
+    line, exit 2, nothing written."""
+    args = [command, "--scenario", str(PAPER_3D)]
+    if command == "campaign":
+        file = tmp_path / "campaign.toml"
+        file.write_text(f'[campaign]\nstrategies = ["combined"]\nscenario = "{PAPER_3D}"\n')
+        args = [command, str(file)]
+    result = CliRunner().invoke(app, [*args, "--out", str(tmp_path / "o")])
+    assert result.exit_code == 2, result.output
+    (line,) = result.output.strip().splitlines()
+    assert line.startswith("error: ") and "spatial capture law is not built yet" in line
+    assert not (tmp_path / "o").exists()
+
+
+def test_mjcf_writes_the_spatial_scene_which_opens_at_the_initial_state():
+    result = CliRunner().invoke(app, ["mjcf", "--scenario", str(PAPER_3D)])
+    assert result.exit_code == 0, result.output
+    model = mujoco.MjModel.from_xml_string(result.output)
+    data = mujoco.MjData(model)  # at qpos0, the written spec's default pose
+    mujoco.mj_forward(model, data)
+    scene = build_spatial_scene(load_any_scenario(PAPER_3D))  # type: ignore[arg-type]
+    truth = scene.new_data()
+    mujoco.mj_forward(scene.model, truth)
+    assert np.allclose(data.xpos, truth.xpos, atol=1e-12) and np.allclose(data.xmat, truth.xmat, atol=1e-12)
+    assert model.nkey == 1 and model.nlight == 2 and model.npair == 1
+    assert model.pair_solref[0] == pytest.approx(scene.model.pair_solref[0], rel=1e-12)
+
+
+# --- the scene ------------------------------------------------------------------------------------------
+
+
+def _oblique() -> SpatialScenario:
+    return spatial_scenario_from_dict({
+        "chaser": {**SPATIAL, "links": [
+            {"mass": 12, "length": 0.6, "inertia": [0.05, 0.4, 0.4], "axis": axis}
+            for axis in ([0, 0, 1], [0, 1, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1], [0, 1, 0], [1, 0, 0])
+        ]},
+        "initial": {"arm_angles": [0.3, -0.6, 0.2, 0.9, -0.4, -0.3, 0.5],
+                    "target": {"spin": ["1 deg/s", "2 deg/s", "-1.5 deg/s"], "attitude": [0.1, -0.05, 0.2],
+                               "approach_angle": "10 deg", "approach_elevation": "-15 deg",
+                               "lateral_offset": 0.05, "vertical_offset": -0.03, "gap": 0.2}},
+    })  # fmt: skip
+
+
+def test_the_target_starts_where_the_scenario_places_it():
+    scn = _oblique()
+    scene = build_spatial_scene(scn)
+    model, data, layout = scene.model, scene.new_data(), scene.layout
+    mujoco.mj_forward(model, data)
+    site = model.site("contact_face").id
+    face, frame = data.site_xpos[site], data.site_xmat[site].reshape(3, 3)
+    init, target = scn.initial.target, scn.target
+    centre = data.qpos[layout.target_q][:3]
+    local = frame.T @ (centre - face)
+    assert local == pytest.approx([init.gap + target.size[0] / 2, init.lateral_offset, init.vertical_offset])
+    turn = np.zeros(9)
+    mujoco.mju_quat2Mat(turn, data.qpos[layout.target_q][3:])
+    attitude = np.zeros(9)
+    mujoco.mju_quat2Mat(attitude, quat_zyx(init.attitude))
+    assert frame.T @ turn.reshape(3, 3) == pytest.approx(attitude.reshape(3, 3), abs=1e-12)
+    velocity = frame.T @ data.qvel[layout.target_v][:3]  # in the plate's axes
+    el, az = init.approach_elevation, init.approach_angle
+    wanted = -init.speed * np.array([np.cos(el) * np.cos(az), np.cos(el) * np.sin(az), np.sin(el)])
+    assert velocity == pytest.approx(wanted, abs=1e-15)
+    assert data.qvel[layout.target_v][3:] == pytest.approx(init.spin)  # the target's own axes
+    assert data.qpos[layout.joints_q] == pytest.approx(scn.arm_angles)
+
+
+def test_the_target_starting_inside_the_plate_is_refused():
+    scn = spatial_scenario_from_dict({"chaser": SPATIAL, "initial": {"target": {"gap": 0.0,
+                                      "attitude": ["20 deg", 0, 0]}}})  # fmt: skip
+    with pytest.raises(ScenarioError, match="inside the plate"):
+        build_spatial_scene(scn)

@@ -453,10 +453,11 @@ def converge(
     from .plotting.convergence import convergence_figure
     from .scenario import load_scenario
 
+    scn = load_scenario(scenario)  # before the folder: a scenario refused leaves nothing behind
     started = prepare_folder(out)
     step_list = _parse_floats(steps, "steps", "s")
     names = tuple(name.strip() for name in integrators.split(",") if name.strip())
-    study = run_study(load_scenario(scenario), strategy, steps=step_list, integrators=names,
+    study = run_study(scn, strategy, steps=step_list, integrators=names,
                       duration=duration, progress=not as_json)  # fmt: skip
     data = study.to_dict()
     (out / "convergence.json").write_text(json.dumps(data, indent=2))
@@ -756,9 +757,15 @@ def mjcf(scenario: ScenarioOption = None) -> None:
     state (the plant's scene with each joint's reference at its initial value), lit: MuJoCo's to_xml of the
     scene's spec."""
     from .plant import MujocoPlant, viewer_mjcf
-    from .scenario import load_scenario
+    from .scenario import Scenario
+    from .scenario.files import load_any_scenario
 
-    scn = load_scenario(scenario)
+    scn = load_any_scenario(scenario)
+    if not isinstance(scn, Scenario):  # a spatial scenario: its scene alone (docs/spatial.md)
+        from .plant.spatial_scene import build_spatial_scene, spatial_viewer_mjcf
+
+        typer.echo(spatial_viewer_mjcf(build_spatial_scene(scn)))
+        return
     plant = MujocoPlant(scn)  # the scene's checks (the target outside the plate)
     typer.echo(viewer_mjcf(scn, plant.scene))
 
@@ -774,13 +781,24 @@ def scenario_show(
     """Print the resolved scenario (every key, SI units); with --json also what is possible at all
     (``feasibility``: the necessary conditions of a capture, whatever the controller)."""
     from .feasibility import feasibility
-    from .scenario import load_scenario, scenario_to_toml
+    from .scenario import Scenario, scenario_to_toml
+    from .scenario.files import load_any_scenario
 
-    scn = load_scenario(file)
+    scn = load_any_scenario(file)
+    if not isinstance(scn, Scenario):  # spatial: its keys (no feasibility: the spatial law is not built)
+        typer.echo(json.dumps(scn.model_dump(mode="json"), indent=2) if as_json else _toml_of(scn))
+        return
     if as_json:
         typer.echo(json.dumps(scn.model_dump(mode="json") | {"feasibility": feasibility(scn)}, indent=2))
     else:
         typer.echo(scenario_to_toml(scn, header=False))
+
+
+def _toml_of(model: Any) -> str:
+    """A spatial scenario's keys as TOML (its resolved values, SI)."""
+    import tomlkit
+
+    return tomlkit.dumps(model.model_dump(mode="json"))
 
 
 @scenario_app.command("init")

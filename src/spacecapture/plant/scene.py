@@ -28,6 +28,7 @@ import numpy as np
 from ..errors import ScenarioError
 from ..layout import ChainLayout
 from ..scenario import Scenario
+from ..scenario.spatial import SpatialScenario
 
 __all__ = [
     "DEPTH",
@@ -117,7 +118,7 @@ class Scene:
         return data
 
 
-def contact_solref(scenario: Scenario, effective_mass: float) -> tuple[float, float]:
+def contact_solref(scenario: Scenario | SpatialScenario, effective_mass: float) -> tuple[float, float]:
     """MuJoCo's ``solref = (-k, -b)`` is per unit effective mass (a reference acceleration); the physical
     stiffness K (N/m) and damping B (N*s/m) of a normal contact of effective mass m are k = K/m, b = B/m."""
     c = scenario.contact
@@ -137,7 +138,7 @@ def initial_chaser_state(scenario: Scenario) -> tuple[np.ndarray, np.ndarray]:
 # --- the spec -------------------------------------------------------------------------------------------
 
 
-def _new_spec(scenario: Scenario, name: str):
+def _new_spec(scenario: Scenario | SpatialScenario, name: str):
     import mujoco
 
     spec = mujoco.MjSpec()
@@ -231,7 +232,7 @@ def _target(world, scenario: Scenario) -> None:
     body.add_site(name="target_centre", size=[0.01, 0.005, 0.005])
 
 
-def _contact_and_sensors(spec, scenario: Scenario) -> None:
+def _contact_and_sensors(spec, scenario: Scenario | SpatialScenario) -> None:
     """The plate-target pair (its ``solref`` set by :func:`build_scene`) and what the loop logs, computed by
     the engine in the same pass as the dynamics (see :data:`SENSORS`)."""
     import mujoco

@@ -1,5 +1,6 @@
-"""Spatial scenarios (issue 30, items 1 and 2): the schema and its refusals, the spatial scene as one MjSpec
-and its MJCF, the commands that refuse a spatial scenario."""
+"""Spatial scenarios (issue 30, item 1 and the model checks of its goals): the schema and its refusals, the
+spatial scene as one MjSpec and its MJCF, the spatial model against Pinocchio's free-flyer model built here
+from the scenario's description, momentum in free motion, and the planar capture embedded in 3-D."""
 
 from __future__ import annotations
 
@@ -12,9 +13,13 @@ from typer.testing import CliRunner
 
 from spacecapture.cli import app
 from spacecapture.errors import ScenarioError
+from spacecapture.plant import build_scene
+from spacecapture.plant.scene import SENSORS
 from spacecapture.plant.spatial_scene import (
+    SpatialLayout,
     build_spatial_scene,
     quat_zyx,
+    spatial_chaser_model,
 )
 from spacecapture.scenario import Scenario, load_scenario, scenario_from_dict
 from spacecapture.scenario.files import load_any_scenario, spatial_scenario_from_dict
@@ -197,3 +202,186 @@ def test_the_target_starting_inside_the_plate_is_refused():
                                       "attitude": ["20 deg", 0, 0]}}})  # fmt: skip
     with pytest.raises(ScenarioError, match="inside the plate"):
         build_spatial_scene(scn)
+
+
+# --- the model against Pinocchio ------------------------------------------------------------------------
+
+
+def _pinocchio_model(scn: SpatialScenario):
+    """Pinocchio's free-flyer model of the spatial chaser, from the scenario's description alone (masses,
+    lengths, principal moments, axes), not from MuJoCo's model; its frame ``contact_face`` at the plate's
+    face."""
+    import pinocchio as pin
+
+    model = pin.Model()
+    model.gravity = pin.Motion.Zero()
+
+    def body(mass, moments, com_x):
+        return pin.Inertia(mass, np.array([com_x, 0.0, 0.0]), np.diag(moments))
+
+    def at(x):
+        return pin.SE3(np.eye(3), np.array([x, 0.0, 0.0]))
+
+    chaser, ee = scn.chaser, scn.chaser.end_effector
+    joint = model.addJoint(0, pin.JointModelFreeFlyer(), pin.SE3.Identity(), "base")
+    model.appendBodyToJoint(joint, body(chaser.base.mass, chaser.base.inertia, 0.0), pin.SE3.Identity())
+    offset = chaser.base.mount
+    for i, link in enumerate(chaser.links, start=1):
+        axis = pin.JointModelRevoluteUnaligned(np.array(link.axis))
+        joint = model.addJoint(joint, axis, at(offset), f"joint{i}")
+        model.appendBodyToJoint(joint, body(link.mass, link.inertia, link.length / 2), pin.SE3.Identity())
+        offset = link.length
+    model.appendBodyToJoint(
+        joint, body(ee.housing.mass, ee.housing.inertia, ee.housing.length / 2), at(offset)
+    )
+    joint = model.addJoint(joint, pin.JointModelPX(), at(offset), "axial")
+    model.appendBodyToJoint(
+        joint, body(ee.slider.mass, ee.slider.inertia, ee.slider.length / 2), pin.SE3.Identity()
+    )
+    joint = model.addJoint(joint, pin.JointModelRZ(), at(ee.slider.length), "torsional")
+    joint = model.addJoint(joint, pin.JointModelRY(), pin.SE3.Identity(), "tilt")
+    model.appendBodyToJoint(
+        joint, body(ee.plate.mass, ee.plate.inertia, ee.plate.length / 2), pin.SE3.Identity()
+    )
+    model.addFrame(pin.Frame("contact_face", joint, at(ee.plate.length), pin.FrameType.OP_FRAME))
+    return model
+
+
+def _random_state(rng, layout: SpatialLayout):
+    qpos = np.zeros(layout.nq_chaser)
+    qpos[:3] = rng.normal(0, 1, 3)
+    quat = rng.normal(0, 1, 4)
+    qpos[3:7] = quat / np.linalg.norm(quat)
+    qpos[layout.joints_q] = rng.uniform(-np.pi, np.pi, layout.n_links)
+    qpos[layout.springs_q] = rng.uniform(-0.1, 0.1, 3)
+    return qpos, rng.normal(0, 1, layout.nv_chaser)
+
+
+def _relative(a, b) -> float:
+    return float(np.linalg.norm(np.asarray(a) - np.asarray(b)) / np.linalg.norm(b))
+
+
+def test_the_spatial_model_agrees_with_pinocchio_on_a_seven_joint_chain(rng):
+    """MuJoCo's free joint has the linear velocity in world axes and the angular in the body's; Pinocchio's
+    free-flyer both in the body's: v_mj = T v_pin with T = diag(R, 1, ...). Compared: the kinetic energy
+    and momentum of random velocities, H_pin = T^T H_mj T, the bias c_pin = T^T (c_mj + H_mj Tdot v_pin),
+    and the end-effector's Jacobian (world-aligned spatial velocity of the face) J_pin = J_mj T."""
+    pin = pytest.importorskip("pinocchio", reason="Pinocchio (pip install pin) is the independent engine")
+    scn = _oblique()
+    layout = SpatialLayout(scn.chaser.n_links)
+    model, pmodel = spatial_chaser_model(scn), _pinocchio_model(scn)
+    data, pdata = mujoco.MjData(model), pmodel.createData()
+    assert (model.nq, model.nv) == (pmodel.nq, pmodel.nv) == (layout.nq_chaser, layout.nv_chaser) == (17, 16)
+    site, frame = model.site("contact_face").id, pmodel.getFrameId("contact_face")
+    worst = {}
+    for _ in range(20):
+        qpos, qvel = _random_state(rng, layout)
+        data.qpos[:], data.qvel[:] = qpos, qvel
+        mujoco.mj_forward(model, data)
+        rot = data.xmat[1].reshape(3, 3)
+        to_mj = np.eye(model.nv)
+        to_mj[:3, :3] = rot
+        v = np.linalg.solve(to_mj, qvel)
+        q = qpos.copy()
+        q[3:7] = qpos[[4, 5, 6, 3]]  # Pinocchio's quaternion is [x, y, z, w]
+        mass = np.zeros((model.nv, model.nv))
+        mujoco.mj_fullM(model, data, mass)
+        pin_mass = pin.crba(pmodel, pdata, q)
+        pin_mass = np.triu(pin_mass) + np.triu(pin_mass, 1).T
+        tdot_v = np.zeros(model.nv)
+        tdot_v[:3] = rot @ np.cross(v[3:6], v[:3])
+        jacp, jacr = np.zeros((3, model.nv)), np.zeros((3, model.nv))
+        mujoco.mj_jacSite(model, data, jacp, jacr, site)
+        pin_jac = pin.computeFrameJacobian(pmodel, pdata, q, frame, pin.LOCAL_WORLD_ALIGNED)
+        mujoco.mj_subtreeVel(model, data)
+        momentum = np.concatenate(
+            [model.body_subtreemass[1] * data.subtree_linvel[1], data.subtree_angmom[1]]
+        )
+        found = {
+            "kinetic energy": (0.5 * qvel @ mass @ qvel, 0.5 * v @ pin_mass @ v),
+            "mass matrix": (to_mj.T @ mass @ to_mj, pin_mass),
+            "bias": (to_mj.T @ (data.qfrc_bias + mass @ tdot_v),
+                     pin.rnea(pmodel, pdata, q, v, np.zeros(model.nv))),
+            "face jacobian": (np.vstack([jacp, jacr]) @ to_mj, pin_jac),
+            "momentum about the centre of mass": (momentum,
+                                                  pin.computeCentroidalMomentum(pmodel, pdata, q, v).vector),
+        }  # fmt: skip
+        for key, (ours, theirs) in found.items():
+            worst[key] = max(worst.get(key, 0.0), _relative(ours, theirs))
+    assert all(error <= 1e-9 for error in worst.values()), worst
+
+
+# --- momentum and the embedding -------------------------------------------------------------------------
+
+
+def _momentum(model, data) -> tuple[np.ndarray, np.ndarray]:
+    """Linear momentum and angular momentum about the world origin of everything."""
+    mujoco.mj_forward(model, data)
+    mujoco.mj_subtreeVel(model, data)
+    linear = model.body_subtreemass[0] * data.subtree_linvel[0]
+    return linear.copy(), data.subtree_angmom[0] + np.cross(data.subtree_com[0], linear)
+
+
+def test_momentum_is_conserved_in_free_motion_with_joint_torques(rng):
+    """The seven-joint chain tumbling freely for 3 s (RK4 at the scenario's 1 ms) with constant joint torques
+    (internal: they change no momentum) and the springs working: linear and angular momentum within 1e-9
+    relative of their start (measured 3e-13 and 6e-13 at this step)."""
+    scn = _oblique()
+    model, layout = spatial_chaser_model(scn), SpatialLayout(scn.chaser.n_links)
+    data = mujoco.MjData(model)
+    data.qpos[:], data.qvel[:] = _random_state(rng, layout)
+    data.qvel[:] *= 0.2
+    data.qfrc_applied[layout.joints_v] = rng.normal(0, 2, layout.n_links)
+    linear0, angular0 = _momentum(model, data)
+    drift = [0.0, 0.0]
+    for _ in range(3000):
+        mujoco.mj_step(model, data)
+        linear, angular = _momentum(model, data)
+        drift = [max(drift[0], _relative(linear, linear0)), max(drift[1], _relative(angular, angular0))]
+    assert np.linalg.norm(data.qvel[layout.joints_v]) > 0.1  # it moved
+    assert drift[0] <= 1e-9 and drift[1] <= 1e-9, drift
+
+
+def _in_plane(data, layout: SpatialLayout) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The spatial state's planar coordinates ([x0, y0, th0, th1..thN, dxs, ths, xt, yt, tht] and their rates,
+    as the planar scene's qpos and qvel) and its out-of-plane ones."""
+    q, v = data.qpos, data.qvel
+    target_q, target_v = q[layout.target_q], v[layout.target_v]
+
+    def yaw(quat):
+        return 2 * np.arctan2(quat[3], quat[0])  # a turn about z alone
+
+    qpos = np.r_[
+        q[:2], yaw(q[3:7]), q[layout.joints_q], q[layout.springs_q][:2], target_q[:2], yaw(target_q[3:])
+    ]
+    qvel = np.r_[v[:2], v[5], v[layout.joints_v], v[layout.springs_v][:2], target_v[:2], target_v[5]]
+    out = np.r_[q[2], q[4:6], q[layout.springs_q][2], target_q[2], target_q[4:6], v[2:5],
+                v[layout.springs_v][2], target_v[2:5]]  # fmt: skip
+    return qpos, qvel, out
+
+
+@pytest.mark.parametrize("torques", [(0.0, 0.0, 0.0), (-0.3, 2.3, 1.2)])
+def test_the_planar_scene_embedded_in_three_dimensions_moves_as_the_planar_one(torques):
+    """examples/spatial-paper.toml against the paper's planar scenario, 2 s of free motion (the target 1 m
+    away: no contact) with the base moving and turning, passive and under Section 4.2's constant joint
+    torques: the in-plane coordinates equal the planar scene's to 1e-9 relative, the out-of-plane ones 0."""
+    spatial = load_any_scenario(PAPER_3D).model_dump()
+    initial = spatial["initial"]
+    initial["base_twist"], initial["target"]["gap"] = [0.01, -0.02, 0.0, 0.0, 0.0, 0.03], 1.0
+    scene = build_spatial_scene(spatial_scenario_from_dict(spatial))
+    planar = build_scene(
+        scenario_from_dict({"initial": {"base_twist": [0.01, -0.02, 0.03], "target": {"gap": 1.0}}})
+    )
+    layout = scene.layout
+    data, pdata = scene.new_data(), planar.new_data()
+    data.qfrc_applied[layout.joints_v], pdata.qfrc_applied[3:6] = torques, torques
+    worst = [0.0, 0.0, 0.0]
+    for _ in range(2000):
+        mujoco.mj_step(scene.model, data)
+        mujoco.mj_step(planar.model, pdata)
+        qpos, qvel, out = _in_plane(data, layout)
+        errors = (_relative(qpos, pdata.qpos), _relative(qvel, pdata.qvel), float(np.abs(out).max()))
+        worst = [max(w, e) for w, e in zip(worst, errors, strict=True)]
+    assert data.ncon == 0 and data.sensordata[SENSORS["distance"]][0] > 0  # free motion throughout
+    assert np.abs(pdata.qvel[3:6]).max() > (0.05 if any(torques) else 0.0)
+    assert worst[0] <= 1e-9 and worst[1] <= 1e-9 and worst[2] <= 1e-12, worst

@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
+from spacecapture import simulate
 from spacecapture.cli import app
 from spacecapture.errors import ScenarioError
 from spacecapture.plant import build_scene
@@ -21,9 +22,11 @@ from spacecapture.plant.spatial_scene import (
     quat_zyx,
     spatial_chaser_model,
 )
+from spacecapture.requirements import evaluate
 from spacecapture.scenario import Scenario, load_scenario, scenario_from_dict
 from spacecapture.scenario.files import load_any_scenario, spatial_scenario_from_dict
 from spacecapture.scenario.spatial import SpatialScenario
+from spacecapture.spatial_requirements import evaluate_spatial, spatial_capture_metrics
 
 ROOT = Path(__file__).resolve().parents[1]
 PAPER_3D = ROOT / "examples" / "spatial-paper.toml"
@@ -385,3 +388,63 @@ def test_the_planar_scene_embedded_in_three_dimensions_moves_as_the_planar_one(t
     assert data.ncon == 0 and data.sensordata[SENSORS["distance"]][0] > 0  # free motion throughout
     assert np.abs(pdata.qvel[3:6]).max() > (0.05 if any(torques) else 0.0)
     assert worst[0] <= 1e-9 and worst[1] <= 1e-9 and worst[2] <= 1e-12, worst
+
+
+# --- the requirements in 3-D ----------------------------------------------------------------------------
+
+
+def test_the_requirements_in_3d_on_a_hand_made_log():
+    """Two rows of the default spatial scene: at the start, the face ``gap`` from the target; then the base
+    moved by 6 cm and turned by 0.3 rad about an oblique axis, spinning at 0.01 rad/s about its own z, the
+    target moving at 3 cm/s and spinning at 0.04 rad/s about the world's x."""
+    scn = spatial_scenario_from_dict({"chaser": SPATIAL, "initial": {"target": {"gap": 0.2}}})
+    scene = build_spatial_scene(scn)
+    layout = scene.layout
+    qpos, qvel = np.tile(scene.initial.qpos, (2, 1)), np.tile(scene.initial.qvel, (2, 1))
+    qvel[1] = 0.0
+    axis = np.array([1.0, 1.0, 1.0]) / np.sqrt(3)
+    qpos[1, :3] += [0.036, 0.0, 0.048]
+    qpos[1, 3:7] = [np.cos(0.15), *(np.sin(0.15) * axis)]
+    qvel[1, 3:6] = [0.0, 0.0, 0.01]  # the base's own axes: turned by 0.3 rad about axis
+    target_v = np.zeros(6)
+    target_v[:3], target_v[3:] = [0.0, 0.03, 0.0], [0.04, 0.0, 0.0]  # the target starts unturned
+    qvel[1, layout.target_v] = target_v
+    turn = np.zeros(9)
+    mujoco.mju_quat2Mat(turn, qpos[1, 3:7])
+    spin = np.linalg.norm(np.array([0.04, 0.0, 0.0]) - turn.reshape(3, 3) @ [0.0, 0.0, 0.01])
+    series = spatial_capture_metrics(scene, qpos, qvel)
+    assert series["distance"][0] == pytest.approx(0.2, abs=1e-12)
+    assert series["base_displacement"] == pytest.approx([0.0, 0.06], abs=1e-15)
+    assert series["base_rotation"] == pytest.approx([0.0, 0.3], abs=1e-15)
+    assert series["target_speed"] == pytest.approx([0.17, 0.03], abs=1e-15)
+    assert series["target_spin"] == pytest.approx([1.4 * np.pi / 180, spin], abs=1e-15)
+    evaluation = evaluate_spatial(scene, np.array([0.0, 1.0]), qpos, qvel, np.array([0.0, 0.5]))
+    checks = evaluation.requirements
+    assert checks["c_base_position"].value == pytest.approx(0.06) and not checks["c_base_position"].passed
+    assert checks["c_base_attitude"].value == pytest.approx(0.3) and not checks["c_base_attitude"].passed
+    assert checks["d_contact_force"].value == 0.5 and evaluation.stable_since is None
+
+
+def test_the_requirements_in_3d_of_the_embedded_motion_are_the_planar_evaluations():
+    """The planar run (strategy none, 1 s, the target 1 m away, the base moving) evaluated by the planar
+    evaluate, against the same motion of examples/spatial-paper.toml's scene evaluated in 3-D: every value
+    within 1e-9 relative (the issue's goal for the capture: 1e-6)."""
+    planar = scenario_from_dict({"initial": {"base_twist": [0.01, -0.02, 0.03], "target": {"gap": 1.0}},
+                                 "simulation": {"duration": 1.0}})  # fmt: skip
+    result = simulate(planar, "none", progress=False, implementation="python")  # no loop to compile
+    wanted = evaluate(result, planar)
+    spatial = load_any_scenario(PAPER_3D).model_dump()
+    spatial["initial"]["base_twist"], spatial["initial"]["target"]["gap"] = [0.01, -0.02, 0, 0, 0, 0.03], 1.0
+    scene = build_spatial_scene(spatial_scenario_from_dict(spatial))
+    data, rows = scene.new_data(), len(result.t)
+    qpos, qvel, t = np.empty((rows, scene.model.nq)), np.empty((rows, scene.model.nv)), np.empty(rows)
+    for i in range(rows):
+        if i:
+            mujoco.mj_step(scene.model, data)
+        qpos[i], qvel[i], t[i] = data.qpos, data.qvel, data.time
+    found = evaluate_spatial(scene, t, qpos, qvel, np.zeros(rows))
+    assert t == pytest.approx(result.t, abs=1e-12)
+    for key, check in wanted.requirements.items():
+        assert found.requirements[key].value == pytest.approx(check.value, rel=1e-9, abs=1e-300), key
+        assert found.requirements[key].passed == check.passed
+    assert wanted.requirements["c_base_attitude"].value > 0.02  # the base turned: not a trivial comparison

@@ -22,6 +22,7 @@ __all__ = [
     "RequirementCheck",
     "capture_metrics",
     "evaluate",
+    "judge",
 ]
 
 
@@ -237,6 +238,53 @@ def _nothing_logged(result: Result, scenario: Scenario) -> Evaluation:
                       requirements=checks, stable_since=None, window=(0.0, 0.0), metrics={})  # fmt: skip
 
 
+def judge(t: np.ndarray, series: dict[str, np.ndarray], req: Any) -> tuple[dict[str, RequirementCheck],
+                                                                          float | None, float]:  # fmt: skip
+    """The five requirements on time series (the planar run's :func:`capture_metrics`, or the spatial
+    ones of :mod:`spacecapture.spatial_requirements`): ``distance``, ``target_speed``, ``target_spin``,
+    ``base_displacement``, ``base_rotation`` and ``contact_force``, each (T,) at the times ``t``; ``req`` the
+    scenario's ``requirements``. Returns the checks, the start of the final stable state (None: not stable
+    at the end) and the start of the final window (:func:`evaluate` says what each requirement takes)."""
+    force = series["contact_force"]
+    distance = np.maximum(series["distance"], 0.0)
+    spin = np.abs(series["target_spin"])
+    ok = (
+        (distance <= req.distance)
+        & (series["target_speed"] <= req.velocity)
+        & (spin <= req.angular_velocity)
+        & (force <= req.contact_force)
+    )
+    bad = np.flatnonzero(~ok)
+    if bad.size == 0:
+        stable_since = float(t[0])
+    elif bad[-1] == len(t) - 1:
+        stable_since = None
+    else:
+        stable_since = float(t[bad[-1] + 1])
+    stable_time = 0.0 if stable_since is None else float(t[-1] - stable_since)
+    start = t[-1] - req.stable_time
+    window = t >= start
+
+    def worst(values: np.ndarray) -> float:
+        return float(np.max(values[window]))
+
+    values = {
+        "a_distance": worst(distance),
+        "b_velocity": worst(series["target_speed"]),
+        "b_angular_velocity": worst(spin),
+        "c_base_position": float(series["base_displacement"].max()),
+        "c_base_attitude": float(np.abs(series["base_rotation"]).max()),
+        "d_contact_force": worst(force),
+        "e_stable_time": stable_time,
+    }
+    checks = {}
+    for r in REQUIREMENTS:
+        value, threshold = values[r.key], float(getattr(req, r.field))
+        passed = value <= threshold if r.sense == "max" else value >= threshold
+        checks[r.key] = RequirementCheck(r.key, value, threshold, bool(passed), r.unit)
+    return checks, stable_since, float(start)
+
+
 def evaluate(result: Result, scenario: Scenario | None = None, *, metrics: bool = True) -> Evaluation:
     """Evaluate the five requirements of Section 4.1.
 
@@ -254,43 +302,8 @@ def evaluate(result: Result, scenario: Scenario | None = None, *, metrics: bool 
     if len(t) == 0:  # a run that ended at its first sample (its controller failed there): nothing to judge
         return _nothing_logged(result, scenario)
     m = capture_metrics(result, scenario)
-    force = result["contact_force"]
-    distance = np.maximum(m["distance"], 0.0)
-    spin = np.abs(m["target_spin"])
-    ok = (
-        (distance <= req.distance)
-        & (m["target_speed"] <= req.velocity)
-        & (spin <= req.angular_velocity)
-        & (force <= req.contact_force)
-    )
-    bad = np.flatnonzero(~ok)
-    if bad.size == 0:
-        stable_since = float(t[0])
-    elif bad[-1] == len(t) - 1:
-        stable_since = None
-    else:
-        stable_since = float(t[bad[-1] + 1])
-    stable_time = 0.0 if stable_since is None else float(t[-1] - stable_since)
-    start = t[-1] - req.stable_time
+    checks, stable_since, start = judge(t, {**m, "contact_force": result["contact_force"]}, req)
     window = t >= start
-
-    def worst(series: np.ndarray) -> float:
-        return float(np.max(series[window]))
-
-    values = {
-        "a_distance": worst(distance),
-        "b_velocity": worst(m["target_speed"]),
-        "b_angular_velocity": worst(spin),
-        "c_base_position": float(m["base_displacement"].max()),
-        "c_base_attitude": float(np.abs(m["base_rotation"]).max()),
-        "d_contact_force": worst(force),
-        "e_stable_time": stable_time,
-    }
-    checks = {}
-    for r in REQUIREMENTS:
-        value, threshold = values[r.key], float(getattr(req, r.field))
-        passed = value <= threshold if r.sense == "max" else value >= threshold
-        checks[r.key] = RequirementCheck(r.key, value, threshold, bool(passed), r.unit)
     return Evaluation(
         strategy=str(result.metadata.get("strategy", "")),
         status=result.status.value,

@@ -1,0 +1,83 @@
+"""The five requirements of Section 4.1 in three dimensions, on a state log of the spatial scene (issue 30):
+the series behind them computed from the scene's ``qpos``/``qvel`` rows, judged by the planar evaluation's
+own :func:`~spacecapture.requirements.judge`.
+
+In 3-D: (a) the signed distance from the contact face's centre to the target's box; (b) the magnitudes of
+the target's velocity and angular velocity relative to the base (differences of the world-frame velocities
+of the two centres of mass and of the two bodies' angular velocities, as in the plane); (c) the base's
+displacement from its initial position and the angle of its rotation from its initial attitude; (d) the
+contact force; (e) the time in the final stable state.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .plant.spatial_scene import SpatialScene
+from .requirements import Evaluation, judge
+
+__all__ = ["evaluate_spatial", "spatial_capture_metrics"]
+
+
+def _rotations(quats: np.ndarray) -> np.ndarray:
+    """(T, 3, 3) rotation matrices of (T, 4) unit quaternions [w, x, y, z]."""
+    w, x, y, z = (quats / np.linalg.norm(quats, axis=1, keepdims=True)).T
+    return np.stack([
+        np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)], axis=-1),
+        np.stack([2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)], axis=-1),
+        np.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], axis=-1),
+    ], axis=1)  # fmt: skip
+
+
+def _face_positions(scene: SpatialScene, qpos: np.ndarray) -> np.ndarray:
+    """(T, 3) world positions of the contact face's centre (the scene's kinematics at each row)."""
+    import mujoco
+
+    model, data = scene.model, scene.new_data()
+    site = model.site("contact_face").id
+    out = np.empty((len(qpos), 3))
+    for i, row in enumerate(qpos):
+        data.qpos[:] = row
+        mujoco.mj_kinematics(model, data)
+        out[i] = data.site_xpos[site]
+    return out
+
+
+def spatial_capture_metrics(scene: SpatialScene, qpos: np.ndarray, qvel: np.ndarray) -> dict[str, np.ndarray]:
+    """The series behind the requirements, each (T,), from ``qpos`` (T, nq) and ``qvel`` (T, nv) rows of
+    ``scene``: ``distance`` [m] (<= 0 inside the box), ``target_speed`` [m/s], ``target_spin`` [rad/s]
+    (magnitudes relative to the base), ``base_displacement`` [m], ``base_rotation`` [rad] (the angle of the
+    base's turn from its first row, >= 0)."""
+    layout = scene.layout
+    target_q, target_v = qpos[:, layout.target_q], qvel[:, layout.target_v]
+    base_rot, target_rot = _rotations(qpos[:, 3:7]), _rotations(target_q[:, 3:])
+    offset = _face_positions(scene, qpos) - target_q[:, :3]
+    local = np.einsum("tji,tj->ti", target_rot, offset)  # in the target's axes
+    excess = np.abs(local) - np.asarray(scene.scenario.target.size) / 2
+    distance = np.linalg.norm(np.maximum(excess, 0.0), axis=1) + np.minimum(excess.max(axis=1), 0.0)
+    spin = np.einsum("tij,tj->ti", target_rot, target_v[:, 3:]) - np.einsum(
+        "tij,tj->ti", base_rot, qvel[:, 3:6]
+    )
+    # the turn from the first row, conj(q0) * q, its angle by atan2 (accurate for small angles too)
+    w0, v0, w, v = qpos[0, 3], qpos[0, 4:7], qpos[:, 3], qpos[:, 4:7]
+    turn_w, turn_v = w0 * w + v @ v0, w0 * v - w[:, None] * v0 - np.cross(v0, v)
+    return {
+        "distance": distance,
+        "target_speed": np.linalg.norm(target_v[:, :3] - qvel[:, :3], axis=1),
+        "target_spin": np.linalg.norm(spin, axis=1),
+        "base_displacement": np.linalg.norm(qpos[:, :3] - qpos[0, :3], axis=1),
+        "base_rotation": 2 * np.arctan2(np.linalg.norm(turn_v, axis=1), np.abs(turn_w)),
+    }
+
+
+def evaluate_spatial(scene: SpatialScene, t: np.ndarray, qpos: np.ndarray, qvel: np.ndarray,
+                     contact_force: np.ndarray, status: str = "completed") -> Evaluation:  # fmt: skip
+    """The five requirements (the scenario's thresholds) on a state log of ``scene``: times ``t`` (T,) [s],
+    ``qpos`` (T, nq), ``qvel`` (T, nv) and the compressive ``contact_force`` (T,) [N]; ``status`` the run's.
+    The same stable state and windows as the planar :func:`~spacecapture.requirements.evaluate`."""
+    series = spatial_capture_metrics(scene, np.asarray(qpos), np.asarray(qvel))
+    t = np.asarray(t, dtype=float)
+    checks, stable_since, start = judge(t, {**series, "contact_force": np.asarray(contact_force)},
+                                        scene.scenario.requirements)  # fmt: skip
+    return Evaluation(strategy="", status=status, requirements=checks, stable_since=stable_since,
+                      window=(float(max(start, t[0])), float(t[-1])))  # fmt: skip

@@ -160,6 +160,13 @@ def test_mjcf_writes_the_spatial_scene_which_opens_at_the_initial_state():
     assert model.pair_solref[0] == pytest.approx(scene.model.pair_solref[0], rel=1e-12)
 
 
+def test_scenario_show_prints_a_spatial_scenario_that_loads_back_the_same(tmp_path):
+    result = CliRunner().invoke(app, ["scenario", "show", str(PAPER_3D)])
+    assert result.exit_code == 0, result.output
+    (tmp_path / "shown.toml").write_text(result.output)
+    assert load_any_scenario(tmp_path / "shown.toml") == load_any_scenario(PAPER_3D)
+
+
 # --- the scene ------------------------------------------------------------------------------------------
 
 

@@ -96,12 +96,12 @@ class MomentumBalance:
 
 def momentum_balance(result: Result, scenario: Scenario | None = None) -> MomentumBalance:
     """The momentum accounting of a run (see the module's docstring)."""
-    from .model import ChaserDynamics
+    from .model import controller_model
 
     if scenario is None:
         scenario = Scenario.model_validate(result.metadata["scenario"])
     layout = ChainLayout(scenario.chaser.n_links)
-    dyn = ChaserDynamics(scenario.chaser)
+    dyn = controller_model(scenario)
     t, q, qd = result.t, result["q"], result["qd"]
     chaser = dyn.momentum_series(q, qd)
     target = scenario.target

@@ -8,7 +8,7 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from .errors import ScenarioError
-from .model import ChaserDynamics
+from .model import ChainModel, controller_model
 from .scenario import Scenario
 
 __all__ = ["ModelValidation", "validate_model", "PAPER_MAX_ERRORS"]
@@ -111,7 +111,7 @@ def validate_model(
     joint_torques: tuple[float, ...] | None = None,
     duration: float | None = None,
     *,
-    dynamics: ChaserDynamics | None = None,
+    dynamics: ChainModel | None = None,
 ) -> ModelValidation:
     """Run the Section 4.2 experiment.
 
@@ -144,7 +144,7 @@ def validate_model(
     if not (np.isfinite(duration) and duration > 0):
         raise ScenarioError(f"duration = {duration}: must be a positive number of seconds")
 
-    dyn = dynamics or ChaserDynamics(scenario.chaser)
+    dyn = dynamics or controller_model(scenario)
     model = chaser_model(scenario)
     data = mujoco.MjData(model)
     q0, qd0 = initial_chaser_state(scenario)

@@ -58,7 +58,7 @@ from typing import Any
 import numpy as np
 
 from ..interface import Measurement
-from ..model import ChaserDynamics
+from ..model import ChainModel, controller_model
 from ..scenario import Scenario
 from ..scenario.schema import Control
 
@@ -127,7 +127,7 @@ def _hold(scenario: Scenario, H: np.ndarray) -> tuple[tuple[float, ...], tuple[f
     return tuple(float(x) for x in kp), tuple(float(x) for x in kd)
 
 
-def _plan(scenario: Scenario, first: Measurement, dyn: ChaserDynamics, budget: float,
+def _plan(scenario: Scenario, first: Measurement, dyn: ChainModel, budget: float,
           adjustable: bool) -> Plan:  # fmt: skip
     """Rule P: the capture plan from the first measurement (``budget`` raised to fit the run where
     ``adjustable``)."""
@@ -190,10 +190,10 @@ def _estimator(scenario: Scenario) -> dict[str, Any]:
     }
 
 
-def design(scenario: Scenario, first: Measurement, dyn: ChaserDynamics | None = None) -> Design:
+def design(scenario: Scenario, first: Measurement, dyn: ChainModel | None = None) -> Design:
     """The settings of the design rules for ``scenario`` (module docstring), from the first measurement
     (``dyn``: the controller's model of the chaser, built here if not given)."""
-    dyn = dyn or ChaserDynamics(scenario.chaser)
+    dyn = dyn or controller_model(scenario)
     settings: dict[str, Any] = {}
     gains = _hold(scenario, dyn.mass_matrix(first.q))
     if gains is not None:
@@ -213,7 +213,7 @@ def _unset(control: Control, key: str, paper: Control) -> bool:
 
 
 def designed_scenario(scenario: Scenario, first: Measurement,
-                      dyn: ChaserDynamics | None = None) -> tuple[Scenario, Design | None]:  # fmt: skip
+                      dyn: ChainModel | None = None) -> tuple[Scenario, Design | None]:  # fmt: skip
     """``scenario`` with the control keys still at their defaults replaced by the design rules' values
     (none when ``control.design_rules`` is off), and the design. The keys the rules derive are unset by
     default; the base gains, resolved on load, read as unset when they are the paper's through the chaser

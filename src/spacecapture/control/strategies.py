@@ -9,7 +9,7 @@ import numpy as np
 
 from ..interface import Channel, Command, Measurement
 from ..layout import TASK_COORDINATES, TASK_UNITS
-from ..model import ChaserDynamics
+from ..model import controller_model
 from ..scenario import Scenario
 from .allocation import FALLBACK, RELAXED, allocate
 from .base_pd import BasePD
@@ -83,7 +83,7 @@ class ImpedanceCapture:
     channels = {"ee_ref": Channel(TASK_COORDINATES, TASK_UNITS)}
 
     def reset(self, scenario: Scenario, first: Measurement) -> None:
-        self.dyn = ChaserDynamics(scenario.chaser)
+        self.dyn = controller_model(scenario)
         #: The settings the design rules gave and the capture plan (``allocated``; control.design).
         self.design: Design | None = None
         if self.base_law == "allocated":

@@ -182,8 +182,11 @@ class EndEffector(_Section):
     torsional_spring: TorsionalSpring = Field(TorsionalSpring(), description="spring-damper of the plate")
 
 
-#: The longest chain a scenario may have (the first derivation of a 16-link chain takes minutes).
-MAX_LINKS = 16
+#: The longest chain the symbolic model is derived for (the first derivation of a 16-link chain takes
+#: minutes, roughly N^3): longer chains need ``control.model = "engine"`` (or "auto").
+MAX_SYMBOLIC_LINKS = 16
+#: The longest chain a scenario may have (the engine's model, MuJoCo's, has no derivation to wait for).
+MAX_LINKS = 64
 
 PAPER_LINKS = (
     Link(mass=17.10, length=1.0, inertia=1.52),
@@ -231,8 +234,9 @@ class Chaser(_Section):
         PAPER_LINKS,
         min_length=1,
         max_length=MAX_LINKS,
-        description=f"revolute links, base outward (1 to {MAX_LINKS}: the symbolic derivation of a new chain "
-        "grows steeply with its length, about 15 s at 10 links and 50 s at 14, once per chain)",
+        description=f"revolute links, base outward (1 to {MAX_LINKS}; beyond {MAX_SYMBOLIC_LINKS} the "
+        "controllers' model is the engine's, control.model: the symbolic derivation of a new chain grows "
+        "steeply with its length, about 15 s at 10 links and 50 s at 14, once per chain)",
     )
     end_effector: EndEffector = Field(EndEffector(), description="the passive spring-damper end-effector")
     actuators: Actuators = Field(
@@ -665,6 +669,15 @@ class Control(_Section):
     model_error: ModelError = Field(
         ModelError(), description="errors of the controllers' model of the chaser (default: none)"
     )
+    model: Literal["auto", "symbolic", "engine"] = Field(
+        "auto",
+        description="the controllers' model of the chaser (H, C, the Jacobians, J_g, the momentum): "
+        "'symbolic', the SymPy derivation of the paper's Lagrangian (Section 2); 'engine', MuJoCo's own "
+        "functions (mj_fullM, mj_rne, mj_jacSite) on a chaser-only model compiled from the scene's spec "
+        "with model_error applied, the same numbers to rounding; 'auto', the symbolic model up to "
+        f"{MAX_SYMBOLIC_LINKS} links (today's, for every chain the derivation does in minutes at most) and "
+        "the engine's beyond (a derivation there would take many minutes)",
+    )
     design_rules: bool = Field(
         True,
         description="allocated: the settings left at their defaults derived from the spacecraft by the "
@@ -847,8 +860,13 @@ class Scenario(_Section):
         return self
 
     def _length_problems(self, n: int) -> list[str]:
-        """The per-link tuples' lengths and the control and log periods."""
+        """The per-link tuples' lengths, the model a chain this long can have and the control and log
+        periods."""
         problems = []
+        if n > MAX_SYMBOLIC_LINKS and self.control.model == "symbolic":
+            problems.append(f"control.model = 'symbolic' for {n} links: the symbolic model is derived "
+                            f"for at most {MAX_SYMBOLIC_LINKS}; use 'engine' or 'auto' (MuJoCo's "
+                            "model)")  # fmt: skip
         joint_torque = self.chaser.actuators.joint_torque
         if isinstance(joint_torque, tuple) and len(joint_torque) != n:
             problems.append(f"chaser.actuators.joint_torque: {len(joint_torque)} bounds given for {n} links; "

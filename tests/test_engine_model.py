@@ -75,6 +75,20 @@ def test_the_compiled_engine_is_its_python_reference(chains, rng):
             assert _relative(c[name], py[name]) <= 1e-13, name
 
 
+def test_the_compiled_engine_redoes_what_a_new_state_needs(chains, rng):
+    """engine.c skips the stages already done at the same positions: calls in any order, at states that
+    change or repeat, give what MuJoCo's Python functions give."""
+    _scenario, _symbolic, engines = chains
+    states = [random_state(rng, engines["c"].n) for _ in range(3)]
+    calls = ("ee_pose", "ee_jacobian", "mass_matrix", "ee_pose", "bias", "momentum", "ee_jacobian")
+    for k in range(12):
+        q, qd = states[k % 2] if k < 6 else states[rng.integers(3)]
+        name = calls[k % len(calls)]
+        args = (q, qd) if name in ("bias", "momentum") else (q,)
+        c, py = getattr(engines["c"], name)(*args), getattr(engines["python"], name)(*args)
+        assert _relative(c, py) <= 1e-13, (k, name)
+
+
 def test_the_engines_coordinates_and_bias_are_the_symbolic_models(chains, rng):
     """The joints in coordinate order, and the bias free of the springs: at rest with the springs
     stretched, C is zero while MuJoCo's passive force is the spring force of Eq. 1-2."""

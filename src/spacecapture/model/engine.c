@@ -4,6 +4,8 @@
  *
  * p: the bytes of an Engine (the model, its data, the MuJoCo functions and the contact face's site), filled
  * by engine_bind and copied out with memcpy at each call (a double buffer is no Engine to the compiler).
+ * ``at`` records the positions its stages were computed at (``done``: [stages, q]); a call at the same
+ * positions skips what is done (the law's ee_pose after terms_jg at one q), with the same numbers.
  * The engine is reached through the addresses of the library the Python bindings loaded, as plant/stepper.c
  * does: nothing is linked. @n@ is the chain's number of coordinates (nv of the chaser's model).
  */
@@ -25,13 +27,14 @@ typedef struct {
     void (*rne)(const mjModel *, mjData *, int, mjtNum *);
     void (*jac_site)(const mjModel *, const mjData *, mjtNum *, mjtNum *, int);
     long long site;
+    double *done; /* [0 none, 1 kinematics, 2 and com_pos; the positions they are of (n)] */
 } Engine;
 
 /* the number of doubles an Engine takes in p */
 long long engine_doubles(void) { return (long long)((sizeof(Engine) + sizeof(double) - 1) / sizeof(double)); }
 
 /* fns: kinematics, com_pos, make_m, com_vel, full_m, rne, jac_site (their addresses, in this order) */
-void engine_bind(double *p, const mjModel *m, mjData *d, void *const *fns, long long site) {
+void engine_bind(double *p, const mjModel *m, mjData *d, void *const *fns, long long site, double *done) {
     Engine e;
     e.m = m;
     e.d = d;
@@ -43,16 +46,28 @@ void engine_bind(double *p, const mjModel *m, mjData *d, void *const *fns, long 
     e.rne = (void (*)(const mjModel *, mjData *, int, mjtNum *))fns[5];
     e.jac_site = (void (*)(const mjModel *, const mjData *, mjtNum *, mjtNum *, int))fns[6];
     e.site = site;
+    e.done = done;
+    done[0] = 0.0;
     memcpy(p, &e, sizeof e);
 }
 
-/* the positions set and the kinematics (and, with com, the inertias and motion axes at the centre of mass) */
+/* the positions set and the kinematics (and, with com, the inertias and motion axes at the centre of mass),
+ * unless they are done at these positions already */
 static Engine at(const double *q, const double *p, int com) {
     Engine e;
     memcpy(&e, p, sizeof e);
-    memcpy(e.d->qpos, q, sizeof(double) * @n@);
-    e.kinematics(e.m, e.d);
-    if (com) e.com_pos(e.m, e.d);
+    double *done = e.done;
+    const int same = done[0] > 0 && memcmp(done + 1, q, sizeof(double) * @n@) == 0;
+    if (!same) {
+        memcpy(e.d->qpos, q, sizeof(double) * @n@);
+        e.kinematics(e.m, e.d);
+        memcpy(done + 1, q, sizeof(double) * @n@);
+        done[0] = 1.0;
+    }
+    if (com && done[0] < 2) {
+        e.com_pos(e.m, e.d);
+        done[0] = 2.0;
+    }
     return e;
 }
 

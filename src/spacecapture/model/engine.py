@@ -97,11 +97,12 @@ class EngineDynamics(ChainModel):
         _check_coordinates(self.model, self.layout.mjcf_joint_names)
         self._site = self.model.site(_SITE).id
         self._lib = _engine_library(self.n_links, _backend(backend), cache)
-        self._e = np.zeros(0)
+        self._e, self._done = np.zeros(0), np.zeros(1 + self.n)  # engine.c's stages done, at which q
         if self._lib is not None:
             self._e = np.zeros(self._lib.engine_doubles())
-            self._lib.engine_bind(self._e.ctypes.data, self.model._address, self.data._address,
-                                  ctypes.addressof(_functions()), self._site)  # fmt: skip
+            functions, done = ctypes.addressof(_functions()), self._done.ctypes.data
+            self._lib.engine_bind(self._e.ctypes.data, self.model._address, self.data._address, functions,
+                                  self._site, done)  # fmt: skip
         self._bind()
 
     def _bind(self) -> None:
@@ -289,6 +290,6 @@ def _load(n_links: int, cc: str, include: str, folder: Path) -> ctypes.CDLL | No
         return None
     _declare(lib)
     lib.engine_doubles.argtypes, lib.engine_doubles.restype = [], ctypes.c_longlong
-    lib.engine_bind.argtypes = [ctypes.c_void_p] * 4 + [ctypes.c_longlong]
+    lib.engine_bind.argtypes = [ctypes.c_void_p] * 4 + [ctypes.c_longlong, ctypes.c_void_p]
     lib.engine_bind.restype = None
     return lib

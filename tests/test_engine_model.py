@@ -189,8 +189,9 @@ def test_the_paper_run_with_the_engine_model_in_the_first_five_seconds():
 def test_the_paper_capture_requirements_with_the_engine_model():
     """The paper's 40 s capture with ``combined``: the requirements' verdicts and the stable interval the
     same; the base displacement (c) and the stable time (e) to 1e-4 relative. The stable state's values
-    (a), (b), (d) are residuals near 1e-10 (m, m/s, N) that a law's threshold reached a sample apart
-    changes by their own size (measured: up to 2.4x at 40 s); they are held to 1e-4 of their thresholds."""
+    (a), (b), (d) are residuals near 1e-10 (m, m/s, N) after the light, intermittent contact near 8.5 s
+    has amplified rounding differences to 1e-3 of the channels (docs/design.md; measured: up to 2.4x
+    apart at 40 s): they are held to 1e-4 of their thresholds (measured: 1.9e-7 at most)."""
     base = load_scenario()
     evaluations = {}
     for kind in ("symbolic", "engine"):

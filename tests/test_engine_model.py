@@ -204,3 +204,19 @@ def test_the_paper_capture_requirements_with_the_engine_model():
         assert got.passed == want.passed
         scale = abs(want.value) if key[0] in "ce" else want.threshold
         assert abs(got.value - want.value) <= 1e-4 * scale, (key, got.value, want.value)
+
+
+def test_without_a_compiler_the_engine_model_is_mujocos_python_functions(monkeypatch):
+    """No compiler: MuJoCo's Python functions serve (no compiled law: the strategies' Python reference
+    runs); a C back end asked for is refused in one line."""
+    from spacecapture.model import engine as engine_module
+
+    monkeypatch.setattr(engine_module, "find_compiler", lambda: None)
+    scenario = scenario_with_links(3)
+    dyn = EngineDynamics(scenario)
+    assert dyn.backend == "python" and dyn.compiled_function("terms_jg") is None
+    assert dyn.bind_compiled("terms_jg", (), ()) is None
+    q = np.array([0.1, -0.2, 0.3, 0.5, -0.7, 0.4, 0.01, 0.05])
+    assert _relative(dyn.mass_matrix(q), ChaserDynamics(scenario.chaser).mass_matrix(q)) <= 1e-12
+    with pytest.raises(ScenarioError, match="backend 'c' asked for"):
+        EngineDynamics(scenario, backend="c")

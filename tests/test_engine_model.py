@@ -220,3 +220,20 @@ def test_without_a_compiler_the_engine_model_is_mujocos_python_functions(monkeyp
     assert _relative(dyn.mass_matrix(q), ChaserDynamics(scenario.chaser).mass_matrix(q)) <= 1e-12
     with pytest.raises(ScenarioError, match="backend 'c' asked for"):
         EngineDynamics(scenario, backend="c")
+
+
+def test_the_command_line_refuses_a_symbolic_model_of_twenty_links_in_one_line(tmp_path):
+    import subprocess
+    import sys
+
+    links = "".join("[[chaser.links]]\nmass = 2.0\nlength = 0.15\ninertia = 0.004\n" for _ in LONG)
+    (tmp_path / "long.toml").write_text(links + '[control]\nmodel = "symbolic"\n')
+    done = subprocess.run([sys.executable, "-m", "spacecapture", "run", "--scenario", "long.toml", "--quiet",
+                           "--no-figures", "--out", "out"], cwd=tmp_path, capture_output=True, text=True,
+                          timeout=120)  # fmt: skip
+    assert done.returncode == 2
+    assert done.stderr.strip().splitlines() == [
+        "error: long.toml: control.model = 'symbolic' for 20 links: the symbolic model is derived for at "
+        "most 16; use 'engine' or 'auto' (MuJoCo's model)"
+    ]
+    assert not (tmp_path / "out").exists()

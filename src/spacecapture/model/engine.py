@@ -113,13 +113,13 @@ class EngineDynamics(ChainModel):
             self._run_A = partial(self._momentum_matrix, q, self._A)
             self._run_terms = self._terms_then_jg(partial(self._terms, q, qd, H, C, J))
             return
-        bind = self.bind_compiled
-        self._run_H = bind("mass_matrix", (q,), (H,))  # type: ignore[assignment]
-        self._run_C = bind("bias", (q, qd), (C,))  # type: ignore[assignment]
-        self._run_X = bind("ee_pose", (q,), (self._X,))  # type: ignore[assignment]
-        self._run_J = bind("ee_jacobian", (q,), (J,))  # type: ignore[assignment]
-        self._run_A = bind("momentum_matrix", (q,), (self._A,))  # type: ignore[assignment]
-        self._run_terms = bind("terms_jg", (q, qd), (H, C, J, Jg))  # type: ignore[assignment]
+        bind = partial(_bound, self._lib, self._e)
+        self._run_H = bind("mass_matrix", (q,), (H,))
+        self._run_C = bind("bias", (q, qd), (C,))
+        self._run_X = bind("ee_pose", (q,), (self._X,))
+        self._run_J = bind("ee_jacobian", (q,), (J,))
+        self._run_A = bind("momentum_matrix", (q,), (self._A,))
+        self._run_terms = bind("terms_jg", (q, qd), (H, C, J, Jg))
 
     @property
     def backend(self) -> str:
@@ -133,7 +133,7 @@ class EngineDynamics(ChainModel):
         holds the model's and its data's addresses; None with the Python back end."""
         if self._lib is None:
             return None
-        return partial(getattr(self._lib, name), *(a.ctypes.data for a in (*before, self._e, *after)))
+        return _bound(self._lib, self._e, name, before, after)
 
     def compiled_function(self, name: str) -> tuple[int, np.ndarray] | None:
         """The address of the compiled function ``name`` and the ``p`` it takes (the buffer of addresses,
@@ -203,6 +203,12 @@ class EngineDynamics(ChainModel):
         self._mass_matrix(q, H)
         self._face_jacobian(J)
         self._bias(q, qd, C)
+
+
+def _bound(lib: ctypes.CDLL, p: np.ndarray, name: str, before: tuple[np.ndarray, ...],
+           after: tuple[np.ndarray, ...]) -> Callable[[], None]:  # fmt: skip
+    """``name(*before, p, *after)`` of ``lib`` on those buffers, as a call without arguments."""
+    return partial(getattr(lib, name), *(a.ctypes.data for a in (*before, p, *after)))
 
 
 def _check_coordinates(model: Any, names: tuple[str, ...]) -> None:

@@ -36,11 +36,25 @@ SPATIAL = {"dimension": "spatial"}
 # --- the schema -----------------------------------------------------------------------------------------
 
 
+def _digest_before_the_model_key(scenario: Scenario) -> str:
+    """Scenario.digest of the data less control.model, the one key added since fce463a (issue 29's
+    controllers' model; at its default "auto" it is that commit's behaviour)."""
+    import hashlib
+    import json
+
+    data = scenario.model_dump(mode="json")
+    assert data["control"].pop("model") == "auto"
+    return hashlib.sha256(json.dumps(data, sort_keys=True).encode()).hexdigest()[:16]
+
+
 def test_planar_scenarios_load_as_before():
-    """The planar schema is untouched: the digests of main at fce463a, and "planar" is the default."""
-    assert Scenario().digest() == "70640cbb1e9430e9"
-    assert load_scenario(ROOT / "examples" / "realistic-scenario.toml").digest() == "9dbf20c23e13cf6c"
-    assert load_scenario(ROOT / "examples" / "realistic-white-scenario.toml").digest() == "57440708c73983f9"
+    """The planar schema is untouched: the digests of main at fce463a (but for control.model), and
+    "planar" is the default."""
+    assert _digest_before_the_model_key(Scenario()) == "70640cbb1e9430e9"
+    realistic, white = (load_scenario(ROOT / "examples" / f"{name}.toml")
+                        for name in ("realistic-scenario", "realistic-white-scenario"))  # fmt: skip
+    assert _digest_before_the_model_key(realistic) == "9dbf20c23e13cf6c"
+    assert _digest_before_the_model_key(white) == "57440708c73983f9"
     assert scenario_from_dict({"chaser": {"dimension": "planar"}}) == Scenario()
 
 

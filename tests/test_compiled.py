@@ -1,5 +1,5 @@
-"""The compiled control law agrees with the readable Python reference: on every sample of 40 s captures,
-and on random states near the joint limits (the braking branch of Eq. 26) for N = 2, 3, 4.
+"""The compiled control law agrees with the readable Python reference: along 40 s captures (at every fifth
+sample), and on random states near the joint limits (the braking branch of Eq. 26) for N = 2, 3, 4.
 
 The reference is written with NumPy's products and solves, the compiled law with loops in index order, so
 the two round differently: from the same state, each output of a sample agrees to ``SAMPLE_TOLERANCE``
@@ -32,6 +32,8 @@ from .helpers import scenario_with_links
 #: 2-link arm, whose 3 x 3 J J^T has rank 2). Measured: at most 680 along the captures, 0.07 near the
 #: limits.
 SAMPLE_TOLERANCE = 1e4
+#: The control samples of a capture compared: every fifth.
+ALONG_EVERY = 5
 #: Agreement of the controller's state after 0.5 s run by either path (the rounding drifts apart).
 STATE_TOLERANCE = 1e-9
 
@@ -85,16 +87,18 @@ def _worst(python: ImpedanceCapture, compiled: ImpedanceCapture, m: Measurement)
     [(3, "combined"), (3, "independent"), (3, "fixed_base"), (3, "combined_jm"), (3, "combined_eq14"),
      (2, "combined"), (4, "combined")],
 )  # fmt: skip
-def test_compiled_law_agrees_with_the_python_reference_on_every_sample(n_links, strategy):
+def test_compiled_law_agrees_with_the_python_reference_along_a_capture(n_links, strategy):
     scenario = load_scenario() if n_links == 3 else scenario_with_links(n_links)
     # the states of the run are only the laws' inputs: the loop that produced them does not matter
     result = simulate(scenario, strategy, duration=40.0, progress=False)
     k_ctrl = scenario.simulation.steps_per(scenario.simulation.control_period, "control_period")
     samples = _measurements(result, n_links, k_ctrl)
     python, compiled = _pair(strategy, scenario, samples[0])
-    worst = max(_worst(python, compiled, m) for m in samples)
+    # every fifth control sample (5 ms apart: the states in between differ by less than they do from
+    # these; the Python reference of every one of 40 000 samples was 4 minutes of the suite)
+    worst = max(_worst(python, compiled, m) for m in samples[::ALONG_EVERY])
     assert worst <= SAMPLE_TOLERANCE, worst
-    # every sample of the run: the whole 40 s, or up to where it diverged (independent, at about 1 s)
+    # the whole 40 s, or up to where it diverged (independent, at about 1 s)
     assert len(samples) == 40_000 or result.status.value == "diverged"
 
 

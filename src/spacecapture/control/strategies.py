@@ -79,7 +79,7 @@ class ImpedanceCapture:
     torques: Torques = Torques.COUPLED
     #: True: the compiled law (one C call per sample) where the model is compiled; False: the Python
     #: reference; None: as the run's ``implementation`` says (:func:`~spacecapture.simulate`). The two
-    #: agree to 1e-9 of each output's scale on every sample (tests/test_compiled.py).
+    #: agree from the same state to what rounding allows, along captures (tests/test_compiled.py).
     compiled: bool | None = None
     channels = {"ee_ref": Channel(TASK_COORDINATES, TASK_UNITS)}
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 import re
-from functools import cache
+from functools import cache, lru_cache
 from typing import Any
 
 #: The SI unit each dimension of the scenario format is stored in.
@@ -104,32 +104,42 @@ def to_si(value: Any, dimension: str) -> float:
                 f"expected a number in {shown}; an integer of {len(str(value))} digits is beyond a float"
             ) from None
     elif isinstance(value, str):
-        import pint
-
-        _check_bounded(value, shown)
-        ureg = _registry()
-        try:
-            fault = _form_fault(value)
-            if fault is not None:
-                raise ValueError(fault)
-            quantity = ureg.Quantity(value.strip())
-        except Exception as exc:  # pint's parser raises what Python's tokenizer and its own asserts raise
-            said = str(exc) if isinstance(exc, pint.errors.PintError | ValueError) and str(exc) else (
-                "not a number followed by units joined by *, / and **")  # fmt: skip
-            raise ValueError(
-                f"expected a number in {shown} or a string with a unit such as '1 {shown}'; "
-                f"cannot read {value!r} ({said})"
-            ) from None
-        try:
-            number = float(quantity.to(unit).magnitude if unit else quantity.to("").magnitude)
-        except pint.errors.DimensionalityError:
-            dims = dict(quantity.dimensionality) or "dimensionless"
-            raise ValueError(
-                f"unit of {value!r} is {quantity.units:~} ({dims}), "
-                f"which cannot be converted to {shown} ({dimension})"
-            ) from None
+        number = _string_to_si(value, dimension)
     else:
         raise ValueError(f"expected a number in {shown} or a string with a unit, got {type(value).__name__}")
     if not math.isfinite(number):
         raise ValueError(f"expected a finite number in {shown}")
+    return number
+
+
+@lru_cache(maxsize=4096)
+def _string_to_si(value: str, dimension: str) -> float:
+    """:func:`to_si` of a string with a unit, cached: a scenario's strings are read again for every run of
+    a campaign (a realistic scenario's 300 of them were 30 ms of each); a refusal raises anew each time."""
+    import pint
+
+    unit = SI_UNITS[dimension]
+    shown = unit or "dimensionless"
+    _check_bounded(value, shown)
+    ureg = _registry()
+    try:
+        fault = _form_fault(value)
+        if fault is not None:
+            raise ValueError(fault)
+        quantity = ureg.Quantity(value.strip())
+    except Exception as exc:  # pint's parser raises what Python's tokenizer and its own asserts raise
+        said = str(exc) if isinstance(exc, pint.errors.PintError | ValueError) and str(exc) else (
+            "not a number followed by units joined by *, / and **")  # fmt: skip
+        raise ValueError(
+            f"expected a number in {shown} or a string with a unit such as '1 {shown}'; "
+            f"cannot read {value!r} ({said})"
+        ) from None
+    try:
+        number = float(quantity.to(unit).magnitude if unit else quantity.to("").magnitude)
+    except pint.errors.DimensionalityError:
+        dims = dict(quantity.dimensionality) or "dimensionless"
+        raise ValueError(
+            f"unit of {value!r} is {quantity.units:~} ({dims}), "
+            f"which cannot be converted to {shown} ({dimension})"
+        ) from None
     return number

@@ -128,12 +128,18 @@ def _campaign_and_tune_cases(where: Path) -> list[tuple[str, list[str], dict[str
 UNWRITABLE = "/sys/spacecapture-test"
 
 
+#: The cases in parts of a test each (one test of all 100 ran past pytest's 300 s on a loaded machine).
+PARTS = 4
+
+
 @pytest.mark.slow
-def test_every_command_faults_in_one_line(folder):
+@pytest.mark.parametrize("part", range(PARTS))
+def test_every_command_faults_in_one_line(folder, part):
     from concurrent.futures import ThreadPoolExecutor
 
+    cases = list(enumerate(_cases(folder)))[part::PARTS]
     with ThreadPoolExecutor(2) as pool:  # each case is a process of its own
-        outcomes = list(pool.map(lambda item: _failure(*item, folder), enumerate(_cases(folder))))
+        outcomes = list(pool.map(lambda item: _failure(*item, folder), cases))
     failures = [failure for failure in outcomes if failure]
     assert not failures, "\n".join(failures)
 
@@ -250,7 +256,8 @@ def _controller_cases(where: Path) -> list[tuple[str, list[str], dict[str, str |
         strategy = f"faults2_controllers:{name}"
         cases.append((f"run {name} --quiet", ["run", "--strategy", strategy, "--duration", "0.01", "--quiet",
                       "--no-figures", "--out", OUT], env, 1))  # fmt: skip
-        if name != "CallRaises":
+        if name in ("InitRaises", "ChannelsShape"):  # compare: a fault before the run and one in it (the
+            # others take the same path in compare; each compare writes the figures of the run that completed)
             cases.append((f"compare {name}", ["compare", "--strategies", f"none,{strategy}", "--duration",
                           "0.01", "--no-animation", "--out", OUT], env, 1))  # fmt: skip
     return cases
@@ -327,12 +334,14 @@ def _environment_cases(where: Path) -> list[tuple[str, list[str], dict[str, str 
 
 
 @pytest.mark.slow
-def test_every_command_in_a_bad_environment_says_it_in_one_line_at_most(folder):
+@pytest.mark.parametrize("environment", ["no compiler", "MUJOCO_GL=bogus", "unwritable HOME"])
+def test_every_command_in_a_bad_environment_says_it_in_one_line_at_most(folder, environment):
     from concurrent.futures import ThreadPoolExecutor
 
-    cases = _environment_cases(folder)
+    cases = [(i, c) for i, c in enumerate(_environment_cases(folder), 1000) if c[0].endswith(environment)]
+    assert len(cases) == 12
     with ThreadPoolExecutor(2) as pool:
-        outcomes = list(pool.map(lambda item: _failure(*item, folder, at_most=True), enumerate(cases, 1000)))
+        outcomes = list(pool.map(lambda item: _failure(item[0], item[1], folder, at_most=True), cases))
     failures = [failure for failure in outcomes if failure]
     assert not failures, "\n".join(failures)
 

@@ -141,8 +141,8 @@ def test_the_controller_state_after_a_run_is_the_same_whichever_path_ran_it():
     for implementation in ("c", "python"):
         if implementation == "c" and find_compiler() is None:
             pytest.skip("no C compiler here")
-        controller = make_controller("combined")
-        simulate(scenario, controller, duration=0.5, progress=False, implementation=implementation)
+        result = simulate(scenario, "combined", duration=0.5, progress=False, implementation=implementation)
+        controller = result.controller  # the run's own, as it left it
         states.append({k: np.array(v) for k, v in _state_of(controller).items()})
         states[-1]["ee_ref"] = controller.ee_ref
     for key in states[0]:
@@ -154,7 +154,7 @@ def test_the_controller_state_after_a_run_is_the_same_whichever_path_ran_it():
 def test_user_strategies_and_the_python_path_keep_working():
     controller = make_controller("combined")
     result = simulate(load_scenario(), controller, duration=0.5, progress=False, implementation="python")
-    assert controller._law is None and result.success
+    assert result.controller._law is None and result.success
 
 
 def _estimating(scenario, **control):

@@ -126,8 +126,7 @@ def test_a_run_records_its_design_and_flies_it():
     assert recorded["settings"]["joint_filter"] == pytest.approx(0.02)
     # the plan is checked against the run's own duration (0.2 s), not the scenario's 40 s
     assert not recorded["plan"]["feasible"] and "the run leaves 0 s" in recorded["plan"]["reason"]
-    controller = make_controller("allocated")
-    simulate(scenario, controller, duration=0.01, progress=False)
+    controller = simulate(scenario, make_controller("allocated"), duration=0.01, progress=False).controller
     assert controller.joint_filter == pytest.approx(0.02)
     assert np.allclose(controller.base.kp, recorded["settings"]["base_kp"])
     assert "design" not in simulate(scenario, "combined", duration=0.01, progress=False).metadata

@@ -16,6 +16,7 @@ import spacecapture
 from spacecapture import Command, CommandError, Measurement, Scenario, load_scenario, simulate
 from spacecapture.cli import app
 from spacecapture.layout import ChainLayout
+from spacecapture.plant.stepper import c_loop_available
 from spacecapture.scenario import Chaser, Link
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
@@ -181,3 +182,129 @@ def test_the_robustness_campaign_example_runs(tmp_path):
     short = campaign.model_copy(update={"campaign": campaign.campaign.model_copy(update={"duration": 0.3})})
     table = run_campaign(short, tmp_path, workers=2, progress=False)
     assert len(table) == len(specs) and set(table["status"]) == {"completed"}
+
+
+def _attributes(controller) -> dict:
+    """A controller's attributes, copied (compared by value below)."""
+    import copy
+
+    return copy.deepcopy(vars(controller))
+
+
+def _same(a, b) -> bool:
+    if isinstance(a, dict):
+        return isinstance(b, dict) and a.keys() == b.keys() and all(_same(a[k], b[k]) for k in a)
+    if isinstance(a, list | tuple):
+        return type(a) is type(b) and len(a) == len(b) and all(_same(x, y) for x, y in zip(a, b, strict=True))
+    if isinstance(a, np.ndarray):
+        return isinstance(b, np.ndarray) and np.array_equal(a, b, equal_nan=True)
+    return a == b
+
+
+class _Remembers:
+    """Keeps what it is given, from an attribute set when it was made."""
+
+    def __init__(self) -> None:
+        self.seen: list[float] = []
+        self.gain = 2.0
+
+    def reset(self, scenario, first) -> None:
+        self.gain = 3.0
+
+    def __call__(self, t, m):
+        self.seen.append(t)
+        return Command.zero(3)
+
+
+@pytest.mark.parametrize("implementation", ["auto", "python"])
+def test_simulate_leaves_the_callers_controller_as_it_was(implementation):
+    from spacecapture.control import make_controller
+
+    built_in = make_controller("combined")  # compiled None: "python" sets it False on the run's copy
+    user = _Remembers()
+    for controller in (built_in, user):
+        before = _attributes(controller)
+        result = simulate(load_scenario(), controller, duration=0.05, progress=False,
+                          implementation=implementation)  # fmt: skip
+        assert result.success and _same(_attributes(controller), before), type(controller).__name__
+        assert result.controller is not controller and type(result.controller) is type(controller)
+    assert built_in.compiled is None and not hasattr(built_in, "dyn")
+    assert user.seen == [] and user.gain == 2.0
+    ran = result.controller  # the user's run: its copy, reset and called at every sample
+    assert ran.gain == 3.0 and len(ran.seen) == 50 and ran.seen[0] == 0.0
+
+
+def test_a_controller_that_cannot_be_copied_is_its_fault_in_one_line():
+    import threading
+
+    from spacecapture.errors import ControllerError
+
+    controller = _Remembers()
+    controller.lock = threading.Lock()  # type: ignore[attr-defined]
+    with pytest.raises(ControllerError, match=r"'_Remembers' raised when simulate copied it .*TypeError"):
+        simulate(load_scenario(), controller, duration=0.01, progress=False)
+
+
+class _Minimal:
+    def reset(self, scenario, first) -> None:
+        pass
+
+    def __call__(self, t, m):
+        return Command.zero(3)
+
+
+class _Derived(spacecapture.ControllerBase):
+    def reset(self, scenario, first) -> None:
+        pass
+
+    def __call__(self, t, m):
+        return Command.zero(3)
+
+
+def test_the_optional_parts_default_to_nothing():
+    from spacecapture.interface import CompiledController, completed
+
+    scenario = load_scenario()
+    first = Measurement(np.zeros(1 + 2 * 11), 3)
+    for controller in (_Minimal(), _Derived()):
+        driven = completed(controller)
+        assert isinstance(driven, CompiledController)
+        driven.reset(scenario, first)
+        assert driven.law_in_c() is None and driven.finish() is None and driven.result_metadata() == {}
+        assert dict(driven.channels) == {} and driven.compiled is None
+    derived = _Derived()
+    assert completed(derived) is derived  # used as it is: the parts are its own
+    plain = simulate(scenario, _Minimal(), duration=0.02, progress=False)
+    keys = set(simulate(scenario, "none", duration=0.02, progress=False).metadata)
+    assert plain.success and set(plain.metadata) == keys  # nothing recorded beyond the run's own
+
+
+def test_a_controllers_own_optional_parts_are_its_own():
+    class Records(_Minimal):
+        channels = {"gain": spacecapture.Channel(("k",), ("1",))}
+
+        def reset(self, scenario, first) -> None:
+            self.gain, self.finished = np.array([4.0]), False
+
+        def finish(self) -> None:
+            self.finished = True
+
+        def result_metadata(self) -> dict:
+            return {"mine": {"finished": self.finished}}
+
+    for implementation in ("c", "python") if c_loop_available() else ("python",):
+        result = simulate(load_scenario(), Records(), duration=0.02, progress=False,
+                          implementation=implementation)  # fmt: skip
+        assert result.metadata["mine"] == {"finished": True} and result.controller.finished
+        assert np.array_equal(result["gain"][:, 0], np.full(len(result.t), 4.0))
+
+
+def test_a_controller_that_raises_after_its_run_is_an_error_with_its_rows():
+    class Fails(_Minimal):
+        def result_metadata(self) -> dict:
+            raise KeyError("lost")
+
+    result = simulate(load_scenario(), Fails(), duration=0.02, progress=False)
+    assert result.status is spacecapture.Status.ERROR and len(result.t) == 21  # every row kept
+    assert result.message == "strategy 'Fails' raised in result_metadata: KeyError: 'lost'"
+    assert "KeyError" in result.metadata["traceback"]

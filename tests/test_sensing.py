@@ -93,9 +93,8 @@ class Remembers:
 
 @pytest.mark.parametrize("loop", LOOPS)
 def test_a_python_controller_is_given_what_the_log_says(loop):
-    controller = Remembers()
-    result = simulate(_noisy(delay="3 ms"), controller, duration=0.5, progress=False, implementation=loop)
-    assert np.array_equal(np.array(controller.seen), result["measured_q"][:-1])
+    result = simulate(_noisy(delay="3 ms"), Remembers(), duration=0.5, progress=False, implementation=loop)
+    assert np.array_equal(np.array(result.controller.seen), result["measured_q"][:-1])
     assert not np.array_equal(result["measured_q"], result["q"])
 
 
@@ -126,9 +125,8 @@ def test_no_realism_logs_nothing_more_and_changes_nothing():
 def test_the_model_error_changes_the_controllers_model_and_not_the_plant():
     wrong = scenario_from_dict({"control": {"model_error": {"mass": [0.1, -0.1, 0.05, 0, 0, 0, 0.2],
                                                             "inertia": -0.05}}})  # fmt: skip
-    controller = Remembers()
-    result = simulate(wrong, controller, duration=0.3, progress=False)
-    believed, true = controller.scenario.chaser, wrong.chaser
+    result = simulate(wrong, Remembers(), duration=0.3, progress=False)
+    believed, true = result.controller.scenario.chaser, wrong.chaser
     assert believed.base.mass == pytest.approx(true.base.mass * 1.1)
     assert believed.links[0].mass == pytest.approx(true.links[0].mass * 0.9)
     assert believed.end_effector.plate.mass == pytest.approx(true.end_effector.plate.mass * 1.2)
@@ -136,8 +134,7 @@ def test_the_model_error_changes_the_controllers_model_and_not_the_plant():
     # the plant: the true masses (the same open-loop run as without any error)
     plain = simulate(load_scenario(), Remembers(), duration=0.3, progress=False)
     assert np.array_equal(result["q"], plain["q"])
-    strategy = make_controller("combined")
-    simulate(wrong, strategy, duration=0.01, progress=False)
+    strategy = simulate(wrong, "combined", duration=0.01, progress=False).controller
     assert strategy.dyn.parameters[0] == pytest.approx(true.base.mass * 1.1)
 
 

@@ -10,9 +10,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from spacecapture import Channel, Command, load_scenario, simulate
+from spacecapture import Channel, Command, ControllerBase, load_scenario, simulate
 from spacecapture.control import make_controller
-from spacecapture.plant.stepper import c_loop_available
+from spacecapture.plant.stepper import Code, c_loop_available
 from spacecapture.result import Status
 from spacecapture.scenario import scenario_from_dict
 
@@ -39,6 +39,19 @@ def _both(scenario, make, duration):
             controller.compiled = True
         runs.append(simulate(scenario, controller, duration=duration, progress=False, implementation=loop))
     return runs
+
+
+def _recording_ends(monkeypatch) -> list:
+    """The end codes of the runs from now on, in order (what each backend returned)."""
+    loop_module = sys.modules["spacecapture.simulate"]
+    codes, ending = [], loop_module.ending
+
+    def recorded(run, end):
+        codes.append(end.code)
+        return ending(run, end)
+
+    monkeypatch.setattr(loop_module, "ending", recorded)
+    return codes
 
 
 def _reference(strategy):
@@ -91,6 +104,19 @@ class LosesItsChannel:
         return Command.zero(3)
 
 
+class FailsToFinish(ControllerBase):
+    """Completes its samples, then raises in ``finish``: the run's end is the controller's fault."""
+
+    def reset(self, scenario, first):
+        pass
+
+    def __call__(self, t, m):
+        return Command.zero(3)
+
+    def finish(self):
+        raise RuntimeError("no log to close")
+
+
 CASES = {
     "combined, law in C": ({}, lambda: "combined", 12.0),
     "independent (diverges), law in C": ({}, lambda: "independent", 12.0),
@@ -111,15 +137,18 @@ CASES = {
     ),
     "a bad acceleration": ({}, Blows, 1.0),
     "a non-finite channel": ({}, LosesItsChannel, 1.0),
+    "a finish that raises": ({}, FailsToFinish, 0.5),
 }
 
 
 @needs_c
 @pytest.mark.parametrize("case", list(CASES))
-def test_the_loop_in_c_logs_what_the_python_loop_logs(case):
+def test_the_loop_in_c_logs_what_the_python_loop_logs(case, monkeypatch):
     overrides, make, duration = CASES[case]
     scenario = scenario_from_dict(overrides) if overrides else load_scenario()
+    codes = _recording_ends(monkeypatch)
     fast, reference = _both(scenario, make, duration)
+    assert codes[0] == codes[1], codes  # both loops ended the same way
     assert (fast.status, fast.message) == (reference.status, reference.message)
     assert fast.channels.keys() == reference.channels.keys()
     for name, values in reference.channels.items():
@@ -127,13 +156,18 @@ def test_the_loop_in_c_logs_what_the_python_loop_logs(case):
 
 
 @needs_c
-def test_the_cases_reach_every_way_a_run_ends():
-    """The comparison above is only as good as its cases: they complete, diverge for each reason and err."""
+def test_the_cases_reach_every_way_a_run_ends(monkeypatch):
+    """The comparison above is only as good as its cases: they complete, diverge for each reason and err,
+    each end code but MuJoCo's own error (test_faults' mid-run error, in both loops)."""
     messages = {}
+    codes = _recording_ends(monkeypatch)
     for case, (overrides, make, duration) in CASES.items():
         scenario = scenario_from_dict(overrides) if overrides else load_scenario()
         result = simulate(scenario, make(), duration=duration, progress=False, implementation="c")
         messages[case] = (result.status, result.message)
+    assert set(codes) == set(Code) - {Code.RUNNING, Code.ENGINE_ERROR}
+    assert messages["a finish that raises"] == (Status.ERROR, "strategy 'FailsToFinish' raised in finish: "
+                                                "RuntimeError: no log to close")  # fmt: skip
     assert messages["combined, law in C"][0] is Status.COMPLETED
     assert messages["independent (diverges), law in C"][0] is Status.DIVERGED
     assert "non-finite joint_torques at t = 0.2510 s" in messages["a non-finite command"][1]
@@ -185,3 +219,22 @@ def test_a_law_in_c_of_the_wrong_size_is_a_command_error():
 
     with pytest.raises(CommandError, match="out has 5 values; expected 6"):
         simulate(load_scenario(), Short(), duration=0.1, progress=False)
+
+
+def test_every_end_code_maps_to_one_status():
+    """One table from a loop's end code to the run's status (either loop), over the codes stepper.c has."""
+    from spacecapture.result import Status
+    from spacecapture.simulate import ENDINGS
+
+    assert set(ENDINGS) == set(Code) - {Code.RUNNING}  # RUNNING is no end
+    assert all(isinstance(status, Status) and callable(words) for status, words in ENDINGS.values())
+    expected = {Code.COMPLETED: Status.COMPLETED, Code.ENGINE_ERROR: Status.ERROR,
+                Code.CONTROLLER_ERROR: Status.ERROR}  # fmt: skip
+    assert {code: status for code, (status, _) in ENDINGS.items()} == {
+        code: expected.get(code, Status.DIVERGED) for code in ENDINGS
+    }
+    if c_loop_available():  # the C library's codes, in its order, are this enumeration
+        from spacecapture.plant.stepper import _compiled
+
+        library = _compiled()[0]  # type: ignore[index]
+        assert library.loop_codes().decode().strip(",").split(",") == list(Code.__members__)

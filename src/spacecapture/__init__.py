@@ -1,8 +1,8 @@
 """spacecapture: compliant capture of a tumbling target by a planar free-floating space manipulator.
 
 What a user needs is here: :func:`load_scenario`, :func:`simulate`, :func:`evaluate`, :class:`Result`, and
-for writing a controller :class:`Controller`, :class:`Command`, :class:`Measurement`, :class:`Channel` and
-:func:`register_strategy`. ``docs/design.md`` maps the modules.
+for writing a controller :class:`Controller` (its optional parts: :class:`ControllerBase`), :class:`Command`,
+:class:`Measurement`, :class:`Channel` and :func:`register_strategy`. ``docs/design.md`` maps the modules.
 """
 
 from __future__ import annotations
@@ -10,7 +10,7 @@ from __future__ import annotations
 from ._version import __version__
 from .control import register_strategy
 from .errors import CommandError, ScenarioError
-from .interface import Channel, Command, Controller, Measurement
+from .interface import Channel, Command, CompiledController, Controller, ControllerBase, Measurement
 from .layout import ChainLayout
 from .requirements import REQUIREMENTS, Evaluation, evaluate
 from .result import Result, Status
@@ -23,7 +23,9 @@ __all__ = [
     "Channel",
     "Command",
     "CommandError",
+    "CompiledController",
     "Controller",
+    "ControllerBase",
     "Evaluation",
     "Measurement",
     "Result",

@@ -8,6 +8,7 @@ Frames and units: every vector is in the world frame (the inertial x-y plane of 
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, Protocol, runtime_checkable
 
@@ -19,7 +20,10 @@ from .layout import ChainLayout
 if TYPE_CHECKING:
     from .scenario import Scenario
 
-__all__ = ["Channel", "Command", "Controller", "Measurement", "check_command"]
+__all__ = [
+    "Channel", "Command", "CompiledController", "Controller", "ControllerBase", "LawInC", "Measurement",
+    "check_command", "completed",
+]  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -193,3 +197,114 @@ class Controller(Protocol):
     def reset(self, scenario: Scenario, first: Measurement, /) -> None: ...
 
     def __call__(self, t: float, measurement: Measurement, /) -> Command: ...
+
+
+@dataclass(frozen=True)
+class LawInC:
+    """A controller's law for the loop in C (``plant/stepper.c``), which then calls it at every control
+    sample without Python: ``function(q, qd, rel, p, cp, mem, out)`` with ``q``, ``qd`` the chaser's
+    coordinates and rates, ``rel`` the target's pose and twist relative to the base (6,) and ``out`` =
+    [base wrench (3), joint torques (N), the declared channels in their order]. ``function`` None: the
+    command ``out`` is constant and is held from the start. The buffers are the controller's own (its
+    state is ``mem``)."""
+
+    function: int | None
+    p: np.ndarray
+    cp: np.ndarray
+    mem: np.ndarray
+    out: np.ndarray
+
+    @classmethod
+    def constant(cls, command: Command) -> LawInC:
+        empty = np.zeros(0)
+        return cls(None, empty, empty, empty, np.concatenate([command.base_wrench, command.joint_torques]))
+
+
+@runtime_checkable
+class CompiledController(Controller, Protocol):
+    """What the loop (:func:`~spacecapture.simulate`) drives: a :class:`Controller` with every optional
+    part, each called once at its time. :class:`ControllerBase` gives them as no-ops; a controller that
+    derives from neither is completed with those defaults (:func:`completed`).
+
+    ``channels``
+        The extra channels it declares (read after ``reset``), name -> :class:`Channel`.
+    ``compiled``
+        For a law with a compiled form and a Python reference: True the compiled one, False the reference,
+        None as the run's ``implementation`` says (``"python"`` sets it False).
+    ``law_in_c()``
+        Its law for the loop in C (:class:`LawInC`), or None: it is called from Python at its samples.
+    ``finish()``
+        Called once after the run, whichever loop ran it (a law in C copies its state back).
+    ``result_metadata()``
+        What the run's metadata records of it, merged after the run.
+    """
+
+    channels: Mapping[str, Channel]
+    compiled: bool | None
+
+    def law_in_c(self) -> LawInC | None: ...
+
+    def finish(self) -> None: ...
+
+    def result_metadata(self) -> dict[str, Any]: ...
+
+
+class ControllerBase:
+    """The optional parts of :class:`CompiledController` as no-ops: no extra channel, no compiled form, no
+    law in C, nothing to finish, nothing recorded. Derive a controller from it and override what it has
+    (the built-in strategies do)."""
+
+    channels: Mapping[str, Channel] = {}
+    compiled: bool | None = None
+
+    def law_in_c(self) -> LawInC | None:
+        """No law in C: the loop calls the controller from Python at its samples."""
+        return None
+
+    def finish(self) -> None:
+        """Nothing to do after the run."""
+
+    def result_metadata(self) -> dict[str, Any]:
+        """Nothing recorded in the run's metadata."""
+        return {}
+
+
+class _Completed(ControllerBase):
+    """A controller that does not derive from :class:`ControllerBase`, with its defaults: the parts it has
+    of its own (looked up here, the one place) are its own, the others the defaults; any other attribute
+    (a declared channel's value) is the controller's."""
+
+    def __init__(self, inner: Controller) -> None:
+        self.inner = inner
+
+    def reset(self, scenario: Scenario, first: Measurement, /) -> None:
+        self.inner.reset(scenario, first)
+        #: The controller's own ``channels`` as reset leaves them (checked by the loop).
+        self.channels = getattr(self.inner, "channels", None) or {}
+
+    def __call__(self, t: float, measurement: Measurement, /) -> Command:
+        return self.inner(t, measurement)
+
+    def law_in_c(self) -> LawInC | None:
+        return self._own("law_in_c", None)
+
+    def finish(self) -> None:
+        self._own("finish", None)
+
+    def result_metadata(self) -> dict[str, Any]:
+        return self._own("result_metadata", {})
+
+    def _own(self, method: str, default: Any) -> Any:
+        own = getattr(self.inner, method, None)
+        return own() if callable(own) else default
+
+    def __getattr__(self, name: str) -> Any:
+        if name == "inner":  # not yet set (a copy being made)
+            raise AttributeError(name)
+        return getattr(self.inner, name)
+
+
+def completed(controller: Controller) -> CompiledController:
+    """``controller`` itself where it derives from :class:`ControllerBase`, else it with the defaults of
+    the parts it lacks."""
+    return controller if isinstance(controller, ControllerBase) else _Completed(controller)

@@ -43,6 +43,9 @@ class Result:
         Why the run ended as it did.
     metadata : dict
         Scenario, strategy, package version, wall time, ...
+    controller : object or None
+        The controller as the run left it (the copy :func:`~spacecapture.simulate` drove; the object given
+        to it is left as it was); None for a result loaded from disk. Neither saved nor compared.
     """
 
     channels: dict[str, np.ndarray]
@@ -51,6 +54,7 @@ class Result:
     status: Status = Status.COMPLETED
     message: str = ""
     metadata: dict[str, Any] = field(default_factory=dict)
+    controller: Any = field(default=None, repr=False, compare=False)
 
     def __getitem__(self, name: str) -> np.ndarray:
         try:

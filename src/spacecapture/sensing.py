@@ -26,7 +26,7 @@ gives the runs it gave before, bit for bit); the other models each from a stream
 (target minus base, :class:`~spacecapture.interface.Measurement`) has exactly its own error and its own
 timing. Without ``source``, the target's coordinates carry the base's error plus their own; with it, the
 target's coordinate is corrected by the base's measured value less the base's true value at the target's
-source step (:meth:`SensingPlan.measured`).
+source step (:meth:`Sensor.measure`, stepper.c's ``measure``).
 """
 
 from __future__ import annotations
@@ -41,7 +41,7 @@ from .layout import ChainLayout
 from .scenario import Scenario
 from .scenario.schema import FieldSensing
 
-__all__ = ["RING_LIMIT_BYTES", "SensingPlan", "sensing_plan"]
+__all__ = ["RING_LIMIT_BYTES", "SensingPlan", "Sensor", "sensing_plan"]
 
 #: The most memory the ring of past states (those a delay or latency needs kept) or the tables of errors
 #: and timing may each take.
@@ -70,25 +70,50 @@ class SensingPlan:
         """Whether the loops keep past states (every physics step, into ``history[step % ring]``)."""
         return self.source is not None or self.delay > 0
 
-    def measured(self, history: np.ndarray, step: int, sample: int) -> np.ndarray:
-        """The state the controller is given at ``step`` (the control sample ``sample``), from the ring of
-        past states ``history`` (``ring`` rows, the current step's stored): stepper.c's ``measure``."""
-        noise = self.noise[sample]
-        if self.source is None:
-            return history[max(step - self.delay, 0) % self.ring] + noise
-        src = self.source[sample] % self.ring
-        cols = np.arange(history.shape[1])
-        out = history[src, cols] + noise
-        nq = history.shape[1] // 2
-        for half in (0, nq):  # the target's coordinates relative to the base's measured ones
-            for i in range(3):
-                t, b = half + self.target + i, half + i
-                out[t] += out[b] - history[src[t], b]
-        return out
-
     def first(self, state: np.ndarray) -> np.ndarray:
-        """What the controller is given at reset: ``state`` ([qpos, qvel]) as sample 0 delivers it."""
-        return self.measured(np.repeat(state[None, :], self.ring, axis=0), 0, 0)
+        """What the controller is given at reset: ``state`` ([qpos, qvel]) as sample 0 delivers it (every
+        value of sample 0 is taken at step 0)."""
+        sensor = Sensor(self, 1, len(state))
+        sensor.store(0, state)
+        return sensor.measure(0, state).copy()
+
+
+class Sensor:
+    """The plan applied in Python, as stepper.c's ``store`` and ``measure`` apply it in C: the ring of past
+    states and what the controller is given at a control sample. The one Python application of the plan
+    (the Python loop's samples, and the measurement every controller is reset with)."""
+
+    def __init__(self, plan: SensingPlan, k_ctrl: int, size: int) -> None:
+        self.plan, self.k_ctrl = plan, k_ctrl
+        self.ring = np.zeros((plan.ring, size))
+        #: What the controller was last given, ``[qpos, qvel]``.
+        self.measured = np.zeros(size)
+
+    def store(self, step: int, state: np.ndarray) -> None:
+        """The state ``[qpos, qvel]`` of ``step`` into the ring (at every step where the plan ``stores``)."""
+        self.ring[step % self.plan.ring] = state
+
+    def measure(self, step: int, state: np.ndarray) -> np.ndarray:
+        """What the controller is given at the control sample of ``step``, whose state is ``state`` (stored
+        first where the plan keeps past states): the state ``delay`` steps old, or with ``source`` each
+        coordinate's value taken at its own step, plus the sample's error; with ``source`` the target's
+        coordinates corrected to be relative to the base's measured ones."""
+        plan, ring, sample = self.plan, self.ring, step // self.k_ctrl
+        noise = plan.noise[sample]
+        if plan.source is not None:
+            src = plan.source[sample] % plan.ring
+            out = ring[src, np.arange(ring.shape[1])] + noise
+            nq = ring.shape[1] // 2
+            for half in (0, nq):  # the target's coordinates relative to the base's measured ones
+                for i in range(3):
+                    t, b = half + plan.target + i, half + i
+                    out[t] += out[b] - ring[src[t], b]
+            self.measured[:] = out
+        elif plan.delay:
+            self.measured[:] = ring[max(step - plan.delay, 0) % plan.ring] + noise
+        else:
+            self.measured[:] = state + noise
+        return self.measured
 
 
 def _columns(layout: ChainLayout) -> dict[str, tuple[int, ...]]:

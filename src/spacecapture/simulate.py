@@ -2,22 +2,26 @@
 
 The loop owns the timing (dm_control's habit): the controller is sampled every ``control_period``, its
 command held until the next sample; channels are logged every ``log_period``. One run's state is a
-:class:`Run`; the loop is written twice, the readable Python one here (:func:`_python_loop`, the
-reference) and the one in C (``plant/stepper.c``, driven by :func:`_c_loop`), equal bit for bit. The log
-layout and the derived channels are :mod:`spacecapture.runlog`, what the controller is given
+:class:`Run`, prepared once; a backend takes it and returns how its loop ended (:class:`End`: an end code
+and the rows logged): the readable Python loop here (:func:`_python_loop`, the reference) or the one in C
+(``plant/stepper.c``, driven by :func:`_c_loop`), equal bit for bit. :data:`ENDINGS` is the one table from
+an end code to the run's status and message; a controller is called at a sample in one place
+(:meth:`Run.sample`) and the sensing is applied in Python in one (:class:`~spacecapture.sensing.Sensor`).
+The log layout and the derived channels are :mod:`spacecapture.runlog`, what the controller is given
 :mod:`spacecapture.sensing`, when a run stops :class:`DivergenceMonitor`.
 """
 
 from __future__ import annotations
 
+import copy
 import functools
 import math
 import os
 import sys
 import time
 import traceback
-from collections.abc import Mapping
-from dataclasses import dataclass, field
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field, replace
 from datetime import UTC, datetime
 from typing import Any, Literal
 
@@ -26,18 +30,18 @@ import numpy as np
 from .control import make_controller
 from .control.registry import strategy_label
 from .errors import CommandError, ControllerError, ScenarioError
-from .interface import Channel, Controller, Measurement, check_command
+from .interface import Channel, CompiledController, Controller, Measurement, check_command, completed
 from .plant.plant import MujocoPlant, engine_warnings
 from .plant.scene import Scene
-from .plant.stepper import CLoop, Code, c_loop_available
+from .plant.stepper import CLoop, Code, End, c_loop_available
 from .result import Result, Status
 from .runlog import MAX_LOG_BYTES, LogLayout, allocate_log, applied_contact_wrench
 from .scenario import Scenario
-from .sensing import SensingPlan, sensing_plan
+from .sensing import SensingPlan, Sensor, sensing_plan
 
 __all__ = [
-    "IMPLEMENTATIONS", "MAX_LOG_BYTES", "DivergenceMonitor", "LogLayout", "Run", "applied_contact_wrench",
-    "run_metadata", "simulate",
+    "ENDINGS", "IMPLEMENTATIONS", "MAX_LOG_BYTES", "Backend", "DivergenceMonitor", "End", "LogLayout", "Run",
+    "applied_contact_wrench", "run_metadata", "simulate",
 ]  # fmt: skip
 
 #: Divergence is checked every this many log samples (and at the end): the run stops within that many
@@ -156,14 +160,24 @@ def _controller_fault(name: str, when: str, exc: BaseException) -> ControllerErr
 
 
 def _made(strategy: str | Controller, name: str) -> Controller:
-    """:func:`~spacecapture.control.make_controller`; a controller whose ``__init__`` raises is a
-    :class:`ControllerError` (a bad strategy name or object stays a :class:`ScenarioError`)."""
+    """The controller a run drives: a fresh one for a strategy's name
+    (:func:`~spacecapture.control.make_controller`), a copy of a controller object (``copy.deepcopy``: the
+    caller's object is left as it was, its settings and constructor's arguments kept in the copy). One whose
+    ``__init__`` or copy raises is a :class:`ControllerError` (a bad strategy name or object stays a
+    :class:`ScenarioError`)."""
     try:
-        return make_controller(strategy)
+        controller = make_controller(strategy)
     except (ScenarioError, CommandError):
         raise
     except (Exception, SystemExit) as exc:
         raise _controller_fault(name, "when it was made (__init__)", exc) from exc
+    if controller is not strategy:
+        return controller
+    try:
+        return copy.deepcopy(controller)
+    except (Exception, SystemExit) as exc:
+        why = "when simulate copied it (copy.deepcopy, to leave the object given as it was)"
+        raise _controller_fault(name, why, exc) from exc
 
 
 def _reset(controller: Controller, scenario: Scenario, first: Measurement, name: str) -> None:
@@ -176,12 +190,12 @@ def _reset(controller: Controller, scenario: Scenario, first: Measurement, name:
         raise _controller_fault(name, "in reset", exc) from exc
 
 
-def _declared_channels(controller: Controller, name: str, reserved: set[str]) -> dict[str, Channel]:
+def _declared_channels(controller: CompiledController, name: str, reserved: set[str]) -> dict[str, Channel]:
     """The channels the controller declares after ``reset`` (:class:`~spacecapture.Controller`): a mapping
     of new names (not the run's own ``reserved`` channels) to :class:`Channel`, each held in an attribute of
     its name with one value per label; :class:`~spacecapture.errors.CommandError` (the controller's fault)
     saying what is wrong otherwise."""
-    declared = getattr(controller, "channels", None) or {}
+    declared = controller.channels or {}
     if not isinstance(declared, Mapping):
         raise CommandError(f"strategy {name!r}: channels is a {type(declared).__name__}; declare a dict of "
                            "name -> spacecapture.Channel")  # fmt: skip
@@ -211,20 +225,21 @@ def held_value(controller: Controller, key: str, size: int, name: str) -> np.nda
     return value
 
 
-@dataclass
+@dataclass(kw_only=True)
 class Run:
-    """One run's state, for either loop: the plant, the controller and its name, the log and its layout,
-    what the controller is given (``sensing``, None: the state itself), the monitor, the progress bar and
-    the timing in physics steps."""
+    """One run, prepared for either loop (its backend): the plant, the controller and its name, the log
+    and its layout, what the controller is given (``sensing``, None: the state itself), the monitor, the
+    progress bar, the duration and the timing in physics steps."""
 
     plant: MujocoPlant
-    controller: Controller
+    controller: CompiledController
     name: str
     layout: LogLayout
     log: np.ndarray
     sensing: SensingPlan | None
     monitor: DivergenceMonitor
     bar: _Progress
+    duration: float
     n_steps: int
     k_ctrl: int
     k_log: int
@@ -232,20 +247,37 @@ class Run:
     fault: BaseException | None = None
     #: MuJoCo's warnings during the run, in its words.
     warnings: list[str] = field(default_factory=list)
+    #: The declared channels of the held sample, as logged (``layout.extra``'s columns from the first).
+    held: np.ndarray = field(init=False)
 
-    def sample(self, snap: np.ndarray) -> str | None:
-        """Call the controller on the state ``snap`` ``[t, qpos, qvel]`` and hold its command
-        (``plant.wanted`` is then checked by the loop); the message of a controller that raised (status
-        ``error``), else None."""
-        t = snap[0]
+    def __post_init__(self) -> None:
+        self.held = np.zeros(max(self.layout.width - self.layout.measured.stop, 1))
+
+    def hold(self) -> None:
+        """The declared channels' values the controller holds now into :attr:`held`."""
+        first, controller = self.layout.measured.stop, self.controller
+        for key, cols in self.layout.extra.items():
+            size = cols.stop - cols.start
+            self.held[cols.start - first : cols.stop - first] = held_value(controller, key, size, self.name)
+
+    def sample(self, given: np.ndarray, row: int, step: int) -> End | None:
+        """Call the controller on what it is given, ``[t, qpos, qvel]``, at the sample of physics step
+        ``step`` (log row ``row``), apply its command (saturated; ``plant.wanted`` as asked) and hold its
+        channels; the end of the run if it raised or commanded a non-finite value, else None. The one place
+        either loop calls a controller."""
+        t = given[0]
         try:
-            command = self.controller(t, Measurement(snap, self.plant.layout))
+            command = self.controller(t, Measurement(given, self.plant.layout))
         except CommandError:
             raise
         except (Exception, SystemExit) as exc:  # the controller's own failure: a status, the data kept
             self.fault = exc
-            return f"strategy {self.name!r} raised at t = {t:.4f} s: {type(exc).__name__}: {exc}"
+            said = f"strategy {self.name!r} raised at t = {t:.4f} s: {type(exc).__name__}: {exc}"
+            return End(Code.CONTROLLER_ERROR, row, step, detail=said)
         self.plant.apply(check_command(command, self.plant.layout.n_links, self.name))
+        if not math.isfinite(self.plant.wanted.sum()):
+            return End(Code.BAD_COMMAND, row, step, bad=row)
+        self.hold()
         return None
 
     def monitor_reason(self, record: np.ndarray) -> str | None:
@@ -254,18 +286,69 @@ class Run:
         energy = record[sensor["kinetic_energy"].start] + record[sensor["potential_energy"].start]
         return self.monitor.check(record[0], energy, record[sensor["distance"].start])
 
-    def engine_warning(self, row: int, t: float) -> tuple[int, Status, str]:
-        """A warning after which MuJoCo resets the state, in the step from ``t``: a non-finite row logged
-        since the last check is named first, else the warning and MuJoCo's own words."""
-        bad = _first_nonfinite(self.log, row, _CHECK_EVERY)
-        if bad is not None:
-            return bad, Status.DIVERGED, _nonfinite_row(self.layout, self.log[bad], self.name)
-        data = self.plant.data
-        what = next((text for w, text in _resets().items() if data.warning[w].number), "a bad state")
-        said = f" (MuJoCo: {self.warnings[-1]})" if self.warnings else ""
-        return row, Status.DIVERGED, (
-            f"{what} in the step from t = {t:.4f} s (strategy {self.name!r}){said}; MuJoCo reset the state, "
-            "and nothing after it is logged")  # fmt: skip
+
+#: A loop: it takes the prepared run and returns how it ended (the rows logged are the log's first rows).
+Backend = Callable[[Run], End]
+
+
+def _completed(run: Run, end: End) -> tuple[int, str]:
+    return end.row, f"completed {run.duration:g} s"
+
+
+def _bad_command(run: Run, end: End) -> tuple[int, str]:
+    return end.bad, _nonfinite_command(run.name, run.plant.data.time, run.plant.wanted)
+
+
+def _engine_warning(run: Run, end: End) -> tuple[int, str]:
+    """A warning after which MuJoCo resets the state, in the step ``end.step``: a non-finite row logged
+    since the last check is named first, else the warning and MuJoCo's own words."""
+    bad = _first_nonfinite(run.log, end.row, _CHECK_EVERY)
+    if bad is not None:
+        return bad, _nonfinite_row(run.layout, run.log[bad], run.name)
+    data = run.plant.data
+    what = next((text for w, text in _resets().items() if data.warning[w].number), "a bad state")
+    said = f" (MuJoCo: {run.warnings[-1]})" if run.warnings else ""
+    return end.row, (f"{what} in the step from t = {end.step * run.plant.dt:.4f} s (strategy {run.name!r})"
+                     f"{said}; MuJoCo reset the state, and nothing after it is logged")  # fmt: skip
+
+
+def _bad_row(run: Run, end: End) -> tuple[int, str]:
+    return end.bad, _nonfinite_row(run.layout, run.log[end.bad], run.name)
+
+
+def _monitor(run: Run, end: End) -> tuple[int, str]:
+    reason = run.monitor_reason(run.log[end.row - 1])
+    assert reason is not None, "the monitor ended a run it now passes"
+    return end.row, reason
+
+
+def _engine_error(run: Run, end: End) -> tuple[int, str]:
+    return end.row, engine_error(end.step * run.plant.dt, end.detail)
+
+
+def _controller_error(run: Run, end: End) -> tuple[int, str]:
+    return end.row, end.detail
+
+
+#: The one table from a loop's end code (either loop) to the run's status, and the rows it keeps and its
+#: message (what each end reads: the run and the :class:`End`).
+ENDINGS: dict[Code, tuple[Status, Callable[[Run, End], tuple[int, str]]]] = {
+    Code.COMPLETED: (Status.COMPLETED, _completed),
+    Code.BAD_COMMAND: (Status.DIVERGED, _bad_command),
+    Code.ENGINE_WARNING: (Status.DIVERGED, _engine_warning),
+    Code.BAD_ROW: (Status.DIVERGED, _bad_row),
+    Code.MONITOR: (Status.DIVERGED, _monitor),
+    Code.ENGINE_ERROR: (Status.ERROR, _engine_error),
+    Code.CONTROLLER_ERROR: (Status.ERROR, _controller_error),
+}
+
+
+def ending(run: Run, end: End) -> tuple[int, Status, str]:
+    """The rows kept, the status and the message of a run whose loop ended with ``end``
+    (:data:`ENDINGS`)."""
+    status, words = ENDINGS[end.code]
+    rows, message = words(run, end)
+    return rows, status, message
 
 
 def _implementation(implementation: str | None) -> str:
@@ -312,7 +395,8 @@ def simulate(
     scenario : Scenario
     strategy : str or Controller
         A registered strategy name (``spacecapture strategies``), ``"package.module:ClassName"`` or a
-        controller object (:class:`~spacecapture.Controller`).
+        controller object (:class:`~spacecapture.Controller`). An object is left as it was: the run drives
+        a copy of it (``copy.deepcopy``), which the result keeps (``Result.controller``).
     duration : float, optional
         Simulated time [s]; default ``simulation.duration``.
     progress : bool
@@ -340,19 +424,42 @@ def simulate(
     CommandError
         The controller returned something other than a :class:`~spacecapture.Command` of the right shapes.
     """
-    sim = scenario.simulation
-    duration = sim.duration if duration is None else float(duration)
+    duration = scenario.simulation.duration if duration is None else float(duration)
     if not (np.isfinite(duration) and duration > 0):
         raise ScenarioError(f"duration = {duration!r}: must be a positive number of seconds")
     chosen = _implementation(implementation)
+    name = strategy_label(strategy)
+    controller = _made(strategy, name)
+    driven = completed(controller)
+    if chosen == "python" and driven.compiled is None:
+        driven.compiled = False
+    run = _prepared(scenario, driven, name, duration, scene=scene, progress=progress, allow_large=allow_large)
+    backend: Backend = _c_loop if _in_c(chosen) else _python_loop
+    wall0 = time.perf_counter()
+    try:  # a diverging run may overflow inside a controller: the loop reports it, numpy need not
+        with np.errstate(all="ignore"), engine_warnings(run.warnings):
+            end, recorded = _finished(run, backend(run))
+    finally:
+        run.bar.close()
+    wall = time.perf_counter() - wall0
+    rows, status, message = ending(run, end)
+    channels, labels, units = run.layout.channels(run.log[:rows])
+    metadata = run_metadata(scenario, name, duration, wall)
+    metadata.update(recorded)
+    if run.fault is not None:  # kept in the result: the text saved, the exception for raise_for_status
+        metadata["traceback"] = "".join(traceback.format_exception(run.fault))
+        metadata["exception"] = run.fault
+    return Result(channels, labels, units, status, message, metadata, controller=controller)
+
+
+def _prepared(scenario: Scenario, controller: CompiledController, name: str, duration: float, *,
+              scene: Scene | None, progress: bool, allow_large: bool) -> Run:  # fmt: skip
+    """The run of ``controller`` for ``duration``: the plant (on ``scene``, else built here), the sensing
+    plan, the controller reset on the scenario it believes in, its channels, the log, the monitor."""
+    sim = scenario.simulation
     k_ctrl = sim.steps_per(sim.control_period, "control_period")
     k_log = sim.steps_per(sim.log_period, "log_period")
     n_steps = sim.steps_in(duration)
-
-    name = strategy_label(strategy)
-    controller = _made(strategy, name)
-    if chosen == "python" and getattr(controller, "compiled", False) is None:
-        controller.compiled = False  # type: ignore[attr-defined]
     plant = MujocoPlant(scenario, scene)
     sensing = sensing_plan(scenario, plant.layout, n_steps // k_ctrl + 1)
     # the controller's scenario: the chaser it believes in, and the run's own duration (its plan checks it)
@@ -361,34 +468,42 @@ def simulate(
         believed = believed.model_copy(update={
             "simulation": believed.simulation.model_copy(update={"duration": duration})})  # fmt: skip
     _reset(controller, believed, _first_measurement(plant, sensing), name)
-    reserved = LogLayout(plant, {}, measured=sensing is not None).names()
-    layout = LogLayout(plant, _declared_channels(controller, name, reserved), measured=sensing is not None)
-    log = allocate_log(n_steps // k_log + 1, layout.width, duration, allow_large)
+    measured = sensing is not None
+    reserved = LogLayout(plant, {}, measured=measured).names()
+    layout = LogLayout(plant, _declared_channels(controller, name, reserved), measured=measured)
     kinetic0, potential0 = plant.energy()
-    monitor = DivergenceMonitor(sim.max_penetration, sim.max_energy_growth, kinetic0 + potential0)
-    bar = _Progress(progress, duration, f"simulating ({name})")
-    run = Run(plant, controller, name, layout, log, sensing, monitor, bar, n_steps, k_ctrl, k_log)
-    wall0 = time.perf_counter()
-    try:  # a diverging run may overflow inside a controller: the loop reports it, numpy need not
-        with np.errstate(all="ignore"), engine_warnings(run.warnings):
-            rows, status, message = (_c_loop if _in_c(chosen) else _python_loop)(run)
-    finally:
-        bar.close()
-    wall = time.perf_counter() - wall0
-    if status is Status.COMPLETED:
-        message = f"completed {duration:g} s"
-    channels, labels, units = layout.channels(log[:rows])
-    metadata = run_metadata(scenario, name, duration, wall)
-    design = getattr(controller, "design", None)  # a strategy's derived settings and capture plan
-    if design is not None and hasattr(design, "as_dict"):
-        metadata["design"] = design.as_dict()
-    own = getattr(controller, "result_metadata", None)  # what a controller records of its run, if anything
-    if callable(own):
-        metadata.update(own())
-    if run.fault is not None:  # kept in the result: the text saved, the exception for raise_for_status
-        metadata["traceback"] = "".join(traceback.format_exception(run.fault))
-        metadata["exception"] = run.fault
-    return Result(channels, labels, units, status, message, metadata)
+    run = Run(
+        plant=plant, controller=controller, name=name, layout=layout, sensing=sensing,
+        log=allocate_log(n_steps // k_log + 1, layout.width, duration, allow_large),
+        monitor=DivergenceMonitor(sim.max_penetration, sim.max_energy_growth, kinetic0 + potential0),
+        bar=_Progress(progress, duration, f"simulating ({name})"), duration=duration, n_steps=n_steps,
+        k_ctrl=k_ctrl, k_log=k_log,
+    )  # fmt: skip
+    run.hold()  # the channels as reset left them: logged until the first sample
+    return run
+
+
+def _finished(run: Run, end: End) -> tuple[End, dict[str, Any]]:
+    """``end`` and what the controller records of its run (``result_metadata``), after its ``finish``
+    (whichever loop ran it). A controller that raises in either ends a run that had completed with status
+    ``error``, the rows kept; a run that had already failed keeps its end."""
+    recorded: dict[str, Any] = {}
+    end = _guarded(run, end, run.controller.finish, "finish")
+    end = _guarded(run, end, lambda: recorded.update(run.controller.result_metadata()), "result_metadata")
+    return end, recorded
+
+
+def _guarded(run: Run, end: End, call: Callable[[], None], what: str) -> End:
+    """``end`` after ``call`` (the controller's ``what``); the controller's failure if it raises there."""
+    try:
+        call()
+    except (Exception, SystemExit) as exc:
+        if end.code != Code.COMPLETED:
+            return end
+        run.fault = exc
+        said = f"strategy {run.name!r} raised in {what}: {type(exc).__name__}: {exc}"
+        return replace(end, code=Code.CONTROLLER_ERROR, detail=said)
+    return end
 
 
 #: Physics steps per call into the loop in C when no Python runs between samples (the progress bar and
@@ -396,42 +511,23 @@ def simulate(
 _C_CHUNK = 2000
 
 
-def _c_loop(run: Run) -> tuple[int, Status, str]:
+def _c_loop(run: Run) -> End:
     """:func:`_python_loop` in C (``plant/stepper.c``): the same steps, rows and checks. A controller that
     offers its law in C (``law_in_c``) runs there too, without Python between the chunks of ``_C_CHUNK``
     steps; any other is called from Python at its samples, and the steps between run in C."""
-    controller, plant = run.controller, run.plant
-    offer = getattr(controller, "law_in_c", None)
-    law = offer() if callable(offer) else None
+    law = run.controller.law_in_c()
     loop = CLoop(run, _CHECK_EVERY, law)
-    stop = run.layout.measured.stop
-    extra = [(slice(c.start - stop, c.stop - stop), key) for key, c in run.layout.extra.items()]
-
-    def hold_channels() -> None:  # the declared channels of the last sample, logged with its command
-        for cols, key in extra:
-            loop.extra[cols] = held_value(controller, key, cols.stop - cols.start, run.name)
-
-    hold_channels()
     if law is None:
-        code = _python_samples(run, loop, hold_channels)
-        if isinstance(code, tuple):
-            return code
-    else:
-        if law.function is None and run.n_steps > 0:  # a constant command: held from the start
-            raised = run.sample(_snapshot(run, loop))
-            if raised is not None:
-                return loop.row, Status.ERROR, raised
-            hold_channels()
-        code = Code.RUNNING
-        while code == Code.RUNNING:
-            code = loop.advance(loop.step + _C_CHUNK)
-            run.bar.update(plant.data.time)
-    finish = getattr(controller, "finish", None)
-    if law is not None and callable(finish):  # the controller's own attributes as the law in C left them
-        finish()
-    if code != Code.COMPLETED:
-        return _c_failure(run, code, loop)
-    return loop.row, Status.COMPLETED, ""
+        return _python_samples(run, loop)
+    if law.function is None and run.n_steps > 0:  # a constant command: held from the start
+        end = run.sample(_snapshot(run, loop), 0, 0)
+        if end is not None:
+            return end
+    code = int(Code.RUNNING)
+    while code == Code.RUNNING:
+        code = loop.advance(loop.step + _C_CHUNK)
+        run.bar.update(run.plant.data.time)
+    return loop.end(code)
 
 
 def _snapshot(run: Run, loop: CLoop, into: np.ndarray | None = None) -> np.ndarray:
@@ -444,24 +540,22 @@ def _snapshot(run: Run, loop: CLoop, into: np.ndarray | None = None) -> np.ndarr
     return snap
 
 
-def _python_samples(run: Run, loop: CLoop, hold_channels: Any) -> int | tuple[int, Status, str]:
+def _python_samples(run: Run, loop: CLoop) -> End:
     """The loop in C with a controller in Python, called at each sample (the steps between run in C, which
-    also checks the command): the final :class:`Code`, or the end of a run the controller ended."""
+    also checks the command)."""
     width, state, log = run.layout.state.stop, loop.fields, run.log
-    code = Code.RUNNING
+    code = int(Code.RUNNING)
     while code == Code.RUNNING:
         step = state.step
         if step < run.n_steps:
-            raised = run.sample(
-                _snapshot(run, loop, log[state.row, :width] if step % run.k_log == 0 else None)
-            )
-            if raised is not None:
-                return state.row, Status.ERROR, raised
-            hold_channels()
+            into = log[state.row, :width] if step % run.k_log == 0 else None
+            end = run.sample(_snapshot(run, loop, into), state.row, step)
+            if end is not None:
+                return end
         code = loop.advance(step + run.k_ctrl)
         if step % (200 * run.k_ctrl) == 0:
             run.bar.update(run.plant.data.time)
-    return code
+    return loop.end(code)
 
 
 def engine_error(t: float, message: str) -> str:
@@ -471,45 +565,8 @@ def engine_error(t: float, message: str) -> str:
     return f"MuJoCo error at t = {t:.6g} s: {first.removeprefix('Error: ').removeprefix('engine error: ')}"
 
 
-def _c_failure(run: Run, code: int, loop: CLoop) -> tuple[int, Status, str]:
-    """The rows kept, the status and the message of a run the loop in C stopped with ``code``."""
-    if code == Code.BAD_COMMAND:
-        return loop.bad, Status.DIVERGED, _nonfinite_command(run.name, run.plant.data.time, run.plant.wanted)
-    if code == Code.ENGINE_WARNING:
-        return run.engine_warning(loop.row, loop.step * run.plant.dt)
-    if code == Code.BAD_ROW:
-        return loop.bad, Status.DIVERGED, _nonfinite_row(run.layout, run.log[loop.bad], run.name)
-    if code == Code.ENGINE_ERROR:
-        return loop.row, Status.ERROR, engine_error(loop.step * run.plant.dt, loop.error())
-    reason = run.monitor_reason(run.log[loop.row - 1])
-    assert code == Code.MONITOR and reason is not None, f"loop code {code}"
-    return loop.row, Status.DIVERGED, reason
-
-
-class _PythonSensing:
-    """What the controller is given, for the Python loop: the ring of past states and the tables of each
-    sample (:class:`~spacecapture.sensing.SensingPlan`), as stepper.c keeps them."""
-
-    def __init__(self, plan: SensingPlan, width: int) -> None:
-        self.plan = plan
-        self.ring = np.zeros((plan.ring, width - 1))
-        self.measured = np.zeros(width - 1)
-
-    def store(self, step: int, snap: np.ndarray) -> None:
-        self.ring[step % self.plan.ring] = snap[1:]
-
-    def measure(self, step: int, k_ctrl: int, snap: np.ndarray) -> np.ndarray:
-        """The snapshot the controller is given at ``step`` (time: the sample's)."""
-        plan = self.plan
-        if plan.stores:
-            self.measured[:] = plan.measured(self.ring, step, step // k_ctrl)
-        else:
-            self.measured[:] = snap[1:] + plan.noise[step // k_ctrl]
-        return np.concatenate([snap[:1], self.measured])
-
-
-def _python_loop(run: Run) -> tuple[int, Status, str]:
-    """Step, sample, hold, log. Returns the number of rows logged, the status and its message.
+def _python_loop(run: Run) -> End:
+    """Step, sample, hold, log; how the loop ended.
 
     A run stops at the sample where something stops being physical, with nothing after it logged: a
     non-finite command (checked at every sample), a non-finite state or sensor (the rows are checked every
@@ -518,90 +575,77 @@ def _python_loop(run: Run) -> tuple[int, Status, str]:
     energy and penetration bounds are checked every ``_CHECK_EVERY`` rows. A controller that raises ends
     the run with status ``error``. The reference of the loop in C (:func:`_c_loop`) and its fallback.
     """
-    import mujoco
-
-    plant, layout, log = run.plant, run.layout, run.log
-    model, data = plant.model, plant.data
-    width, resets = layout.state.stop, _resets()
-    sensing = None if run.sensing is None else _PythonSensing(run.sensing, width)
-    delayed = sensing is not None and sensing.plan.stores
-    extra = [(layout.extra[key], key) for key in layout.extra]
+    plant, log = run.plant, run.log
+    width = run.layout.state.stop
+    sensor = None if run.sensing is None else Sensor(run.sensing, run.k_ctrl, width - 1)
+    delayed = sensor is not None and sensor.plan.stores
     row = 0
-    held = _held(run, extra)
     for step in range(run.n_steps + 1):
         logging, sampling = step % run.k_log == 0, step % run.k_ctrl == 0
         if logging or sampling or delayed:
             snap = plant.snapshot(log[row, :width] if logging else None)
         if step < run.n_steps:
             if delayed:
-                sensing.store(step, snap)  # type: ignore[union-attr]
-            if sampling:
-                end = _python_sample(run, row, snap, sensing, step)
-                if end is not None:
-                    return end
-                held = _held(run, extra)
-            try:
-                mujoco.mj_step(model, data)
-            except mujoco.FatalError as error:  # MuJoCo's own error (mju_error), as the bindings raise it
-                return row, Status.ERROR, engine_error(step * plant.dt, str(error))
-            if any(data.warning[w].number for w in resets):
-                return run.engine_warning(row, step * plant.dt)
+                sensor.store(step, snap[1:])  # type: ignore[union-attr]
+            end = _sample_and_step(run, snap if sampling else None, sensor, row, step)
+            if end is not None:
+                return end
         else:
-            mujoco.mj_forward(model, data)  # the sensors of the final state
+            plant.forward()  # the sensors of the final state
         if not logging:
             continue
-        _finish_row(run, log[row], sensing, held)
+        _finish_row(run, log[row], sensor)
         row += 1
         if row % _CHECK_EVERY and step < run.n_steps:
             continue
-        end = _check_rows(run, row)
+        end = _check_rows(run, row, step)
         if end is not None:
             return end
         if row % (20 * _CHECK_EVERY) == 0:
             run.bar.update(log[row - 1, 0])
-    return row, Status.COMPLETED, ""
+    return End(Code.COMPLETED, row, run.n_steps + 1)
 
 
-def _held(run: Run, extra: list[tuple[slice, str]]) -> list[tuple[slice, np.ndarray]]:
-    """The declared channels' columns and the values the controller holds after a sample."""
-    return [(cols, held_value(run.controller, key, cols.stop - cols.start, run.name)) for cols, key in extra]
+def _sample_and_step(run: Run, snap: np.ndarray | None, sensor: Sensor | None, row: int,
+                     step: int) -> End | None:  # fmt: skip
+    """The controller sampled on what it is given at ``step`` (where ``snap``, the state, is given: a
+    sample), then one physics step; the end of the run if either ended it."""
+    import mujoco
 
-
-def _python_sample(run: Run, row: int, snap: np.ndarray, sensing: _PythonSensing | None,
-                   step: int) -> tuple[int, Status, str] | None:  # fmt: skip
-    """Sample the controller on what it is given at ``step``; the end of the run if it raised or
-    commanded a non-finite value."""
-    given = snap if sensing is None else sensing.measure(step, run.k_ctrl, snap)
-    raised = run.sample(given)
-    if raised is not None:
-        return row, Status.ERROR, raised
-    wanted = run.plant.wanted
-    if not math.isfinite(wanted.sum()):
-        return row, Status.DIVERGED, _nonfinite_command(run.name, snap[0], wanted)
+    if snap is not None:
+        given = snap if sensor is None else np.concatenate([snap[:1], sensor.measure(step, snap[1:])])
+        end = run.sample(given, row, step)
+        if end is not None:
+            return end
+    model, data = run.plant.model, run.plant.data
+    try:
+        mujoco.mj_step(model, data)
+    except mujoco.FatalError as error:  # MuJoCo's own error (mju_error), as the bindings raise it
+        return End(Code.ENGINE_ERROR, row, step, detail=str(error))
+    if any(data.warning[w].number for w in _resets()):
+        return End(Code.ENGINE_WARNING, row, step)
     return None
 
 
-def _finish_row(run: Run, record: np.ndarray, sensing: _PythonSensing | None, held: list) -> None:
+def _finish_row(run: Run, record: np.ndarray, sensor: Sensor | None) -> None:
     """The rest of a logged row, after the step: command applied and wanted, sensors, what the controller
     was given, the held sample's channels."""
     layout, data = run.layout, run.plant.data
     record[layout.command] = data.qfrc_applied[run.plant.layout.actuated]
     record[layout.wanted] = run.plant.wanted
     record[layout.sensors] = data.sensordata
-    if sensing is not None:
-        record[layout.measured] = sensing.measured
-    for cols, value in held:
-        record[cols] = value
+    if sensor is not None:
+        record[layout.measured] = sensor.measured
+    record[layout.measured.stop :] = run.held[: layout.width - layout.measured.stop]
 
 
-def _check_rows(run: Run, row: int) -> tuple[int, Status, str] | None:
+def _check_rows(run: Run, row: int, step: int) -> End | None:
     """The checks of every ``_CHECK_EVERY``-th row: the first non-finite row since the last check ends the
     log there; then the monitor's bounds on the newest row."""
     first = _first_nonfinite(run.log, row, _CHECK_EVERY)
     if first is not None:
-        return first, Status.DIVERGED, _nonfinite_row(run.layout, run.log[first], run.name)
-    reason = run.monitor_reason(run.log[row - 1])
-    return None if reason is None else (row, Status.DIVERGED, reason)
+        return End(Code.BAD_ROW, row, step, bad=first)
+    return None if run.monitor_reason(run.log[row - 1]) is None else End(Code.MONITOR, row, step)
 
 
 def _first_nonfinite(log: np.ndarray, row: int, span: int) -> int | None:

@@ -5,36 +5,14 @@ no compiler is found (or with ``simulate(..., implementation="python")``)."""
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
 from ..buffers import IMPEDANCE_OUT, IMPEDANCE_PARAMS, IMPEDANCE_STATE
-from ..interface import Command, Measurement
+from ..interface import Command, LawInC, Measurement
 
 __all__ = ["BASE_LAW_CODES", "CompiledLaw", "LawInC"]
-
-
-@dataclass(frozen=True)
-class LawInC:
-    """A controller's law for the loop in C (``plant/stepper.c``), which then calls it at every control
-    sample without Python: ``function(q, qd, rel, p, cp, mem, out)`` with ``q``, ``qd`` the chaser's
-    coordinates and rates, ``rel`` the target's pose and twist relative to the base (6,) and ``out`` =
-    [base wrench (3), joint torques (N), the declared channels in their order]. ``function`` None: the
-    command ``out`` is constant and is held from the start. The buffers are the controller's own (its
-    state is ``mem``)."""
-
-    function: int | None
-    p: np.ndarray
-    cp: np.ndarray
-    mem: np.ndarray
-    out: np.ndarray
-
-    @classmethod
-    def constant(cls, command: Command) -> LawInC:
-        empty = np.zeros(0)
-        return cls(None, empty, empty, empty, np.concatenate([command.base_wrench, command.joint_torques]))
 
 
 class CompiledLaw:

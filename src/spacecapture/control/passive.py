@@ -2,14 +2,13 @@
 
 from __future__ import annotations
 
-from ..interface import Command, Measurement
+from ..interface import Command, ControllerBase, LawInC, Measurement
 from ..scenario import Scenario
-from .compiled import LawInC
 from .registry import register_strategy
 
 
 @register_strategy("none")
-class NoControl:
+class NoControl(ControllerBase):
     """No control at all: a free-floating chaser with a passive end-effector (the command is always zero)."""
 
     describe = {"base_law": "none", "jacobian": "none", "compensates": "nothing"}

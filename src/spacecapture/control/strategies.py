@@ -7,7 +7,7 @@ from typing import Any
 
 import numpy as np
 
-from ..interface import Channel, Command, Measurement
+from ..interface import Channel, Command, ControllerBase, Measurement
 from ..layout import TASK_COORDINATES, TASK_UNITS
 from ..model import ChaserDynamics
 from ..scenario import Scenario
@@ -56,7 +56,7 @@ _TORQUES = {
 }
 
 
-class ImpedanceCapture:
+class ImpedanceCapture(ControllerBase):
     """The capture of Section 3: spring sensing, the reference trajectory, the admittance, the joint
     command and its tracking loop, shared by every strategy of this module. Three choices tell them apart:
 
@@ -194,13 +194,15 @@ class ImpedanceCapture:
             self._law.finish(self)
 
     def result_metadata(self) -> dict[str, Any]:
-        """What the run's metadata records of this controller: for ``allocated``, ``allocation``, the
+        """What the run's metadata records of this controller: ``design``, the settings its design rules
+        gave and its capture plan (``allocated``: control.design); for ``allocated``, ``allocation``, the
         samples at which Eq. 26 gave way (``relaxed``, level 1) and those commanded by the fallback
         (``fallback``, level 2; control/allocation.py)."""
-        if self.base_law != "allocated":
-            return {}
-        relaxed, fallback = (int(k) for k in self.allocation_counts)
-        return {"allocation": {"relaxed": relaxed, "fallback": fallback}}
+        recorded: dict[str, Any] = {} if self.design is None else {"design": self.design.as_dict()}
+        if self.base_law == "allocated":
+            relaxed, fallback = (int(k) for k in self.allocation_counts)
+            recorded["allocation"] = {"relaxed": relaxed, "fallback": fallback}
+        return recorded
 
     def reference_step(self, m: Measurement) -> Command:
         """One sample of the control law in Python: the reference the compiled path is checked against."""

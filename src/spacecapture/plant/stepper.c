@@ -85,7 +85,11 @@ typedef struct {
     LOOP_FIELDS(DECLARE)
 } Loop;
 
-#define CODES(X) X(RUNNING) X(COMPLETED) X(BAD_COMMAND) X(ENGINE_WARNING) X(BAD_ROW) X(MONITOR) X(ENGINE_ERROR)
+/* How advance ends; stepper.py's Code, and simulate.py's table of each end's status and message. The
+ * last is never returned here: a controller called from Python that raised (simulate.py's Run.sample). */
+#define CODES(X)                                                                                         \
+    X(RUNNING) X(COMPLETED) X(BAD_COMMAND) X(ENGINE_WARNING) X(BAD_ROW) X(MONITOR) X(ENGINE_ERROR)        \
+    X(CONTROLLER_ERROR)
 #define ENUM(name) name,
 enum { CODES(ENUM) N_CODES };
 

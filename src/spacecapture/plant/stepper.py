@@ -16,6 +16,8 @@ from __future__ import annotations
 
 import ctypes
 import functools
+from dataclasses import dataclass
+from enum import IntEnum
 from pathlib import Path
 from typing import Any
 
@@ -24,17 +26,37 @@ import numpy as np
 from ..errors import CommandError
 from ..native import build_key, built_library, cache_dir, find_compiler, symbol_address
 
-__all__ = ["CLoop", "Code", "c_loop_available"]
+__all__ = ["CLoop", "Code", "End", "c_loop_available"]
 
 _SOURCE = Path(__file__).with_name("stepper.c")
 _KINDS = {"P": ctypes.c_void_p, "D": ctypes.c_double, "L": ctypes.c_longlong, "I": ctypes.c_int}
 
 
-class Code:
-    """What :meth:`CLoop.advance` returns (the ``CODES`` of stepper.c, checked at load)."""
+class Code(IntEnum):
+    """How a loop ends, either loop (the ``CODES`` of stepper.c, checked at load). ``RUNNING``: not yet;
+    ``CONTROLLER_ERROR`` comes only from Python (a controller called there raised)."""
 
-    RUNNING, COMPLETED, BAD_COMMAND, ENGINE_WARNING, BAD_ROW, MONITOR, ENGINE_ERROR = range(7)
-    NAMES = ("RUNNING", "COMPLETED", "BAD_COMMAND", "ENGINE_WARNING", "BAD_ROW", "MONITOR", "ENGINE_ERROR")
+    RUNNING = 0
+    COMPLETED = 1
+    BAD_COMMAND = 2
+    ENGINE_WARNING = 3
+    BAD_ROW = 4
+    MONITOR = 5
+    ENGINE_ERROR = 6
+    CONTROLLER_ERROR = 7
+
+
+@dataclass(frozen=True)
+class End:
+    """How a run's loop ended (either loop: what a backend returns): the :class:`Code`, the rows logged,
+    the physics step it stopped at, the row a failure refers to (``bad``, -1: none) and the words of the
+    engine's error or of the controller's failure (``detail``)."""
+
+    code: Code
+    row: int
+    step: int
+    bad: int = -1
+    detail: str = ""
 
 
 def _mujoco_library(mujoco: Any) -> ctypes.CDLL | None:
@@ -63,8 +85,8 @@ def _structure(code: ctypes.CDLL) -> type[ctypes.Structure]:
         raise RuntimeError(f"stepper.c's Loop ({size} bytes, offsets {list(offsets)}) is not the structure "
                            f"ctypes lays out ({ctypes.sizeof(loop)} bytes, {mine})")  # fmt: skip
     codes = tuple(code.loop_codes().decode().strip(",").split(","))
-    if codes != Code.NAMES:
-        raise RuntimeError(f"stepper.c's return codes {codes} are not {Code.NAMES}")
+    if codes != tuple(Code.__members__):
+        raise RuntimeError(f"stepper.c's return codes {codes} are not {tuple(Code.__members__)}")
     return loop
 
 
@@ -110,8 +132,8 @@ class CLoop:
     """One run's loop in C over the plant's ``MjData`` and the preallocated log (rows of ``layout``).
 
     ``law`` (a :class:`~spacecapture.control.compiled.LawInC`) is called at the control samples; without
-    one, the command set from Python is held. :meth:`advance` runs the steps before ``stop``; ``step``,
-    ``row`` (rows logged) and ``bad`` (the row a failure refers to) are read back after it.
+    one, the command set from Python is held. :meth:`advance` runs the steps before ``stop``; ``step`` and
+    ``row`` (rows logged) are read back after it, and :meth:`end` once it has ended.
     """
 
     def __init__(self, run: Any, check_every: int, law: Any = None) -> None:
@@ -125,7 +147,6 @@ class CLoop:
         if lay.actuated != slice(0, lay.n_actuated) or lay.base != slice(0, 3):
             raise ValueError("the loop in C needs the base and joint dofs first")
         self._keep: list[np.ndarray] = [log, plant.wanted]  # the buffers C points into stay alive
-        extra = np.zeros(max(layout.width - layout.measured.stop, 1))  # the held sample's channels
         joint_limit = None if limits.joint_torque is None else self._buffer(
             np.broadcast_to(limits.joint_torque, (lay.n_links,)))  # fmt: skip
         nq = plant.model.nq
@@ -162,9 +183,8 @@ class CLoop:
             self._keep += [law.mem, law.out]  # written by the law: the controller's own buffers, never copies
             L.law_mem, L.law_out = _address(law.mem), _address(law.out)
             L.extra = L.law_out + 8 * lay.n_actuated
-        else:
-            L.extra = self._buffer(extra)
-        self.extra = extra
+        else:  # the held sample's channels, as the controller in Python left them (Run.hold)
+            L.extra = self._buffer(run.held, copy=False)
         #: The ``Loop`` structure itself: its ``step`` and ``row`` are cheapest read here in a hot loop.
         self.fields = L
         self._ref = ctypes.byref(L)
@@ -197,11 +217,9 @@ class CLoop:
         """The rows logged."""
         return self.fields.row
 
-    def error(self) -> str:
-        """MuJoCo's message after :attr:`Code.ENGINE_ERROR`."""
-        return self._code.loop_error().decode(errors="replace")
-
-    @property
-    def bad(self) -> int:
-        """The row a failure refers to (the log ends before it)."""
-        return self.fields.bad
+    def end(self, code: int) -> End:
+        """The loop's end after :meth:`advance` returned ``code`` (not ``RUNNING``), MuJoCo's message with
+        :attr:`Code.ENGINE_ERROR`."""
+        L, code = self.fields, Code(code)
+        error = self._code.loop_error().decode(errors="replace") if code == Code.ENGINE_ERROR else ""
+        return End(code, L.row, L.step, L.bad, error)

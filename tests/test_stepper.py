@@ -91,6 +91,17 @@ class Blows:
         return Command(np.array([1e308 if t > 0.1 else 0.0, 0.0, 0.0]), np.zeros(3))
 
 
+class Overflows:
+    """A finite command whose sum is not (each value is checked, as stepper.c checks them: not a bad
+    command, the engine's warning)."""
+
+    def reset(self, scenario, first):
+        pass
+
+    def __call__(self, t, m):
+        return Command(np.array([1e308, 1e308, 0.0]) if t > 0.1 else np.zeros(3), np.zeros(3))
+
+
 class LosesItsChannel:
     """A declared channel that turns non-finite: a bad row, found by the check of every tenth row."""
 
@@ -136,6 +147,7 @@ CASES = {
         3.0,
     ),
     "a bad acceleration": ({}, Blows, 1.0),
+    "a finite command that overflows its sum": ({}, Overflows, 1.0),
     "a non-finite channel": ({}, LosesItsChannel, 1.0),
     "a finish that raises": ({}, FailsToFinish, 0.5),
 }
@@ -175,6 +187,7 @@ def test_the_cases_reach_every_way_a_run_ends(monkeypatch):
     assert "mechanical energy" in messages["a kick beyond the bounds"][1]
     assert "penetration" in messages["a kick beyond the penetration bound"][1]
     assert "non-finite acceleration" in messages["a bad acceleration"][1]
+    assert "commanded a non-finite" not in messages["a finite command that overflows its sum"][1]
     assert "non-finite health at t = 0.2040 s" in messages["a non-finite channel"][1]
     assert any(status is Status.COMPLETED for status, _ in messages.values())
 

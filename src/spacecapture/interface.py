@@ -270,9 +270,9 @@ class ControllerBase:
 
 
 class _Completed(ControllerBase):
-    """A controller that does not derive from :class:`ControllerBase`, with its defaults: the parts it has
-    of its own (looked up here, the one place) are its own, the others the defaults; any other attribute
-    (a declared channel's value) is the controller's."""
+    """The optional parts of a controller that does not derive from :class:`ControllerBase`: those it has of
+    its own (looked up here, the one place) are its own, the others the defaults. The loop calls the
+    controller itself at its samples and reads its declared channels' values there."""
 
     def __init__(self, inner: Controller) -> None:
         self.inner = inner
@@ -298,13 +298,9 @@ class _Completed(ControllerBase):
         own = getattr(self.inner, method, None)
         return own() if callable(own) else default
 
-    def __getattr__(self, name: str) -> Any:
-        if name == "inner":  # not yet set (a copy being made)
-            raise AttributeError(name)
-        return getattr(self.inner, name)
-
 
 def completed(controller: Controller) -> CompiledController:
-    """``controller`` itself where it derives from :class:`ControllerBase`, else it with the defaults of
-    the parts it lacks."""
+    """The optional parts of ``controller`` (:class:`CompiledController`): the controller itself where it
+    derives from :class:`ControllerBase`, else its own parts with the defaults of those it lacks (reset
+    through it: the controller's ``channels`` are read after its ``reset``)."""
     return controller if isinstance(controller, ControllerBase) else _Completed(controller)

@@ -190,12 +190,13 @@ def _reset(controller: Controller, scenario: Scenario, first: Measurement, name:
         raise _controller_fault(name, "in reset", exc) from exc
 
 
-def _declared_channels(controller: CompiledController, name: str, reserved: set[str]) -> dict[str, Channel]:
-    """The channels the controller declares after ``reset`` (:class:`~spacecapture.Controller`): a mapping
-    of new names (not the run's own ``reserved`` channels) to :class:`Channel`, each held in an attribute of
-    its name with one value per label; :class:`~spacecapture.errors.CommandError` (the controller's fault)
-    saying what is wrong otherwise."""
-    declared = controller.channels or {}
+def _declared_channels(parts: CompiledController, controller: Controller, name: str,
+                       reserved: set[str]) -> dict[str, Channel]:  # fmt: skip
+    """The channels the controller declares after ``reset`` (``parts.channels``): a mapping of new names
+    (not the run's own ``reserved`` channels) to :class:`Channel`, each held in an attribute of its name
+    with one value per label; :class:`~spacecapture.errors.CommandError` (the controller's fault) saying
+    what is wrong otherwise."""
+    declared = parts.channels or {}
     if not isinstance(declared, Mapping):
         raise CommandError(f"strategy {name!r}: channels is a {type(declared).__name__}; declare a dict of "
                            "name -> spacecapture.Channel")  # fmt: skip
@@ -227,12 +228,15 @@ def held_value(controller: Controller, key: str, size: int, name: str) -> np.nda
 
 @dataclass(kw_only=True)
 class Run:
-    """One run, prepared for either loop (its backend): the plant, the controller and its name, the log
-    and its layout, what the controller is given (``sensing``, None: the state itself), the monitor, the
-    progress bar, the duration and the timing in physics steps."""
+    """One run, prepared for either loop (its backend): the plant, the controller (called at the samples,
+    holding its declared channels' values), its optional parts (``parts``: the controller itself where it
+    derives from :class:`~spacecapture.interface.ControllerBase`) and its name, the log and its layout, what
+    the controller is given (``sensing``, None: the state itself), the monitor, the progress bar, the
+    duration and the timing in physics steps."""
 
     plant: MujocoPlant
-    controller: CompiledController
+    controller: Controller
+    parts: CompiledController
     name: str
     layout: LogLayout
     log: np.ndarray
@@ -249,16 +253,19 @@ class Run:
     warnings: list[str] = field(default_factory=list)
     #: The declared channels of the held sample, as logged (``layout.extra``'s columns from the first).
     held: np.ndarray = field(init=False)
+    _holds: list[tuple[slice, str, int]] = field(init=False)
 
     def __post_init__(self) -> None:
-        self.held = np.zeros(max(self.layout.width - self.layout.measured.stop, 1))
+        first = self.layout.measured.stop
+        self.held = np.zeros(max(self.layout.width - first, 1))
+        self._holds = [(slice(c.start - first, c.stop - first), key, c.stop - c.start)
+                       for key, c in self.layout.extra.items()]  # fmt: skip
 
     def hold(self) -> None:
         """The declared channels' values the controller holds now into :attr:`held`."""
-        first, controller = self.layout.measured.stop, self.controller
-        for key, cols in self.layout.extra.items():
-            size = cols.stop - cols.start
-            self.held[cols.start - first : cols.stop - first] = held_value(controller, key, size, self.name)
+        held, controller, name = self.held, self.controller, self.name
+        for cols, key, size in self._holds:
+            held[cols] = held_value(controller, key, size, name)
 
     def sample(self, given: np.ndarray, row: int, step: int) -> End | None:
         """Call the controller on what it is given, ``[t, qpos, qvel]``, at the sample of physics step
@@ -275,7 +282,7 @@ class Run:
             said = f"strategy {self.name!r} raised at t = {t:.4f} s: {type(exc).__name__}: {exc}"
             return End(Code.CONTROLLER_ERROR, row, step, detail=said)
         self.plant.apply(check_command(command, self.plant.layout.n_links, self.name))
-        if not math.isfinite(self.plant.wanted.sum()):
+        if not all(map(math.isfinite, self.plant.wanted.tolist())):  # each value, as stepper.c's finite_all
             return End(Code.BAD_COMMAND, row, step, bad=row)
         self.hold()
         return None
@@ -430,10 +437,11 @@ def simulate(
     chosen = _implementation(implementation)
     name = strategy_label(strategy)
     controller = _made(strategy, name)
-    driven = completed(controller)
-    if chosen == "python" and driven.compiled is None:
-        driven.compiled = False
-    run = _prepared(scenario, driven, name, duration, scene=scene, progress=progress, allow_large=allow_large)
+    parts = completed(controller)
+    if chosen == "python" and parts.compiled is None:
+        parts.compiled = False
+    run = _prepared(scenario, controller, parts, name, duration, scene=scene, progress=progress,
+                    allow_large=allow_large)  # fmt: skip
     backend: Backend = _c_loop if _in_c(chosen) else _python_loop
     wall0 = time.perf_counter()
     try:  # a diverging run may overflow inside a controller: the loop reports it, numpy need not
@@ -452,8 +460,8 @@ def simulate(
     return Result(channels, labels, units, status, message, metadata, controller=controller)
 
 
-def _prepared(scenario: Scenario, controller: CompiledController, name: str, duration: float, *,
-              scene: Scene | None, progress: bool, allow_large: bool) -> Run:  # fmt: skip
+def _prepared(scenario: Scenario, controller: Controller, parts: CompiledController, name: str,
+              duration: float, *, scene: Scene | None, progress: bool, allow_large: bool) -> Run:  # fmt: skip
     """The run of ``controller`` for ``duration``: the plant (on ``scene``, else built here), the sensing
     plan, the controller reset on the scenario it believes in, its channels, the log, the monitor."""
     sim = scenario.simulation
@@ -467,13 +475,13 @@ def _prepared(scenario: Scenario, controller: CompiledController, name: str, dur
     if duration != believed.simulation.duration:
         believed = believed.model_copy(update={
             "simulation": believed.simulation.model_copy(update={"duration": duration})})  # fmt: skip
-    _reset(controller, believed, _first_measurement(plant, sensing), name)
+    _reset(parts, believed, _first_measurement(plant, sensing), name)
     measured = sensing is not None
     reserved = LogLayout(plant, {}, measured=measured).names()
-    layout = LogLayout(plant, _declared_channels(controller, name, reserved), measured=measured)
+    layout = LogLayout(plant, _declared_channels(parts, controller, name, reserved), measured=measured)
     kinetic0, potential0 = plant.energy()
     run = Run(
-        plant=plant, controller=controller, name=name, layout=layout, sensing=sensing,
+        plant=plant, controller=controller, parts=parts, name=name, layout=layout, sensing=sensing,
         log=allocate_log(n_steps // k_log + 1, layout.width, duration, allow_large),
         monitor=DivergenceMonitor(sim.max_penetration, sim.max_energy_growth, kinetic0 + potential0),
         bar=_Progress(progress, duration, f"simulating ({name})"), duration=duration, n_steps=n_steps,
@@ -488,8 +496,8 @@ def _finished(run: Run, end: End) -> tuple[End, dict[str, Any]]:
     (whichever loop ran it). A controller that raises in either ends a run that had completed with status
     ``error``, the rows kept; a run that had already failed keeps its end."""
     recorded: dict[str, Any] = {}
-    end = _guarded(run, end, run.controller.finish, "finish")
-    end = _guarded(run, end, lambda: recorded.update(run.controller.result_metadata()), "result_metadata")
+    end = _guarded(run, end, run.parts.finish, "finish")
+    end = _guarded(run, end, lambda: recorded.update(run.parts.result_metadata()), "result_metadata")
     return end, recorded
 
 
@@ -515,7 +523,7 @@ def _c_loop(run: Run) -> End:
     """:func:`_python_loop` in C (``plant/stepper.c``): the same steps, rows and checks. A controller that
     offers its law in C (``law_in_c``) runs there too, without Python between the chunks of ``_C_CHUNK``
     steps; any other is called from Python at its samples, and the steps between run in C."""
-    law = run.controller.law_in_c()
+    law = run.parts.law_in_c()
     loop = CLoop(run, _CHECK_EVERY, law)
     if law is None:
         return _python_samples(run, loop)
@@ -543,9 +551,9 @@ def _snapshot(run: Run, loop: CLoop, into: np.ndarray | None = None) -> np.ndarr
 def _python_samples(run: Run, loop: CLoop) -> End:
     """The loop in C with a controller in Python, called at each sample (the steps between run in C, which
     also checks the command)."""
-    width, state, log = run.layout.state.stop, loop.fields, run.log
-    code = int(Code.RUNNING)
-    while code == Code.RUNNING:
+    width, state, log, running = run.layout.state.stop, loop.fields, run.log, int(Code.RUNNING)
+    code = running
+    while code == running:
         step = state.step
         if step < run.n_steps:
             into = log[state.row, :width] if step % run.k_log == 0 else None
@@ -575,8 +583,10 @@ def _python_loop(run: Run) -> End:
     energy and penetration bounds are checked every ``_CHECK_EVERY`` rows. A controller that raises ends
     the run with status ``error``. The reference of the loop in C (:func:`_c_loop`) and its fallback.
     """
+    import mujoco
+
     plant, log = run.plant, run.log
-    width = run.layout.state.stop
+    model, data, width, resets = plant.model, plant.data, run.layout.state.stop, _resets()
     sensor = None if run.sensing is None else Sensor(run.sensing, run.k_ctrl, width - 1)
     delayed = sensor is not None and sensor.plan.stores
     row = 0
@@ -587,44 +597,33 @@ def _python_loop(run: Run) -> End:
         if step < run.n_steps:
             if delayed:
                 sensor.store(step, snap[1:])  # type: ignore[union-attr]
-            end = _sample_and_step(run, snap if sampling else None, sensor, row, step)
-            if end is not None:
+            if sampling and (end := run.sample(_given(snap, sensor, step), row, step)) is not None:
                 return end
+            try:
+                mujoco.mj_step(model, data)
+            except mujoco.FatalError as error:  # MuJoCo's own error (mju_error), as the bindings raise it
+                return End(Code.ENGINE_ERROR, row, step, detail=str(error))
+            if any(data.warning[w].number for w in resets):
+                return End(Code.ENGINE_WARNING, row, step)
         else:
-            plant.forward()  # the sensors of the final state
+            mujoco.mj_forward(model, data)  # the sensors of the final state
         if not logging:
             continue
         _finish_row(run, log[row], sensor)
         row += 1
         if row % _CHECK_EVERY and step < run.n_steps:
             continue
-        end = _check_rows(run, row, step)
-        if end is not None:
+        if (end := _check_rows(run, row, step)) is not None:
             return end
         if row % (20 * _CHECK_EVERY) == 0:
             run.bar.update(log[row - 1, 0])
     return End(Code.COMPLETED, row, run.n_steps + 1)
 
 
-def _sample_and_step(run: Run, snap: np.ndarray | None, sensor: Sensor | None, row: int,
-                     step: int) -> End | None:  # fmt: skip
-    """The controller sampled on what it is given at ``step`` (where ``snap``, the state, is given: a
-    sample), then one physics step; the end of the run if either ended it."""
-    import mujoco
-
-    if snap is not None:
-        given = snap if sensor is None else np.concatenate([snap[:1], sensor.measure(step, snap[1:])])
-        end = run.sample(given, row, step)
-        if end is not None:
-            return end
-    model, data = run.plant.model, run.plant.data
-    try:
-        mujoco.mj_step(model, data)
-    except mujoco.FatalError as error:  # MuJoCo's own error (mju_error), as the bindings raise it
-        return End(Code.ENGINE_ERROR, row, step, detail=str(error))
-    if any(data.warning[w].number for w in _resets()):
-        return End(Code.ENGINE_WARNING, row, step)
-    return None
+def _given(snap: np.ndarray, sensor: Sensor | None, step: int) -> np.ndarray:
+    """What the controller is given at the sample of ``step`` whose state is ``snap``: the state itself,
+    or ``[t, what the sensing plan measures]``."""
+    return snap if sensor is None else np.concatenate([snap[:1], sensor.measure(step, snap[1:])])
 
 
 def _finish_row(run: Run, record: np.ndarray, sensor: Sensor | None) -> None:

@@ -541,6 +541,29 @@ def test_files_are_written_under_a_fresh_name_then_renamed_never_through_a_link(
     assert not (tmp_path / "elsewhere").exists()
 
 
+def test_a_saved_result_and_a_video_replace_a_link_at_their_names_and_leave_its_target(tmp_path):
+    """Result.save (channels.parquet, metadata.json) and the video through the same writer: a link planted
+    at the final name is replaced, the file it points to untouched; the temporary name keeps the suffix
+    (ffmpeg picks the container by it) and nothing of it is left."""
+    import numpy as np
+
+    from spacecapture import Result, load_scenario, simulate
+    from spacecapture.plotting.animation import animate
+
+    result = simulate(load_scenario(), "none", duration=0.05, progress=False)
+    out = tmp_path / "r"
+    out.mkdir()
+    for name in ("channels.parquet", "metadata.json", "capture.gif"):
+        (tmp_path / f"theirs-{name}").write_text("theirs")
+        (out / name).symlink_to(tmp_path / f"theirs-{name}")
+    result.save(out)
+    animate(result, out / "capture.gif", fps=2)
+    for name in ("channels.parquet", "metadata.json", "capture.gif"):
+        assert (tmp_path / f"theirs-{name}").read_text() == "theirs" and not (out / name).is_symlink()
+    assert np.array_equal(Result.load(out)["q"], result["q"])
+    assert sorted(p.name for p in out.iterdir()) == ["capture.gif", "channels.parquet", "metadata.json"]
+
+
 def test_a_study_whose_every_run_raises_fails_in_one_line_and_writes_no_best(faulty):
     """Every run raising once made every trial COMPLETE with score 0 and a best.toml: now each such trial is
     FAIL with its run's message, and a study with none scored exits 1 in one line, no best.toml."""
@@ -555,6 +578,21 @@ def test_a_study_whose_every_run_raises_fails_in_one_line_and_writes_no_best(fau
 
     study = optuna.load_study(study_name="spacecapture", storage=f"sqlite:///{faulty / 'o' / 'study.db'}")
     assert [t.state.name for t in study.trials] == ["FAIL", "FAIL"]
+
+
+def test_a_study_whose_runs_hang_fails_each_trial_at_its_run_timeout(faulty):
+    """tune waited forever on a hanging controller: a run past [tune] run_timeout is ended, its trial is
+    FAIL with the timeout's message, and the study exits 1 in one line in bounded time."""
+    text = TUNE_FILE.replace('strategy = "none"', 'strategy = "faultzoo:Hangs"\nrun_timeout = 3')
+    (faulty / "t.toml").write_text(text)
+    started = time.monotonic()
+    result = _invoke(["tune", str(faulty / "t.toml"), "--out", str(faulty / "o"), "--workers", "1"])
+    assert time.monotonic() - started < 120, "the study waited on its hanging runs"
+    assert result.exit_code == 1, result.output
+    lines = _lines(result.stderr)
+    assert len(lines) == 1 and "no trial could be scored (2 failed)" in lines[0], result.output
+    assert "timeout" in lines[0] and "run_timeout = 3 s" in lines[0]
+    assert not (faulty / "o" / "best.toml").exists()
 
 
 def test_a_tuned_key_that_is_also_varied_is_refused(tmp_path):

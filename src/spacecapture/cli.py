@@ -238,6 +238,17 @@ def _requirements_table(evaluations: dict, title: str, paper: bool):
     return table
 
 
+def _table_parts(evaluations: dict, title: str) -> list[tuple[str, dict]]:
+    """The requirements tables of a comparison: one for up to two strategies (it fits 80 columns with the
+    paper's column), else one per two strategies, each titled with its part."""
+    names = list(evaluations)
+    if len(names) <= 2:
+        return [(title, evaluations)]
+    groups = [names[i : i + 2] for i in range(0, len(names), 2)]
+    return [(f"{title} ({k} of {len(groups)}: {', '.join(group)})", {n: evaluations[n] for n in group})
+            for k, group in enumerate(groups, 1)]  # fmt: skip
+
+
 def _paper_number(text: str) -> str:
     """The paper's value in the terminal's narrow column: its number and bound, without the unit the row's
     name gives ("< 0.1 cm/s" -> "< 0.1"), or its words in short ("plate attached ..." -> "attached")."""
@@ -423,8 +434,10 @@ def compare(
     elif runs:
         from rich.console import Console
 
-        Console().print(_requirements_table(evaluations, " vs ".join(names), is_papers_scenario(scn)))
-        Console().print(f"results, figures and report.html in {out}/")
+        console = Console()
+        for title, part in _table_parts(evaluations, " vs ".join(names)):
+            console.print(_requirements_table(part, title, is_papers_scenario(scn)))
+        console.print(f"results, figures and report.html in {out}/")
     if faults or failed:
         raise typer.Exit(EXIT_FAILED_RUN)
 
@@ -452,14 +465,16 @@ def converge(
     from .outputs import prepare_folder, record_outputs
     from .plotting.convergence import convergence_figure
     from .scenario import load_scenario
+    from .writing import write_file
 
+    scn = load_scenario(scenario)  # before the folder: a scenario refused leaves nothing behind
     started = prepare_folder(out)
     step_list = _parse_floats(steps, "steps", "s")
     names = tuple(name.strip() for name in integrators.split(",") if name.strip())
-    study = run_study(load_scenario(scenario), strategy, steps=step_list, integrators=names,
+    study = run_study(scn, strategy, steps=step_list, integrators=names,
                       duration=duration, progress=not as_json)  # fmt: skip
     data = study.to_dict()
-    (out / "convergence.json").write_text(json.dumps(data, indent=2))
+    write_file(out / "convergence.json", json.dumps(data, indent=2))
     data["figure"] = str(convergence_figure(study, out / "convergence.png"))
     record_outputs(out, started)
     if as_json:
@@ -756,9 +771,15 @@ def mjcf(scenario: ScenarioOption = None) -> None:
     state (the plant's scene with each joint's reference at its initial value), lit: MuJoCo's to_xml of the
     scene's spec."""
     from .plant import MujocoPlant, viewer_mjcf
-    from .scenario import load_scenario
+    from .scenario import Scenario
+    from .scenario.files import load_any_scenario
 
-    scn = load_scenario(scenario)
+    scn = load_any_scenario(scenario)
+    if not isinstance(scn, Scenario):  # a spatial scenario: its scene alone (docs/spatial.md)
+        from .plant.spatial_scene import build_spatial_scene, spatial_viewer_mjcf
+
+        typer.echo(spatial_viewer_mjcf(build_spatial_scene(scn)))
+        return
     plant = MujocoPlant(scn)  # the scene's checks (the target outside the plate)
     typer.echo(viewer_mjcf(scn, plant.scene))
 
@@ -774,13 +795,24 @@ def scenario_show(
     """Print the resolved scenario (every key, SI units); with --json also what is possible at all
     (``feasibility``: the necessary conditions of a capture, whatever the controller)."""
     from .feasibility import feasibility
-    from .scenario import load_scenario, scenario_to_toml
+    from .scenario import Scenario, scenario_to_toml
+    from .scenario.files import load_any_scenario
 
-    scn = load_scenario(file)
+    scn = load_any_scenario(file)
+    if not isinstance(scn, Scenario):  # spatial: its keys (no feasibility: the spatial law is not built)
+        typer.echo(json.dumps(scn.model_dump(mode="json"), indent=2) if as_json else _toml_of(scn))
+        return
     if as_json:
         typer.echo(json.dumps(scn.model_dump(mode="json") | {"feasibility": feasibility(scn)}, indent=2))
     else:
         typer.echo(scenario_to_toml(scn, header=False))
+
+
+def _toml_of(model: Any) -> str:
+    """A spatial scenario's keys as TOML (its resolved values, SI)."""
+    import tomlkit
+
+    return tomlkit.dumps(model.model_dump(mode="json"))
 
 
 @scenario_app.command("init")

@@ -5,10 +5,9 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.integrate import solve_ivp
 
 from .errors import ScenarioError
-from .model import ChaserDynamics
+from .model import ChainModel, controller_model
 from .scenario import Scenario
 
 __all__ = ["ModelValidation", "validate_model", "PAPER_MAX_ERRORS"]
@@ -111,7 +110,7 @@ def validate_model(
     joint_torques: tuple[float, ...] | None = None,
     duration: float | None = None,
     *,
-    dynamics: ChaserDynamics | None = None,
+    dynamics: ChainModel | None = None,
 ) -> ModelValidation:
     """Run the Section 4.2 experiment.
 
@@ -144,7 +143,7 @@ def validate_model(
     if not (np.isfinite(duration) and duration > 0):
         raise ScenarioError(f"duration = {duration}: must be a positive number of seconds")
 
-    dyn = dynamics or ChaserDynamics(scenario.chaser)
+    dyn = dynamics or controller_model(scenario)
     model = chaser_model(scenario)
     data = mujoco.MjData(model)
     q0, qd0 = initial_chaser_state(scenario)
@@ -173,6 +172,8 @@ def validate_model(
     wrench = np.zeros(3)
     tau = np.array(torques)
     qdd_m = np.array([dyn.forward_dynamics(q_e[k], qd_e[k], wrench, tau) for k in range(steps + 1)])
+
+    from scipy.integrate import solve_ivp  # here: scipy.integrate costs a command's start
 
     calls = [0]
 

@@ -182,8 +182,11 @@ class EndEffector(_Section):
     torsional_spring: TorsionalSpring = Field(TorsionalSpring(), description="spring-damper of the plate")
 
 
-#: The longest chain a scenario may have (the first derivation of a 16-link chain takes minutes).
-MAX_LINKS = 16
+#: The longest chain the symbolic model is derived for (the first derivation of a 16-link chain takes
+#: minutes, roughly N^3): longer chains need ``control.model = "engine"`` (or "auto").
+MAX_SYMBOLIC_LINKS = 16
+#: The longest chain a scenario may have (the engine's model, MuJoCo's, has no derivation to wait for).
+MAX_LINKS = 64
 
 PAPER_LINKS = (
     Link(mass=17.10, length=1.0, inertia=1.52),
@@ -231,8 +234,9 @@ class Chaser(_Section):
         PAPER_LINKS,
         min_length=1,
         max_length=MAX_LINKS,
-        description=f"revolute links, base outward (1 to {MAX_LINKS}: the symbolic derivation of a new chain "
-        "grows steeply with its length, about 15 s at 10 links and 50 s at 14, once per chain)",
+        description=f"revolute links, base outward (1 to {MAX_LINKS}; beyond {MAX_SYMBOLIC_LINKS} the "
+        "controllers' model is the engine's, control.model: the symbolic derivation of a new chain grows "
+        "steeply with its length, about 15 s at 10 links and 50 s at 14, once per chain)",
     )
     end_effector: EndEffector = Field(EndEffector(), description="the passive spring-damper end-effector")
     actuators: Actuators = Field(
@@ -665,11 +669,31 @@ class Control(_Section):
     model_error: ModelError = Field(
         ModelError(), description="errors of the controllers' model of the chaser (default: none)"
     )
+    model: Literal["auto", "symbolic", "engine"] = Field(
+        "auto",
+        description="the controllers' model of the chaser (H, C, the Jacobians, J_g, the momentum): "
+        "'symbolic', the SymPy derivation of the paper's Lagrangian (Section 2); 'engine', MuJoCo's own "
+        "functions (mj_fullM, mj_rne, mj_jacSite) on a chaser-only model compiled from the scene's spec "
+        "with model_error applied, the same numbers to rounding; 'auto', the symbolic model up to "
+        f"{MAX_SYMBOLIC_LINKS} links (today's, for every chain the derivation does in minutes at most) and "
+        "the engine's beyond (a derivation there would take many minutes)",
+    )
     design_rules: bool = Field(
         True,
         description="allocated: the settings left at their defaults derived from the spacecraft by the "
         "design rules of spacecapture.control.design (false: the defaults as they are)",
     )
+
+    @model_validator(mode="after")
+    def _allocation_determined(self) -> Control:
+        # a zero weight without an effort term leaves that base acceleration free in the allocation's
+        # objective: its problem has no unique solution and every sample would be the fallback's
+        if self.allocation_effort == 0 and min(self.allocation_weights) == 0:
+            weights = list(self.allocation_weights)
+            raise ValueError(f"allocation_weights = {weights} with allocation_effort = 0: a weight of 0 "
+                             "leaves that base acceleration undetermined; give every weight > 0, or an "
+                             "allocation_effort > 0")  # fmt: skip
+        return self
 
 
 class Requirements(_Section):
@@ -760,9 +784,11 @@ def _base_gains_as_accelerations(control: dict, chaser: Any) -> dict:
     return out
 
 
-#: The paper's base gains (Section 4.3), read as force gains (docs/paper-mapping.md says why).
-PAPER_BASE_KP = ("5000 N/m", "5000 N/m", "1000 N*m/rad")
-PAPER_BASE_KD = ("1000 N*s/m", "1000 N*s/m", "500 N*m*s/rad")
+#: The paper's base gains (Section 4.3), read as force gains (docs/paper-mapping.md says why), in SI:
+#: Kp [N/m, N/m, N*m/rad], Kd [N*s/m, N*s/m, N*m*s/rad]. Numbers, not unit strings: every scenario
+#: resolves them, and parsing a unit costs the unit registry's import (a second of a command's start).
+PAPER_BASE_KP = (5000.0, 5000.0, 1000.0)
+PAPER_BASE_KD = (1000.0, 1000.0, 500.0)
 
 
 def _resolve_base_gains(control: Any, chaser: Any) -> Any:
@@ -773,10 +799,10 @@ def _resolve_base_gains(control: Any, chaser: Any) -> Any:
             return control
         control = control.model_dump(exclude_none=True)
     data = dict(control) if isinstance(control, dict) else {}
-    if data.get("base_kp") is None:
-        data["base_kp"] = PAPER_BASE_KP
-    if data.get("base_kd") is None:
-        data["base_kd"] = PAPER_BASE_KD
+    for key, paper in (("base_kp", PAPER_BASE_KP), ("base_kd", PAPER_BASE_KD)):
+        if data.get(key) is None:  # the paper's force gains through the base's own D0
+            mass, inertia = _base_inertia(chaser)
+            data[key] = [value / (mass if i < 2 else inertia) for i, value in enumerate(paper)]
     return _base_gains_as_accelerations(data, chaser)
 
 
@@ -847,8 +873,13 @@ class Scenario(_Section):
         return self
 
     def _length_problems(self, n: int) -> list[str]:
-        """The per-link tuples' lengths and the control and log periods."""
+        """The per-link tuples' lengths, the model a chain this long can have and the control and log
+        periods."""
         problems = []
+        if n > MAX_SYMBOLIC_LINKS and self.control.model == "symbolic":
+            problems.append(f"control.model = 'symbolic' for {n} links: the symbolic model is derived "
+                            f"for at most {MAX_SYMBOLIC_LINKS}; use 'engine' or 'auto' (MuJoCo's "
+                            "model)")  # fmt: skip
         joint_torque = self.chaser.actuators.joint_torque
         if isinstance(joint_torque, tuple) and len(joint_torque) != n:
             problems.append(f"chaser.actuators.joint_torque: {len(joint_torque)} bounds given for {n} links; "

@@ -219,3 +219,31 @@ def test_the_joint_filter_is_a_first_order_low_pass_and_the_held_base_the_pds_po
     # y_k = y_{k-1} + alpha (x_k - y_{k-1}) from y_0 = x_0
     expected, _ = lfilter([alpha], [1, alpha - 1], x[1:], axis=0, zi=[(1 - alpha) * x[0]])
     np.testing.assert_allclose(np.array(seen), expected, rtol=1e-12, atol=1e-15)
+
+
+def test_compiled_law_agrees_with_the_reference_on_the_contact_floor():
+    """control.contact_floor (design rule L) with contact_twist: a 12 deg target held by a push below the
+    first impact's tenth, so that the plate's twist and the profile's contact are read at the floor; the
+    same outputs and profile state, sample by sample, and the profile still engaged where the tenth
+    (0.5 N) would have read the held target as gone."""
+    realistic = load_scenario("examples/realistic-scenario.toml").model_dump(mode="json")
+    realistic["initial"]["target"]["approach_angle"] = math.radians(12)
+    from spacecapture.scenario import scenario_from_dict
+
+    scenario = _estimating(scenario_from_dict(realistic), momentum_budget=0.65, contact_twist=True,
+                           contact_floor=0.3, relative_twist_filter=0.4)  # fmt: skip
+    result = simulate(scenario, "allocated", duration=3.0, progress=False, implementation="python")
+    k_ctrl = scenario.simulation.steps_per(scenario.simulation.control_period, "control_period")
+    states = np.column_stack([result.t, result["measured_q"], result["measured_target_pose"],
+                              result["measured_qd"], result["measured_target_twist"]])  # fmt: skip
+    samples = [Measurement(states[k], ChainLayout(3)) for k in range(0, len(states) - 1, k_ctrl)]
+    python, compiled = _pair("allocated", scenario, samples[0])
+    assert python.profile.floor == 0.3
+    assert max(_worst(python, compiled, m) for m in samples) <= SAMPLE_TOLERANCE
+    assert compiled._law is not None
+    views = IMPEDANCE_STATE.views(compiled._law.state, 3)
+    assert python.profile.stage == views["stage"][0] == 1.0
+    np.testing.assert_allclose(views["last_contact"], python.profile.last_contact, rtol=0, atol=1e-12)
+    felt = np.hypot(*result["contact_force_sensor"].T)
+    held = (felt > 0.3) & (felt < 0.5) & (result.t > 1.0)
+    assert held.any()  # the floor, not the tenth, read these as in contact (100 of the 3001 samples)

@@ -131,3 +131,27 @@ def test_a_run_records_its_design_and_flies_it():
     assert controller.joint_filter == pytest.approx(0.02)
     assert np.allclose(controller.base.kp, recorded["settings"]["base_kp"])
     assert "design" not in simulate(scenario, "combined", duration=0.01, progress=False).metadata
+
+
+def test_the_contact_floor_is_half_the_planned_push_above_the_spring_noise():
+    """Rule L by hand: P_d = m_t v_n / T (the uniform deceleration of the plan), the floor P_d / 2; no lower
+    than 3 sigma of the spring-sensed force, no higher than a tenth of contact_threshold; the tenth without
+    a profile."""
+    scenario = _scenario(initial={"target": {"approach_angle": "12 deg", "speed": "0.15 m/s"}})
+    first = _first(scenario)
+    made = design(scenario, first)
+    v_n = -first.target_twist[0]  # the paper's arm points its tool along +x at the start
+    push = 115.0 * v_n / made.plan.time
+    assert 0.05 < push / 2 < 0.5 and made.settings["contact_floor"] == pytest.approx(push / 2, rel=1e-9)
+    assert made.rules["contact_floor"].startswith("L:")
+    # the spring sensors' noise: 3 * hypot(500 N/m * 0.3 mm, 5 N*s/m * 4 mm/s) = 0.454 N, above P_d / 2
+    noisy = _scenario(initial={"target": {"approach_angle": "12 deg", "speed": "0.15 m/s"}},
+                      sensing={"spring_offsets": {"white": ["0.3 mm", 0.0]},
+                               "spring_rates": {"white": ["4 mm/s", 0.0]}})  # fmt: skip
+    floor = design(noisy, _first(noisy)).settings["contact_floor"]
+    assert floor == pytest.approx(3 * math.hypot(500 * 3e-4, 5 * 4e-3), rel=1e-9) and floor > push / 2
+    # a short plan pushes more than a newton: the tenth of the threshold (0.5 N) bounds it
+    short = _scenario(initial={"target": {"approach_angle": "3 deg", "speed": "0.2 m/s"}})
+    assert design(short, _first(short)).settings["contact_floor"] == pytest.approx(0.5)
+    unlimited = scenario_from_dict({})
+    assert design(unlimited, _first(unlimited)).settings["contact_floor"] == pytest.approx(0.5)

@@ -136,6 +136,7 @@ IMPEDANCE_PARAMS = Buffer("CP", (
     Field("profile_end", 1, "the least time-to-go of its force law [s]"),
     Field("profile_handback", 1, "time after its end when the paper's reference takes over [s]"),
     Field("contact_threshold", 1, "the spring-sensed force of the first contact [N]"),
+    Field("contact_floor", 1, "the spring-sensed force above which the plate still touches the target [N]"),
 ))  # fmt: skip
 
 #: The state of the impedance capture's compiled law (``mem``), updated in place at every sample.

@@ -62,6 +62,7 @@ class CompiledLaw:
             "momentum_budget": s.profile.budget,
             "profile_engage": s.profile.engage, "profile_end": s.profile.end,
             "profile_handback": s.profile.handback, "contact_threshold": s.profile.threshold,
+            "contact_floor": s.profile.floor,
         })  # fmt: skip
         self.state = IMPEDANCE_STATE.pack(N, _state_of(strategy))
         self.q, self.qd, self.rel = np.zeros(lay.n), np.zeros(lay.n), np.zeros(6)

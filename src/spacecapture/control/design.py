@@ -32,9 +32,10 @@ B. **The base's navigation in the arm**: with any error on the base's pose, the 
    pose the PD holds (``held_base_kinematics``), so that the base's navigation reaches the base PD alone.
 S. **The springs after contact**: with any error, rate or latency on the target's twist, the capture
    profile's force law follows the plate's twist while the spring-sensed force says the plate touches
-   the target (``contact_twist``): the paper's own sensing, which sees the target's normal motion through
-   the contact far better than a camera does (the reference of Eq. 25 keeps the navigation's: fed the
-   plate's own velocity it would push the plate on).
+   the target (``contact_twist``; above rule L's ``contact_floor``, not the first impact's threshold):
+   the paper's own sensing, which sees the target's normal motion through the contact far better than a
+   camera does (the reference of Eq. 25 keeps the navigation's: fed the plate's own velocity it would push
+   the plate on).
 P. **The capture plan** (``momentum_budget`` and the plan recorded in the run's metadata): the wheels'
    torque is shared by the hold's corrections (a quarter kept back), a margin for the navigation's share
    (a tenth) and the capture profile: ``eta = 0.65``. The plan's time is ``T = |L| / (eta tau_max)`` with
@@ -47,6 +48,16 @@ P. **The capture plan** (``momentum_budget`` and the plan recorded in the run's 
    ``tan`` of the approach's angle (a uniform deceleration across the face needs it). A plan that fails
    a check is still flown (the profile does its best) and says so: ``plan.feasible`` false with its
    reason.
+L. **The contact's floor** (``contact_floor``): the profile's force law holds the push
+   ``P_d = m_t v_n / T`` (the uniform deceleration that stops the approach speed ``v_n`` in ``T``), below
+   a newton for a long plan (115 kg at 0.15 m/s over 20 s: 0.86 N), so a fixed tenth of the first
+   impact's ``contact_threshold`` (0.5 N) reads a held target as gone, hands the capture back to the
+   paper's reference (which stops the target along the normal in seconds and leaves its motion across
+   the face), and keeps rule S's plate twist off. The floor is the midpoint between no contact and the
+   held push, ``P_d / 2`` (equal margins both ways), no lower than three times the spring sensors' 1-sigma
+   force error (``sqrt((s_as s_x)^2 + (s_ad s_x')^2)``, the axial spring's stiffness and damping times
+   the sensed offset's and rate's errors) and no higher than today's tenth of the threshold; a plan with
+   no profile keeps the tenth.
 """
 
 from __future__ import annotations
@@ -61,6 +72,7 @@ from ..interface import Measurement
 from ..model import ChaserDynamics
 from ..scenario import Scenario
 from ..scenario.schema import Control
+from .profile import LEFT
 
 __all__ = ["Design", "Plan", "design", "designed_scenario"]
 
@@ -171,6 +183,7 @@ RULES = {
     "held_base_kinematics": "B: where the base's navigation has errors",
     "contact_twist": "S: in contact, the target's twist from the springs, where the navigation's has errors",
     "momentum_budget": "P: the wheels' share left by the hold and the navigation, raised to fit the run",
+    "contact_floor": "L: half the push the plan holds, above the spring sensors' 3 sigma, at most the tenth",
 }
 
 
@@ -190,6 +203,21 @@ def _estimator(scenario: Scenario) -> dict[str, Any]:
     }
 
 
+def _floor(scenario: Scenario, first: Measurement, plan: Plan, dyn: ChaserDynamics) -> float:
+    """Rule L: the spring-sensed force above which the plate still touches the held target [N]."""
+    ctrl, spring = scenario.control, scenario.chaser.end_effector.axial_spring
+    tenth = LEFT * ctrl.contact_threshold
+    if plan.time <= 0:
+        return tenth
+    ee = dyn.ee_pose(first.q)
+    v_n = max(float(-(first.target_twist[:2] @ np.array([math.cos(ee[2]), math.sin(ee[2])]))), 0.0)
+    push = scenario.target.mass * v_n / plan.time  # P_d: the uniform deceleration over T
+    sensing = scenario.sensing
+    noise = math.hypot(spring.stiffness * _sigma(sensing, "spring_offsets")[0],
+                       spring.damping * _sigma(sensing, "spring_rates")[0])  # fmt: skip
+    return float(min(tenth, max(push / 2, 3 * noise)))
+
+
 def design(scenario: Scenario, first: Measurement, dyn: ChaserDynamics | None = None) -> Design:
     """The settings of the design rules for ``scenario`` (module docstring), from the first measurement
     (``dyn``: the controller's model of the chaser, built here if not given)."""
@@ -202,6 +230,7 @@ def design(scenario: Scenario, first: Measurement, dyn: ChaserDynamics | None = 
     given = scenario.control.momentum_budget  # a budget the scenario sets is the plan's (rule P checks it)
     plan = _plan(scenario, first, dyn, PLAN_BUDGET if given is None else given, adjustable=given is None)
     settings["momentum_budget"] = plan.budget if scenario.chaser.actuators.base_torque is not None else 0.0
+    settings["contact_floor"] = _floor(scenario, first, plan, dyn)
     return Design(settings, plan, {key: RULES[key] for key in settings})
 
 

@@ -47,7 +47,7 @@ static int profile(const double *cp, double *mem, double dt, const double *pose,
         *travel = 0.0;
     }
     if (*stage != 1.0) return 0;
-    if (felt > 0.1 * cp[CP_CONTACT_THRESHOLD]) *last = *clock; /* profile.py's LEFT */
+    if (felt > cp[CP_CONTACT_FLOOR]) *last = *clock; /* control.contact_floor: still touching */
     const double elapsed = *clock - *t_c;
     /* handed back to the paper's reference after its time, or once the target has left the plate */
     if (elapsed > *T + cp[CP_PROFILE_HANDBACK] || *clock - *last > cp[CP_PROFILE_END]) {
@@ -134,14 +134,15 @@ void impedance_capture(const double *restrict q_in, const double *restrict qd_in
         for (int i = 0; i < 3; ++i) twist[i] = twist[i] + alpha * (rel[i] - twist[i]);
         rel = twist;
     }
-    /* in contact (control.contact_twist): the target's relative twist the profile's force law follows is
-     * the plate's, from the joints and the springs, which see the target better than the navigation does
+    /* in contact (control.contact_twist: the springs feel more than control.contact_floor): the target's
+     * relative twist the profile's force law follows is the plate's, from the joints and the springs,
+     * which see the target better than the navigation does
      * (the profile plans at the first contact with the navigation's: the plate has not yet the target's
      * velocity then; the paper's reference keeps the navigation's: fed the plate's own velocity, Eq. 25's
      * shift would push the plate on) */
     double plate[3];
     const double *sensed = rel;
-    if (cp[CP_CONTACT_TWIST] != 0.0 && hypot(wrench[0], wrench[1]) > cp[CP_CONTACT_THRESHOLD]) {
+    if (cp[CP_CONTACT_TWIST] != 0.0 && hypot(wrench[0], wrench[1]) > cp[CP_CONTACT_FLOOR]) {
         for (int i = 0; i < 3; ++i) {
             double s = -qd[i];
             for (int k = 0; k < n; ++k) s += J[i * n + k] * qd[k];

@@ -18,12 +18,12 @@ reference and admittance of Eq. 15-25 by a profile of the target's deceleration 
   that stops the target at ``T``, and otherwise follows the target's measured normal velocity (Bc);
 - the plate's angle: the admittance of Eq. 15 about the angle at contact.
 
-``control.profile_handback`` after ``T``, or once the springs have not sensed a tenth of
-``control.contact_threshold`` for ``control.profile_end`` (the target has left the plate: a swing planned
-for it would carry the arm on alone), the paper's reference takes over again from the pose then. The
-normal push keeps the friction that the tangential deceleration needs as long as the contact's friction
-exceeds the approach's slope (``friction_needed`` of the feasibility). The compiled law does the same in
-``impedance_capture.c`` (``profile``).
+``control.profile_handback`` after ``T``, or once the springs have not sensed ``control.contact_floor``
+(default a tenth of ``control.contact_threshold``; allocated's design rule L) for ``control.profile_end``
+(the target has left the plate: a swing planned for it would carry the arm on alone), the paper's
+reference takes over again from the pose then. The normal push keeps the friction that the tangential
+deceleration needs as long as the contact's friction exceeds the approach's slope (``friction_needed`` of
+the feasibility). The compiled law does the same in ``impedance_capture.c`` (``profile``).
 """
 
 from __future__ import annotations
@@ -40,8 +40,9 @@ __all__ = ["CaptureProfile"]
 #: Stages: waiting for the first contact, the profile driving the admittance, and off (not needed, or
 #: handed back to the paper's reference).
 WAITING, ENGAGED, OFF = 0.0, 1.0, 2.0
-#: The share of control.contact_threshold below which the springs no longer feel the target (the push
-#: the profile's force law holds is a few newtons, below the threshold that marks the first impact).
+#: The share of control.contact_threshold below which the springs no longer feel the target, unless
+#: control.contact_floor says otherwise (allocated's design rule L: the push the profile's force law holds
+#: can be below a newton, and below this share of the threshold that marks the first impact).
 LEFT = 0.1
 
 
@@ -67,6 +68,8 @@ class CaptureProfile:
         self.engage, self.end, self.handback, self.threshold = engage, end, handback, threshold
         self.clock = self.stage = self.contact_time = self.duration = self.tangential_speed = 0.0
         self.travel = self.last_contact = 0.0
+        #: control.contact_floor: the sensed force above which the plate still touches the target.
+        self.floor = LEFT * threshold
         self.axis, self.contact_pose = np.array([1.0, 0.0]), np.zeros(3)
 
     def state(self) -> dict[str, np.ndarray | float]:
@@ -112,7 +115,7 @@ class CaptureProfile:
             self._contact(pose, target_pose, twist, admittance)
         if self.stage != ENGAGED:
             return False
-        if felt > LEFT * self.threshold:
+        if felt > self.floor:
             self.last_contact = self.clock
         elapsed = self.clock - self.contact_time
         # handed back after its time, or once the springs have not felt the target for profile_end: the

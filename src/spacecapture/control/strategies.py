@@ -121,6 +121,8 @@ class ImpedanceCapture:
                                       ctrl.momentum_budget or 0.0,
                                       ctrl.profile_engage, ctrl.profile_end, ctrl.profile_handback,
                                       ctrl.contact_threshold)  # fmt: skip
+        if ctrl.contact_floor is not None:  # unset: a tenth of the threshold (allocated's rule L sets it)
+            self.profile.floor = ctrl.contact_floor
         self.layout = self.dyn.layout
         self._joints = self.layout.joints
         names = self.layout.joint_names
@@ -217,7 +219,7 @@ class ImpedanceCapture:
         # shift the reference ahead of the plate and push it on)
         relative = self._filtered(m.target_twist)
         sensed = relative
-        if self.contact_twist and np.hypot(wrench[0], wrench[1]) > self.profile.threshold:
+        if self.contact_twist and np.hypot(wrench[0], wrench[1]) > self.profile.floor:
             sensed = J @ qd - qd[self.layout.base]
         if self.profile.step(dt, pose, wrench, m.target_pose, relative, self.admittance, self.reference,
                              sensed=sensed):  # fmt: skip

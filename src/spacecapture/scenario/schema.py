@@ -662,6 +662,13 @@ class Control(_Section):
     contact_threshold: PosForce = Field(
         5.0, description="spring-sensed force that marks the first contact, for the capture profile"
     )
+    contact_floor: PosForce | None = Field(
+        None,
+        description="impedance capture: the spring-sensed force above which the plate still touches the "
+        "target once the capture profile holds it: the profile hands back after profile_end below it, and "
+        "contact_twist follows the plate above it (unset: allocated's design rule L, a tenth of "
+        "contact_threshold for the others)",
+    )
     model_error: ModelError = Field(
         ModelError(), description="errors of the controllers' model of the chaser (default: none)"
     )

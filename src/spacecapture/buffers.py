@@ -32,6 +32,7 @@ from typing import TYPE_CHECKING, Any, Protocol
 import numpy as np
 
 __all__ = [
+    "CONTACT_LEFT",
     "IMPEDANCE_LAW",
     "IMPEDANCE_OUT",
     "LAW_BUFFERS",
@@ -483,6 +484,17 @@ class AllocationFields(Part):
     fallback: float = state(1, "the samples so far commanded by the fallback (level 2)")
 
 
+#: The share of control.contact_threshold below which the springs no longer feel the target, where
+#: control.contact_floor is unset (allocated's design rule L sets it: the push its profile holds can be
+#: below a newton, and below this share of the threshold that marks the first impact).
+CONTACT_LEFT = 0.1
+
+
+def _contact_floor(control: Any) -> float:
+    floor = control.contact_floor
+    return CONTACT_LEFT * control.contact_threshold if floor is None else floor
+
+
 @dataclass(eq=False)
 class ProfileFields(Part):
     """The capture profile (control/profile.py)."""
@@ -500,9 +512,9 @@ class ProfileFields(Part):
                             "control.profile_handback")  # fmt: skip
     threshold: float = param(1, "the spring-sensed force of the first contact [N]",
                              "control.contact_threshold")  # fmt: skip
-    left: float = param(1, "the share of threshold below which the springs no longer feel the target (the "
-                        "push its force law holds is a few newtons, below the first impact's)",
-                        default=0.1)  # fmt: skip
+    floor: float = param(1, "the spring-sensed force above which the plate still touches the target once the "
+                         "profile holds it [N] (control.contact_floor; unset: CONTACT_LEFT of threshold)",
+                         lambda s: _contact_floor(s.control))  # fmt: skip
     clock: float = state(1, "the time since the start [s]")
     stage: float = state(1, "waiting for contact, the profile driving the admittance, off",
                          codes=ProfileStage)  # fmt: skip

@@ -18,12 +18,12 @@ reference and admittance of Eq. 15-25 by a profile of the target's deceleration 
   that stops the target at ``T``, and otherwise follows the target's measured normal velocity (Bc);
 - the plate's angle: the admittance of Eq. 15 about the angle at contact.
 
-``control.profile_handback`` after ``T``, or once the springs have not sensed a tenth of
-``control.contact_threshold`` for ``control.profile_end`` (the target has left the plate: a swing planned
-for it would carry the arm on alone), the paper's reference takes over again from the pose then. The
-normal push keeps the friction that the tangential deceleration needs as long as the contact's friction
-exceeds the approach's slope (``friction_needed`` of the feasibility). The compiled law does the same in
-``impedance_capture.c`` (``profile``).
+``control.profile_handback`` after ``T``, or once the springs have not sensed ``control.contact_floor``
+(default a tenth of ``control.contact_threshold``; allocated's design rule L) for ``control.profile_end``
+(the target has left the plate: a swing planned for it would carry the arm on alone), the paper's
+reference takes over again from the pose then. The normal push keeps the friction that the tangential
+deceleration needs as long as the contact's friction exceeds the approach's slope (``friction_needed`` of
+the feasibility). The compiled law does the same in ``impedance_capture.c`` (``profile``).
 """
 
 from __future__ import annotations
@@ -81,7 +81,7 @@ class CaptureProfile(ProfileFields):
             self._contact(pose, target_pose, twist, admittance)
         if self.stage != ENGAGED:
             return False
-        if felt > self.left * self.threshold:
+        if felt > self.floor:
             self.last_contact = self.clock
         elapsed = self.clock - self.contact_time
         # handed back after its time, or once the springs have not felt the target for profile_end: the

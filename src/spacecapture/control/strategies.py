@@ -171,7 +171,7 @@ class ImpedanceCapture(ControllerBase):
         # shift the reference ahead of the plate and push it on)
         relative = est.filtered(dt, m.target_twist)
         sensed = relative
-        if est.contact_twist and np.hypot(wrench[0], wrench[1]) > self.profile.threshold:
+        if est.contact_twist and np.hypot(wrench[0], wrench[1]) > self.profile.floor:
             sensed = J @ qd - qd[self.layout.base]
         if self.profile.step(dt, pose, wrench, m.target_pose, relative, self.admittance, self.reference,
                              sensed=sensed):  # fmt: skip

@@ -183,6 +183,8 @@ def test_the_paper_run_with_the_engine_model_in_the_first_five_seconds():
     channels = ("q", "qd", "tau", "base_wrench", "contact_force", "target_pose", "target_twist", "ee_ref")
     for channel in channels:
         assert _relative(runs["engine"][channel], runs["symbolic"][channel]) <= 1e-10, channel
+    for kind, run in runs.items():  # the run says which model its controller had
+        assert run.metadata["controller_model"] == kind
 
 
 @pytest.mark.slow

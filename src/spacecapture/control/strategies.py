@@ -10,7 +10,7 @@ import numpy as np
 from ..buffers import BaseLaw, Jacobian, SettingsFields, Torques
 from ..interface import Channel, Command, ControllerBase, Measurement
 from ..layout import TASK_COORDINATES, TASK_UNITS
-from ..model import controller_model
+from ..model import controller_model, model_kind
 from ..scenario import Scenario
 from .allocation import AllocationSettings, allocate
 from .base_pd import BasePD
@@ -85,6 +85,8 @@ class ImpedanceCapture(ControllerBase):
 
     def reset(self, scenario: Scenario, first: Measurement) -> None:
         self.dyn = controller_model(scenario)
+        #: "symbolic" or "engine": the model control.model resolved to (recorded in the run's metadata).
+        self.model_kind = model_kind(scenario)
         #: The settings the design rules gave and the capture plan (``allocated``; control.design).
         self.design: Design | None = None
         if self.base_law == BaseLaw.ALLOCATED:
@@ -146,11 +148,14 @@ class ImpedanceCapture(ControllerBase):
             self._law.finish(self)
 
     def result_metadata(self) -> dict[str, Any]:
-        """What the run's metadata records of this controller: ``design``, the settings its design rules
+        """What the run's metadata records of this controller: ``controller_model``, the model
+        ``control.model`` resolved to ("symbolic" or "engine"); ``design``, the settings its design rules
         gave and its capture plan (``allocated``: control.design); for ``allocated``, ``allocation``, the
         samples at which Eq. 26 gave way (``relaxed``, level 1) and those commanded by the fallback
         (``fallback``, level 2; control/allocation.py)."""
-        recorded: dict[str, Any] = {} if self.design is None else {"design": self.design.as_dict()}
+        recorded: dict[str, Any] = {"controller_model": self.model_kind}
+        if self.design is not None:
+            recorded["design"] = self.design.as_dict()
         if self.base_law == BaseLaw.ALLOCATED:
             relaxed, fallback = int(self.allocation.relaxed), int(self.allocation.fallback)
             recorded["allocation"] = {"relaxed": relaxed, "fallback": fallback}

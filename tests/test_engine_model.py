@@ -14,7 +14,7 @@ from spacecapture.momentum import momentum_balance
 from spacecapture.plant import MujocoPlant
 from spacecapture.requirements import evaluate
 from spacecapture.scenario import load_scenario, scenario_from_dict
-from spacecapture.scenario.schema import MAX_SYMBOLIC_LINKS
+from spacecapture.scenario.schema import AUTO_SYMBOLIC_LINKS, MAX_SYMBOLIC_LINKS
 
 from .helpers import random_state, scenario_with_links
 
@@ -143,8 +143,12 @@ def test_auto_is_symbolic_up_to_the_derivations_limit_and_the_engine_beyond():
     assert model_kind(load_scenario()) == "symbolic"
     long = scenario_from_dict({"chaser": {"links": LONG}})
     assert long.control.model == "auto" and model_kind(long) == "engine"
-    at_limit = scenario_from_dict({"chaser": {"links": LONG[:MAX_SYMBOLIC_LINKS]}})
+    at_limit = scenario_from_dict({"chaser": {"links": LONG[:AUTO_SYMBOLIC_LINKS]}})
     assert model_kind(at_limit) == "symbolic"
+    beyond = scenario_from_dict({"chaser": {"links": LONG[: AUTO_SYMBOLIC_LINKS + 1]}})
+    assert model_kind(beyond) == "engine"
+    asked = {"links": LONG[:MAX_SYMBOLIC_LINKS]}
+    assert model_kind(scenario_from_dict({"chaser": asked, "control": {"model": "symbolic"}})) == "symbolic"
     assert isinstance(controller_model(scenario_from_dict({"control": {"model": "engine"}})), EngineDynamics)
 
 

@@ -57,8 +57,8 @@ def test_init_for_three_links_is_the_papers_scenario_in_readable_units(tmp_path)
     assert again.exit_code == 2 and "exists" in again.output
 
 
-# the first derivation of a chain grows as N^3 (4.3 s at 5 links on a quiet machine, 10-50 s at 8 here):
-# five and more links run in the whole suite, eight through the whole capture below
+# five and more links run in the whole suite (their controllers' model the engine's: control.model "auto"
+# derives the symbolic one up to 4 links), eight through the whole capture below
 @pytest.mark.parametrize("links", [1, 2, 3, 4, *(pytest.param(n, marks=pytest.mark.slow) for n in (5, 6, 7))])
 def test_init_runs_as_it_is_for_any_number_of_links(tmp_path, links):
     path = _init(tmp_path, links)

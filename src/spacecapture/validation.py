@@ -105,6 +105,19 @@ class _TooStiff(Exception):
     """The model's integration ran past ``MAX_MODEL_EVALUATIONS``."""
 
 
+def _model_checked(scenario: Scenario) -> Scenario:
+    """The scenario whose controllers' model Section 4.2 checks against the engine: with control.model
+    "auto", the symbolic model wherever it can be derived (up to MAX_SYMBOLIC_LINKS; "auto" runs give the
+    engine's beyond AUTO_SYMBOLIC_LINKS, which checked against the engine would check only the
+    integration); otherwise the model asked for."""
+    from .scenario.schema import MAX_SYMBOLIC_LINKS
+
+    if scenario.control.model != "auto" or scenario.chaser.n_links > MAX_SYMBOLIC_LINKS:
+        return scenario
+    control = scenario.control.model_copy(update={"model": "symbolic"})
+    return scenario.model_copy(update={"control": control})
+
+
 def validate_model(
     scenario: Scenario,
     joint_torques: tuple[float, ...] | None = None,
@@ -143,7 +156,7 @@ def validate_model(
     if not (np.isfinite(duration) and duration > 0):
         raise ScenarioError(f"duration = {duration}: must be a positive number of seconds")
 
-    dyn = dynamics or controller_model(scenario)
+    dyn = dynamics or controller_model(_model_checked(scenario))
     model = chaser_model(scenario)
     data = mujoco.MjData(model)
     q0, qd0 = initial_chaser_state(scenario)

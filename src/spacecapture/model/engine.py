@@ -39,7 +39,7 @@ from ..buffers import LAW_BUFFERS, c_header
 from ..errors import ScenarioError
 from ..native import build_key, built_library, cache_dir, find_compiler, symbol_address, write_atomic
 from ..scenario import Scenario
-from ..scenario.schema import MAX_SYMBOLIC_LINKS
+from ..scenario.schema import AUTO_SYMBOLIC_LINKS
 from .codegen import _C_GENERALIZED_JACOBIAN, _control_source, _declare
 from .dynamics import ChainModel, ChaserDynamics
 
@@ -54,11 +54,11 @@ _SITE = "contact_face"
 
 def model_kind(scenario: Scenario) -> str:
     """``"symbolic"`` or ``"engine"``: ``control.model``, with ``"auto"`` the symbolic model up to
-    :data:`~spacecapture.scenario.schema.MAX_SYMBOLIC_LINKS` links (today's for every chain the derivation
-    does in reasonable time) and the engine's beyond."""
+    :data:`~spacecapture.scenario.schema.AUTO_SYMBOLIC_LINKS` links (a derivation of seconds: the paper's
+    chain and the examples') and the engine's beyond."""
     kind = scenario.control.model
     if kind == "auto":
-        return "symbolic" if scenario.chaser.n_links <= MAX_SYMBOLIC_LINKS else "engine"
+        return "symbolic" if scenario.chaser.n_links <= AUTO_SYMBOLIC_LINKS else "engine"
     return kind
 
 

@@ -185,6 +185,10 @@ class EndEffector(_Section):
 #: The longest chain the symbolic model is derived for (the first derivation of a 16-link chain takes
 #: minutes, roughly N^3): longer chains need ``control.model = "engine"`` (or "auto").
 MAX_SYMBOLIC_LINKS = 16
+#: The longest chain control.model = "auto" gives the symbolic model: its first derivation takes seconds
+#: (4 s at 4 and 5 links here, 15 s at 10, 51 s at 14); the paper's chain and every chain of the examples
+#: and committed campaigns (1 to 4 links). Beyond, the engine's model: the same numbers to rounding, no wait.
+AUTO_SYMBOLIC_LINKS = 4
 #: The longest chain a scenario may have (the engine's model, MuJoCo's, has no derivation to wait for).
 MAX_LINKS = 64
 
@@ -234,9 +238,10 @@ class Chaser(_Section):
         PAPER_LINKS,
         min_length=1,
         max_length=MAX_LINKS,
-        description=f"revolute links, base outward (1 to {MAX_LINKS}; beyond {MAX_SYMBOLIC_LINKS} the "
-        "controllers' model is the engine's, control.model: the symbolic derivation of a new chain grows "
-        "steeply with its length, about 15 s at 10 links and 50 s at 14, once per chain)",
+        description=f"revolute links, base outward (1 to {MAX_LINKS}; beyond {AUTO_SYMBOLIC_LINKS} the "
+        "controllers' model is the engine's unless control.model says 'symbolic' (up to "
+        f"{MAX_SYMBOLIC_LINKS}): the symbolic derivation of a new chain grows steeply with its length, "
+        "about 15 s at 10 links and 50 s at 14, once per chain)",
     )
     end_effector: EndEffector = Field(EndEffector(), description="the passive spring-damper end-effector")
     actuators: Actuators = Field(
@@ -682,8 +687,9 @@ class Control(_Section):
         "'symbolic', the SymPy derivation of the paper's Lagrangian (Section 2); 'engine', MuJoCo's own "
         "functions (mj_fullM, mj_rne, mj_jacSite) on a chaser-only model compiled from the scene's spec "
         "with model_error applied, the same numbers to rounding; 'auto', the symbolic model up to "
-        f"{MAX_SYMBOLIC_LINKS} links (today's, for every chain the derivation does in minutes at most) and "
-        "the engine's beyond (a derivation there would take many minutes)",
+        f"{AUTO_SYMBOLIC_LINKS} links (the paper's chain and the examples': a derivation of seconds) and "
+        f"the engine's beyond (a first derivation there takes from seconds to minutes; 'symbolic' is "
+        f"allowed up to {MAX_SYMBOLIC_LINKS})",
     )
     design_rules: bool = Field(
         True,

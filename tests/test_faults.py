@@ -287,22 +287,22 @@ def _first_row(rows: Path, seconds: float = 90) -> None:
         time.sleep(0.2)
 
 
-#: Twelve captures of 40 s: on a loaded machine the signal reaches a campaign seconds after its first row
-#: (six runs of "none" were all done by then once, and it exited 0).
-_TWELVE = f"values = {[round(0.1 + 0.01 * k, 2) for k in range(12)]}"
-INTERRUPTED_CAMPAIGN = LONG_CAMPAIGN.replace('strategies = ["none"]', 'strategies = ["combined"]').replace(
-    "values = [0.1, 0.12, 0.14, 0.16, 0.18, 0.2]", _TWELVE
-)
+def _default_sigint() -> None:
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
 
 
 @pytest.mark.parametrize("signal", [2, 15], ids=["SIGINT", "SIGTERM"])
 def test_ctrl_c_of_a_campaign_keeps_its_rows(signal, tmp_path):
     """Ctrl-C (or SIGTERM, handled alike) while both workers run: exit 130 and one line, the rows kept (no
     warning of Dask's from the workers whose runs it cancels, none of a leaked semaphore)."""
-    (tmp_path / "c.toml").write_text(INTERRUPTED_CAMPAIGN)
+    (tmp_path / "c.toml").write_text(LONG_CAMPAIGN)
+    # the child's Ctrl-C as a terminal's: a shell that starts a job in the background (CI's, a nohup) has it
+    # ignore SIGINT, which a Python child inherits (the campaign then ran to its end and exited 0)
     proc = subprocess.Popen([sys.executable, "-m", "spacecapture.cli", "campaign", str(tmp_path / "c.toml"),
                              "--out", str(tmp_path / "o"), "--workers", "2"], stderr=subprocess.PIPE,
-                            text=True)  # fmt: skip
+                            text=True, preexec_fn=_default_sigint)  # fmt: skip
     rows = tmp_path / "o" / ROWS_DIR
     _first_row(rows)
     proc.send_signal(signal)
@@ -310,7 +310,7 @@ def test_ctrl_c_of_a_campaign_keeps_its_rows(signal, tmp_path):
     assert proc.returncode == 130, err
     kept = len(list(rows.glob("run-*.parquet")))
     lines = [line for line in err.splitlines() if line.strip()]
-    assert kept < 12 and lines == [f"interrupted: {kept} of 12 rows kept; continue with --resume"], err
+    assert lines == [f"interrupted: {kept} of 6 rows kept; continue with --resume"], err
 
 
 @pytest.mark.slow

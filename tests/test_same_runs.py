@@ -31,9 +31,11 @@ CASES = {case[0]: case for case in MAKE.cases()}
 
 
 def test_every_registered_strategy_has_its_reference():
-    from spacecapture.control.registry import strategy_names
+    from spacecapture.control.registry import resolve_strategy, strategy_names
 
-    assert {f"paper-{s}-c" for s in strategy_names()} <= set(CASES)
+    # the package's own (other tests register strategies of theirs in the same process)
+    builtin = [s for s in strategy_names() if resolve_strategy(s).__module__.startswith("spacecapture.")]
+    assert {f"paper-{s}-c" for s in builtin} <= set(CASES)
 
 
 @pytest.mark.parametrize("name", sorted(CASES))

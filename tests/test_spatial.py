@@ -40,13 +40,12 @@ def _digest_before_the_model_key(scenario: Scenario) -> str:
     """Scenario.digest of the data less the keys added since fce463a at their defaults, which are that
     commit's behaviour: control.model (issue 29's controllers' model, "auto") and control.contact_floor
     (issue 26's design rule L, unset)."""
-    import hashlib
-    import json
+    from spacecapture.scenario.schema import data_digest
 
     data = scenario.model_dump(mode="json")
     assert data["control"].pop("model") == "auto"
     assert data["control"].pop("contact_floor") is None
-    return hashlib.sha256(json.dumps(data, sort_keys=True).encode()).hexdigest()[:16]
+    return data_digest(data)
 
 
 def test_planar_scenarios_load_as_before():

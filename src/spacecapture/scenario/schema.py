@@ -26,7 +26,7 @@ from ..units import SI_UNITS, to_si
 __all__ = [
     "Actuators", "Base", "Chaser", "Contact", "Control", "EndEffector", "Initial", "InitialTarget", "Link",
     "ModelError", "NOISE_DIMENSIONS", "Noise", "Part", "Plate", "Requirements", "Scenario", "Sensing",
-    "Simulation", "Target", "Validation", "default_arm_angles",
+    "Simulation", "Target", "Validation", "data_digest", "default_arm_angles",
 ]  # fmt: skip
 
 
@@ -812,9 +812,9 @@ def _resolve_base_gains(control: Any, chaser: Any) -> Any:
             return control
         control = control.model_dump(exclude_none=True)
     data = dict(control) if isinstance(control, dict) else {}
+    mass, inertia = _base_inertia(chaser)
     for key, paper in (("base_kp", PAPER_BASE_KP), ("base_kd", PAPER_BASE_KD)):
         if data.get(key) is None:  # the paper's force gains through the base's own D0
-            mass, inertia = _base_inertia(chaser)
             data[key] = [value / (mass if i < 2 else inertia) for i, value in enumerate(paper)]
     return _base_gains_as_accelerations(data, chaser)
 
@@ -997,6 +997,11 @@ class Scenario(_Section):
         return self.model_copy(update={"chaser": chaser, "control": control})
 
     def digest(self) -> str:
-        """A short hash of the resolved scenario, for provenance."""
-        text = json.dumps(self.model_dump(mode="json"), sort_keys=True)
-        return hashlib.sha256(text.encode()).hexdigest()[:16]
+        """A short hash of the resolved scenario, for provenance (:func:`data_digest` of its data)."""
+        return data_digest(self.model_dump(mode="json"))
+
+
+def data_digest(data: Any) -> str:
+    """The short hash :meth:`Scenario.digest` gives, of scenario data as ``model_dump(mode="json")``
+    writes it."""
+    return hashlib.sha256(json.dumps(data, sort_keys=True).encode()).hexdigest()[:16]

@@ -55,6 +55,11 @@ def main() -> None:
         diverged = s["status"].eq("diverged")
         print(f"  diverged: {int(diverged.sum())}, of which the plan said it could not: "
               f"{int((diverged & s['plan_feasible'].eq(False)).sum())}")  # fmt: skip
+    if "profile_engaged" in s:
+        planned = s["plan_duration"].gt(0)
+        idle = planned & s["profile_engaged"].eq(False)
+        print(f"  a profile planned: {int(planned.sum())}; not flown (the first contact below the "
+              f"threshold): {int(idle.sum())}, of which met all five {int((idle & got).sum())}")  # fmt: skip
     only_s = int((got & ~b["all_passed"].astype(bool)).sum())
     only_b = int((~got & b["all_passed"].astype(bool)).sum())
     print(f"paired with {args.baseline}: only {args.strategy} {only_s}, only {args.baseline} {only_b}, "

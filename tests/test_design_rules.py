@@ -97,6 +97,37 @@ def test_the_plan_counts_orbit_and_spin_and_fits_the_run():
     assert not failed.feasible and "the run leaves" in failed.reason and failed.budget == 0.75
 
 
+def test_a_budget_of_zero_plans_no_profile(recwarn):
+    """``control.momentum_budget = 0`` (no profile) planned T = inf, said "the run leaves 0 s" of a 40 s run
+    and printed nan into its reason with a numpy warning; it is the paper's reference throughout, impossible
+    only where the whole wheel cannot remove |L| before the stable time."""
+    scenario = _scenario(initial={"target": {"approach_angle": "8 deg"}}, control={"momentum_budget": 0})
+    plan = design(scenario, _first(scenario)).plan
+    assert plan.feasible and plan.time == 0.0 and plan.budget == 0.0 and "no profile" in plan.reason
+    assert not [w for w in recwarn if issubclass(w.category, RuntimeWarning)]
+    assert type(plan.momentum) is float
+    spun = _scenario(initial={"target": {"spin": "20 deg/s"}}, control={"momentum_budget": 0},
+                     simulation={"duration": 12.0})  # fmt: skip
+    short = design(spun, _first(spun)).plan  # 6.11 * 0.349 = 2.13 N*m*s: 2.1 s at 1 N*m, 12 - 10 - t_c left
+    assert not short.feasible and "the wheels need at least 2.13 s at their whole 1 N*m" in short.reason
+
+
+def test_a_run_says_whether_its_profile_flew():
+    """The profile engages at the first spring-sensed force above control.contact_threshold (5 N); a light
+    target arriving slowly never presses that hard, and its plan is then not flown (on the fourth grid, 115
+    of 504 scenarios): the metadata says whether it was."""
+    slow = _scenario(target={"mass": 40.0, "inertia": 2.0},
+                     initial={"target": {"speed": 0.05, "approach_angle": "8 deg"}})  # fmt: skip
+    fast = _scenario(initial={"target": {"speed": 0.15, "approach_angle": "8 deg"}})
+    for scenario, engaged in ((slow, False), (fast, True)):
+        result = simulate(scenario, "allocated", duration=3.0, progress=False)
+        assert result.metadata["design"]["plan"]["time"] > 0.5  # a profile planned
+        flown = result.metadata["profile"]
+        peak = float(np.max(result.channels["contact_force"]))
+        assert flown["engaged"] is engaged and (flown["contact"] is None) is (not engaged), (flown, peak)
+    assert "profile" not in simulate(slow, "combined", duration=0.01, progress=False).metadata
+
+
 def test_the_plan_says_when_the_friction_is_too_low():
     scenario = _scenario(initial={"target": {"approach_angle": "15 deg"}}, contact={"friction": 0.2})
     plan = design(scenario, _first(scenario)).plan

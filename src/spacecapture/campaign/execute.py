@@ -115,6 +115,9 @@ def run_one(spec: RunSpec, base: dict, duration: float | None) -> dict:
         if plan is not None:  # a strategy's capture plan (allocated's design rules): whether it can
             row.update({"plan_feasible": bool(plan["feasible"]), "plan_reason": str(plan["reason"]),
                         "plan_duration": float(plan["time"])})  # fmt: skip
+        flown = result.metadata.get("profile")
+        if flown is not None:  # whether the planned profile flew (its first contact above the threshold)
+            row["profile_engaged"] = bool(flown["engaged"])
         if "traceback" in result.metadata:  # the controller's own fault, with where it happened
             row["traceback"] = result.metadata["traceback"]
         for name, check in evaluation.requirements.items():

@@ -249,7 +249,7 @@ def _plan(scenario: Scenario, first: Measurement, dyn: ChainModel, budget: float
     torque = scenario.chaser.actuators.base_torque
     r, v = first.target_pose[:2], first.target_twist[:2]
     spin = first.target_twist[2]
-    momentum = abs(scenario.target.mass * (r[0] * v[1] - r[1] * v[0]) + scenario.target.inertia * spin)
+    momentum = float(abs(scenario.target.mass * (r[0] * v[1] - r[1] * v[0]) + scenario.target.inertia * spin))
     ee = dyn.ee_pose(first.q)
     normal = np.array([math.cos(ee[2]), math.sin(ee[2])])
     v_n = max(float(-(v @ normal)), 1e-9)  # the approach speed toward the face
@@ -257,6 +257,8 @@ def _plan(scenario: Scenario, first: Measurement, dyn: ChainModel, budget: float
     if torque is None:
         return Plan(momentum, budget, 0.0, contact, True, "unlimited wheels: no profile needed")
     sim, req = scenario.simulation, scenario.requirements
+    if budget <= 0:  # control.momentum_budget = 0: no profile; the wheels still remove |L| at most at all
+        return _no_profile(momentum, contact, torque, sim.duration - contact - req.stable_time)
     room = sim.duration - contact - scenario.control.profile_handback - req.stable_time
     needed = momentum / (torque * room) if room > 0 else math.inf
     eta = min(max(budget, needed), MOST_BUDGET) if adjustable else budget
@@ -287,6 +289,19 @@ def _plan(scenario: Scenario, first: Measurement, dyn: ChainModel, budget: float
     if scenario.contact.friction < v_t / v_n:
         reasons.append(f"friction {scenario.contact.friction:.3g} below the approach's slope {v_t / v_n:.3g}")
     return Plan(momentum, eta, T, contact, not reasons, "; ".join(reasons) or "the checks hold")
+
+
+def _no_profile(momentum: float, contact: float, torque: float, room: float) -> Plan:
+    """The plan of a scenario that sets ``control.momentum_budget = 0``: no profile (the paper's reference
+    throughout); impossible only where even the wheels' whole torque cannot remove |L| before requirement
+    (e)'s stable time must begin."""
+    least = momentum / torque
+    reason = "no profile (control.momentum_budget = 0): the paper's reference throughout"
+    if least <= room:
+        return Plan(momentum, 0.0, 0.0, contact, True, reason)
+    short = (f"; the wheels need at least {least:.3g} s at their whole {torque:.3g} N*m for {momentum:.3g} "
+             f"N*m*s; the run leaves {max(room, 0):.3g} s")  # fmt: skip
+    return Plan(momentum, 0.0, 0.0, contact, False, reason + short)
 
 
 #: The rule behind each derived key (module docstring).

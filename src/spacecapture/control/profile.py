@@ -29,6 +29,7 @@ the feasibility). The compiled law does the same in ``impedance_capture.c`` (``p
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 
@@ -65,6 +66,15 @@ class CaptureProfile(ProfileFields):
         self.tangential_speed = float(-v[0] * self.axis[1] + v[1] * self.axis[0])
         self.contact_pose = admittance.pose.copy()
         self.travel = 0.0
+
+    def flown(self) -> dict[str, Any]:
+        """What the run did with the profile: ``contact``, the time the springs first felt more than
+        ``threshold`` (None: never, the plan was not flown); ``engaged``, whether the profile then drove the
+        admittance (the wheels needed longer than ``engage``); ``time``, the T it flew [s]."""
+        contact = self.stage != WAITING
+        engaged = contact and self.wheel_torque >= 0 and self.duration > self.engage
+        return {"contact": float(self.contact_time) if contact else None, "engaged": bool(engaged),
+                "time": float(self.duration) if engaged else 0.0}  # fmt: skip
 
     def step(self, dt: float, pose: np.ndarray, wrench: np.ndarray, target_pose: np.ndarray,
              twist: np.ndarray, admittance: Admittance, reference: ReferenceTrajectory, *,

@@ -152,10 +152,13 @@ class ImpedanceCapture(ControllerBase):
         ``control.model`` resolved to ("symbolic" or "engine"); ``design``, the settings its design rules
         gave and its capture plan (``allocated``: control.design); for ``allocated``, ``allocation``, the
         samples at which Eq. 26 gave way (``relaxed``, level 1) and those commanded by the fallback
-        (``fallback``, level 2; control/allocation.py)."""
+        (``fallback``, level 2; control/allocation.py); where a capture profile was planned, ``profile``,
+        whether it flew (:meth:`~.profile.CaptureProfile.flown`)."""
         recorded: dict[str, Any] = {"controller_model": self.model_kind}
         if self.design is not None:
             recorded["design"] = self.design.as_dict()
+        if self.profile.budget > 0:
+            recorded["profile"] = self.profile.flown()
         if self.base_law == BaseLaw.ALLOCATED:
             relaxed, fallback = int(self.allocation.relaxed), int(self.allocation.fallback)
             recorded["allocation"] = {"relaxed": relaxed, "fallback": fallback}

@@ -84,7 +84,8 @@ PLANAR_IN_SPATIAL = [
     ({"chaser": SPATIAL, "control": {"xi": 0.8}}, "unknown key 'control.xi'", "joint_angle_limits"),
     ({"chaser": SPATIAL, "control": {"joint_angle_limits": [[0, 1]]}}, "control.joint_angle_limits",
      "one [min, max] pair with min < max per link (3 links)"),
-    ({"chaser": SPATIAL, "validation": {"duration": 1.0}}, "[validation]", "not taken by a spatial scenario"),
+    ({"chaser": SPATIAL, "validation": {"joint_torques": [1, 2]}}, "validation.joint_torques",
+     "2 torques given for 3 links; give one per link"),
     ({"chaser": {**SPATIAL, "links": [{"mass": 1, "length": 1, "inertia": [1, 1, 1], "axis": [0, 0, 0]}]}},
      "chaser.links[0].axis = [0, 0, 0]", "non-zero"),
     ({"chaser": {**SPATIAL, "base": {"inertia": [1, 1, 3]}}}, "chaser.base.inertia = [1, 1, 3]",
@@ -147,7 +148,7 @@ def test_a_planar_loader_refuses_a_spatial_scenario_in_one_line():
 # --- the command line -----------------------------------------------------------------------------------
 
 
-@pytest.mark.parametrize("command", ["validate", "converge", "tune"])
+@pytest.mark.parametrize("command", ["converge", "tune"])
 def test_commands_not_built_for_spatial_scenarios_exit_2_in_one_line(command, tmp_path):
     """Nothing not built in 3-D runs on a spatial scenario (``run``, ``compare`` and ``campaign`` are:
     tests/test_spatial_law.py, tests/test_spatial_campaign.py): one line, exit 2, nothing written."""

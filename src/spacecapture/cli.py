@@ -175,16 +175,22 @@ def validate(
     out: Annotated[Path, typer.Option(help="Folder for figures and the summary.")] = Path("out/validate"),
     as_json: Annotated[bool, typer.Option("--json", help="Print the summary as JSON only.")] = False,
 ) -> None:
-    """Section 4.2: the Lagrangian model against MuJoCo under constant joint torques."""
+    """Section 4.2: the Lagrangian model against MuJoCo under constant joint torques (a spatial scenario:
+    the spatial law's model against the spatial scene, docs/spatial.md)."""
     from .outputs import prepare_folder, record_outputs, write_validation
     from .report import VALIDATION_COLUMNS, validation_rows
-    from .scenario import load_scenario
+    from .scenario import Scenario
+    from .scenario.files import load_any_scenario
+    from .spatial_validation import validate_spatial_model
     from .validation import validate_model
 
-    scn = load_scenario(scenario)
+    scn = load_any_scenario(scenario)
     started = prepare_folder(out)
     tau = _parse_floats(torques, "torques", "N*m") if torques is not None else None
-    result = validate_model(scn, tau, duration)
+    if isinstance(scn, Scenario):
+        result = validate_model(scn, tau, duration)
+    else:
+        result = validate_spatial_model(scn, tau, duration)
     summary = write_validation(out, scn, result)
     record_outputs(out, started)
     if as_json:

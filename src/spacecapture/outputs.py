@@ -9,6 +9,7 @@ from .energy import energy_budget
 from .requirements import Evaluation
 from .result import Result
 from .scenario import Scenario
+from .scenario.spatial import SpatialScenario
 from .validation import ModelValidation
 from .writing import refuse_links, write_file
 
@@ -196,7 +197,7 @@ def folder_name(strategy: str) -> str:
     return "".join(c if c.isalnum() or c in "._-" else "_" for c in strategy.replace(":", "--"))
 
 
-def write_validation(folder: Path, scenario: Scenario, validation: ModelValidation) -> dict:
+def write_validation(folder: Path, scenario: Scenario | SpatialScenario, validation: ModelValidation) -> dict:
     """``spacecapture validate``: ``validation.json``, the figures and ``report.html``; returns the
     summary with the paths of what was written."""
     from .plotting.validation import validation_figures

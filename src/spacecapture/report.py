@@ -225,7 +225,7 @@ def _actuator_note(scenario: Scenario) -> str:
     )
 
 
-def figure_captions(scenario: Scenario) -> dict[str, str]:
+def figure_captions(scenario: Scenario | SpatialScenario) -> dict[str, str]:
     """What each figure of a run shows and which requirement of Section 4.1 it checks, with the scenario's
     own thresholds (the shaded interval: the final stable state; right of Fig. 12-15 and 17: the impact)."""
     req = scenario.requirements
@@ -329,7 +329,8 @@ def validation_rows(summary: dict) -> list[tuple[str, ...]]:
     ]
 
 
-def validation_report(path: Path, scenario: Scenario, summary: dict, figures: dict[str, Path]) -> Path:
+def validation_report(path: Path, scenario: Scenario | SpatialScenario, summary: dict,
+                      figures: dict[str, Path]) -> Path:  # fmt: skip
     """The report of ``spacecapture validate``: the model against the engine (Section 4.2)."""
     head = "".join(f"<th>{html.escape(c)}</th>" for c in VALIDATION_COLUMNS)
     body = "".join(

@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -31,7 +33,11 @@ PAPER_WINDOW = (3.0, 5.0)
 class ModelValidation:
     """Engine trajectory, model accelerations along it, and the model integrated on its own.
 
-    Arrays are (T, n) in the coordinate order of :class:`ChaserDynamics`; ``t`` is (T,) in s.
+    Arrays are (T, n) in the coordinate order of :class:`ChaserDynamics`; ``t`` is (T,) in s. A spatial
+    chaser's (:mod:`spacecapture.spatial_validation`): ``q_engine`` and ``q_model`` (T, nq) are MuJoCo's
+    ``qpos`` (the base's attitude a quaternion), the rates, accelerations and ``coordinate_names`` its (T, nv)
+    ``qvel`` coordinates, ``q_difference`` (T, nv) the model's position less the engine's in them, and the
+    base has ``base_size`` = 6 coordinates (3 in the plane).
     """
 
     coordinate_names: tuple[str, ...]
@@ -46,6 +52,8 @@ class ModelValidation:
     physics_step: float
     backend: str
     extra: dict = field(default_factory=dict)
+    q_difference: np.ndarray | None = None
+    base_size: int = 3
 
     def _per_coordinate(self, values: np.ndarray) -> dict[str, float]:
         return {name: float(v) for name, v in zip(self.coordinate_names, values, strict=True)}
@@ -80,7 +88,8 @@ class ModelValidation:
     @property
     def trajectory_max_abs_error(self) -> dict[str, float]:
         """max |q_model - q_engine| per coordinate [m or rad]: the model integrated on its own."""
-        return self._per_coordinate(np.abs(self.q_model - self.q_engine).max(axis=0))
+        difference = self.q_model - self.q_engine if self.q_difference is None else self.q_difference
+        return self._per_coordinate(np.abs(difference).max(axis=0))
 
     def summary(self) -> dict:
         window = PAPER_WINDOW if self.t[-1] >= PAPER_WINDOW[1] else None
@@ -141,9 +150,47 @@ def validate_model(
     """
     import mujoco
 
-    from .plant.plant import engine_warnings
     from .plant.scene import chaser_model, initial_chaser_state
 
+    torques = checked_torques(scenario, joint_torques)
+    duration = run_duration(duration, scenario.validation.duration)
+    dyn = dynamics or controller_model(_model_checked(scenario))
+    model = chaser_model(scenario)
+    data = mujoco.MjData(model)
+    q0, qd0 = initial_chaser_state(scenario)
+    data.qpos[:] = q0
+    data.qvel[:] = qd0
+    n = dyn.n
+    applied = np.zeros(n)
+    applied[dyn.layout.joints] = torques
+    t, q_e, qd_e, qdd_e = engine_trajectory(model, data, applied, duration, torques, n)
+
+    wrench = np.zeros(3)
+    tau = np.array(torques)
+    qdd_m = np.array([dyn.forward_dynamics(q_e[k], qd_e[k], wrench, tau) for k in range(len(t))])
+
+    def rhs(x: np.ndarray) -> np.ndarray:
+        return np.concatenate([x[n:], dyn.forward_dynamics(x[:n], x[n:], wrench, tau)])
+
+    x = integrated(rhs, np.concatenate([q0, qd0]), t, torques)
+    return ModelValidation(
+        coordinate_names=dyn.coordinate_names,
+        joint_torques=torques,
+        t=t,
+        q_engine=q_e,
+        qd_engine=qd_e,
+        qdd_engine=qdd_e,
+        qdd_model=qdd_m,
+        q_model=x[:, :n].copy(),
+        integrator=scenario.simulation.integrator,
+        physics_step=scenario.simulation.physics_step,
+        backend=dyn.backend,
+    )
+
+
+def checked_torques(scenario: Any, joint_torques: tuple[float, ...] | None) -> tuple[float, ...]:
+    """The validation's constant joint torques [N*m]: ``joint_torques``, else the scenario's
+    ``[validation]``; one per link and finite, else a :class:`ScenarioError`."""
     n_links = scenario.chaser.n_links
     given = joint_torques if joint_torques is not None else scenario.validation.joint_torques
     torques = tuple(float(x) for x in (given or ()))
@@ -153,70 +200,69 @@ def validate_model(
         )
     if not all(np.isfinite(torques)):
         raise ScenarioError(f"joint_torques = {list(torques)}: every torque must be a finite number [N*m]")
-    duration = run_duration(duration, scenario.validation.duration)
+    return torques
 
-    dyn = dynamics or controller_model(_model_checked(scenario))
-    model = chaser_model(scenario)
-    data = mujoco.MjData(model)
-    q0, qd0 = initial_chaser_state(scenario)
-    data.qpos[:] = q0
-    data.qvel[:] = qd0
-    applied = np.zeros(dyn.n)
-    applied[dyn.layout.joints] = torques
-    data.qfrc_applied[:] = applied
 
-    dt = scenario.simulation.physics_step
+def engine_trajectory(
+    model: Any,
+    data: Any,
+    applied: np.ndarray,
+    duration: float,
+    torques: tuple[float, ...],
+    nq: int,
+    check: Callable[[Any, float], None] | None = None,
+) -> tuple[np.ndarray, ...]:
+    """MuJoCo stepping ``model`` from ``data``'s state under the constant generalized force ``applied`` (the
+    first ``len(applied)`` dofs: the chaser's): ``t`` (T,) and the chaser's ``qpos`` (its first ``nq``),
+    ``qvel`` and ``qacc`` of every step, each read before the step moves it. ``check(data, t)`` may refuse a
+    state (raise)."""
+    import mujoco
+
+    from .plant.plant import engine_warnings
+
+    nv = len(applied)
+    data.qfrc_applied[:nv] = applied
+    dt = model.opt.timestep
     steps = int(round(duration / dt))
-    n = dyn.n
     t = np.arange(steps + 1) * dt
-    q_e, qd_e, qdd_e = (np.empty((steps + 1, n)) for _ in range(3))
+    q_e, qd_e, qdd_e = np.empty((steps + 1, nq)), np.empty((steps + 1, nv)), np.empty((steps + 1, nv))
     with engine_warnings([]) as warned:
         for k in range(steps + 1):
             mujoco.mj_forward(model, data)  # qacc of the current state, before the step moves it
-            q_e[k], qd_e[k], qdd_e[k] = data.qpos, data.qvel, data.qacc
+            q_e[k], qd_e[k], qdd_e[k] = data.qpos[:nq], data.qvel[:nv], data.qacc[:nv]
             if warned:  # MuJoCo reset the state: nothing after is a trajectory to compare
                 raise ScenarioError(f"joint_torques = {list(torques)}: the engine's state is no longer "
                                     f"physical at t = {k * dt:.4f} s (MuJoCo: {warned[0]}); give smaller "
                                     "torques")  # fmt: skip
+            if check is not None:
+                check(data, float(t[k]))
             if k < steps:
                 mujoco.mj_step(model, data)
+    return t, q_e, qd_e, qdd_e
 
-    wrench = np.zeros(3)
-    tau = np.array(torques)
-    qdd_m = np.array([dyn.forward_dynamics(q_e[k], qd_e[k], wrench, tau) for k in range(steps + 1)])
 
+def integrated(rhs: Callable[[np.ndarray], np.ndarray], x0: np.ndarray, t: np.ndarray,
+               torques: tuple[float, ...]) -> np.ndarray:  # fmt: skip
+    """The model on its own: ``dx/dt = rhs(x)`` from ``x0`` by DOP853 (rtol 1e-11, atol 1e-12), (T, len(x0))
+    at ``t``; bounded work (:data:`MAX_MODEL_EVALUATIONS`), else a :class:`ScenarioError`."""
     from scipy.integrate import solve_ivp  # here: scipy.integrate costs a command's start
 
     calls = [0]
 
-    def rhs(_t: float, x: np.ndarray) -> np.ndarray:
+    def counted(_t: float, x: np.ndarray) -> np.ndarray:
         calls[0] += 1
         if calls[0] > MAX_MODEL_EVALUATIONS:  # bounded work whatever the torques: a clear error instead
             raise _TooStiff
-        return np.concatenate([x[n:], dyn.forward_dynamics(x[:n], x[n:], wrench, tau)])
+        return rhs(x)
 
     try:
-        sol = solve_ivp(
-            rhs, (0.0, t[-1]), np.concatenate([q0, qd0]), method="DOP853", t_eval=t, rtol=1e-11, atol=1e-12
-        )
+        sol = solve_ivp(counted, (0.0, t[-1]), x0, method="DOP853", t_eval=t, rtol=1e-11, atol=1e-12)
     except _TooStiff:
         raise ScenarioError(
             f"joint_torques = {list(torques)}: integrating the model took more than {MAX_MODEL_EVALUATIONS} "
-            f"evaluations before {duration:g} s (the paper's torques take about 3000): the motion they drive "
+            f"evaluations before {t[-1]:g} s (the paper's torques take about 3000): the motion they drive "
             "is too fast to validate; give smaller torques or a shorter duration"
         ) from None
     if not sol.success:
         raise ScenarioError(f"joint_torques = {list(torques)}: integrating the model failed: {sol.message}")
-    return ModelValidation(
-        coordinate_names=dyn.coordinate_names,
-        joint_torques=torques,
-        t=t,
-        q_engine=q_e,
-        qd_engine=qd_e,
-        qdd_engine=qdd_e,
-        qdd_model=qdd_m,
-        q_model=sol.y[:n].T.copy(),
-        integrator=scenario.simulation.integrator,
-        physics_step=dt,
-        backend=dyn.backend,
-    )
+    return sol.y.T

@@ -9,7 +9,7 @@ import numpy as np
 from ..validation import ModelValidation
 from ._common import plt, save
 
-_UNITS = {"x0": "m/s²", "y0": "m/s²"}
+_UNITS = {"x0": "m/s²", "y0": "m/s²", "z0": "m/s²"}
 
 
 def _label(name: str) -> str:
@@ -57,8 +57,8 @@ def _errors(v: ModelValidation, idx: list[int], title: str) -> plt.Figure:
 def validation_figures(v: ModelValidation, out: Path) -> dict[str, Path]:
     """Write fig6..fig9 PNGs into ``out``; returns name -> path."""
     n_links = len(v.joint_torques)
-    base = [0, 1, 2]
-    joints = list(range(3, 3 + n_links))
+    base = list(range(v.base_size))
+    joints = list(range(v.base_size, v.base_size + n_links))
     return {
         "fig6_base_accelerations": save(
             _accelerations(v, base, "Base accelerations"), out / "fig6_base_accelerations.png"

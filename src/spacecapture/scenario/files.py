@@ -151,6 +151,7 @@ def spatial_scenario_from_dict(data: dict[str, Any], source: str = "scenario") -
         del defaults["chaser"]["links"]  # a user's arm is the chain: the paper's links are not its default
     defaults["initial"]["arm_angles"] = None  # derived from the links given
     defaults["control"]["joint_angle_limits"] = None
+    defaults["validation"]["joint_torques"] = None
     try:
         return SpatialScenario.model_validate(merge(defaults, data))
     except ValidationError as exc:
@@ -318,8 +319,8 @@ def _fill_table(table: Any, model: BaseModel) -> None:
             table.add(name, array)
 
 
-def scenario_to_toml(scenario: Scenario | None = None, *, header: bool = True) -> str:
-    """The full scenario as commented TOML (SI units), for a user to edit."""
+def scenario_to_toml(scenario: Scenario | SpatialScenario | None = None, *, header: bool = True) -> str:
+    """The full scenario (planar or spatial) as commented TOML (SI units), for a user to edit."""
     import tomlkit
 
     scenario = scenario or Scenario()

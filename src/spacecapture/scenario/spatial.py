@@ -75,12 +75,14 @@ from .schema import (
     TargetPoseSensing,
     TargetTwistSensing,
     TorsionalSpring,
+    Validation,
     _bounded_si,
     _field_sensing,
     _noise_field,
     _Section,
     default_arm_angles,
     default_joint_limits,
+    default_validation_torques,
     sensing_problems,
 )
 
@@ -98,10 +100,9 @@ NOT_BUILT = (
     "[chaser.actuators] and [sensing]), "
     "'animate' renders a saved spatial run, 'mjcf' and 'scenario show' take spatial scenarios (their chain "
     "[[chaser.links]] or a user's MJCF or URDF arm, chaser.arm; the bound in 3-D, feasibility, in "
-    "'scenario show --json' and campaign rows); tune, validate, converge and view take planar scenarios only"
+    "'scenario show --json' and campaign rows), 'validate' checks the spatial law's model against the "
+    "spatial scene; tune, converge and view take planar scenarios only"
 )
-#: Why a spatial scenario takes no [validation] yet.
-NO_SECTION = "not taken by a spatial scenario yet (issue 30): the spatial model validation is not built"
 
 _BOTH = (
     "chaser.arm and [[chaser.links]] both given: the chain is one or the other (leave the links out "
@@ -395,9 +396,6 @@ class SpatialInitial(_Section):
         return value
 
 
-#: The planar sections a spatial scenario does not take yet: their law is not built.
-_UNBUILT_SECTIONS = ("validation",)
-
 _POSE, _TWIST = ("length",) * 3 + ("angle",) * 3, ("speed",) * 3 + ("angular_speed",) * 3
 #: The dimension of each component of each spatial ``Measurement`` field ("N": one per joint), the planar
 #: :data:`~.schema.NOISE_DIMENSIONS` in 3-D: the poses' position then the attitude's small rotation vector
@@ -513,17 +511,16 @@ class SpatialScenario(_Section):
     sensing: SpatialSensing = Field(
         SpatialSensing(), description="what the spatial law is given: delay, rates, latencies and errors"
     )
+    validation: Validation = Field(Validation(), description="the model validation of Section 4.2 in 3-D "
+                                   "(spacecapture.spatial_validation)")  # fmt: skip
 
     @model_validator(mode="before")
     @classmethod
     def _derived_defaults(cls, data: Any) -> Any:
-        """The sections whose law is not built refused; the arm angles' and the joint limits' defaults (as
-        the planar ones) filled into the input."""
+        """The arm angles', the joint limits' and the validation torques' defaults (as the planar ones: the
+        paper's -0.3, 2.3, 1.2 N*m repeated per joint) filled into the input."""
         if not isinstance(data, dict):
             return data
-        for key in _UNBUILT_SECTIONS:
-            if key in data:
-                raise ValueError(f"[{key}]: {NO_SECTION}")
         chaser, initial = data.get("chaser", {}), data.get("initial", {})
         links = chaser.get("links", PAPER_SPATIAL_LINKS) if isinstance(chaser, dict) else None
         ranges = _arm_ranges(chaser)
@@ -538,6 +535,9 @@ class SpatialScenario(_Section):
                 if ranges is not None:  # the file's own ranges where it limits a joint
                     limits = tuple(r or d for r, d in zip(ranges, limits, strict=True))
                 data = {**data, "control": {**control, "joint_angle_limits": limits}}
+        validation = data.get("validation", {})
+        if n and isinstance(validation, dict) and validation.get("joint_torques") is None:
+            data = {**data, "validation": {**validation, "joint_torques": default_validation_torques(n)}}
         return data
 
     @model_validator(mode="after")
@@ -551,6 +551,10 @@ class SpatialScenario(_Section):
         if isinstance(torques, tuple) and len(torques) != n:
             raise ValueError(f"chaser.actuators.joint_torque: {len(torques)} bounds given for {n} links; "
                              "give one value for all joints or one per joint")  # fmt: skip
+        torques = self.validation.joint_torques
+        if torques is not None and len(torques) != n:
+            raise ValueError(f"validation.joint_torques: {len(torques)} torques given for {n} links; give "
+                             "one per link")  # fmt: skip
         limits = self.control.joint_angle_limits or ()
         if len(limits) != n or any(lo >= hi for lo, hi in limits):
             raise ValueError(f"control.joint_angle_limits: give one [min, max] pair with min < max per link "

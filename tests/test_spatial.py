@@ -148,16 +148,14 @@ def test_a_planar_loader_refuses_a_spatial_scenario_in_one_line():
 # --- the command line -----------------------------------------------------------------------------------
 
 
-@pytest.mark.parametrize("command", ["converge", "tune"])
-def test_commands_not_built_for_spatial_scenarios_exit_2_in_one_line(command, tmp_path):
+def test_tune_is_not_built_for_spatial_scenarios_exit_2_in_one_line(tmp_path):
     """Nothing not built in 3-D runs on a spatial scenario (``run``, ``compare`` and ``campaign`` are:
-    tests/test_spatial_law.py, tests/test_spatial_campaign.py): one line, exit 2, nothing written."""
-    args = [command, "--scenario", str(PAPER_3D)]
-    if command == "tune":
-        file = tmp_path / "tune.toml"
-        file.write_text(f'[tune]\nstrategy = "combined"\ntrials = 2\nscenario = "{PAPER_3D}"\n'
-                        '[[parameter]]\nkey = "contact.friction"\nlow = 0.1\nhigh = 0.5\n')  # fmt: skip
-        args = [command, str(file)]
+    tests/test_spatial_law.py, tests/test_spatial_campaign.py; ``validate`` and ``converge``:
+    tests/test_spatial_commands.py): one line, exit 2, nothing written."""
+    file = tmp_path / "tune.toml"
+    file.write_text(f'[tune]\nstrategy = "combined"\ntrials = 2\nscenario = "{PAPER_3D}"\n'
+                    '[[parameter]]\nkey = "contact.friction"\nlow = 0.1\nhigh = 0.5\n')  # fmt: skip
+    args = ["tune", str(file)]
     result = CliRunner().invoke(app, [*args, "--out", str(tmp_path / "o")])
     assert result.exit_code == 2, result.output
     (line,) = result.output.strip().splitlines()

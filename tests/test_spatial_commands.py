@@ -77,3 +77,37 @@ def test_a_contact_during_the_spatial_validation_is_refused(monkeypatch):
     monkeypatch.setattr(module, "OUT_OF_REACH", (0.0, 0.0))
     with pytest.raises(ScenarioError, match=r"the plate touches the target at t = 0.0000 s, where the model"):
         validate_spatial_model(load_any_scenario(PAPER_3D), duration=0.01)
+
+
+def test_converge_on_a_spatial_scenario_runs_the_spatial_loop(tmp_path):
+    """Two settings of 1 s of examples/spatial-paper.toml: each run's values and verdicts are those of
+    ``simulate`` and the spatial evaluation of the same setting built by hand; the balance is the spatial
+    momentum's; the reference is the finer RK4 run."""
+    from spacecapture import simulate
+    from spacecapture.spatial_momentum import spatial_momentum
+    from spacecapture.spatial_requirements import evaluate_spatial_result
+
+    out = tmp_path / "c"
+    args = ["--duration", "1", "--steps", "0.001,0.0005", "--integrators", "RK4", "--out", str(out), "--json"]
+    result = CliRunner().invoke(app, ["converge", "--scenario", str(PAPER_3D), *args])
+    assert result.exit_code == 0, result.output
+    study = json.loads(result.output)
+    assert study["reference"] == {"integrator": "RK4", "step": 0.0005} and len(study["runs"]) == 2
+    assert (out / "convergence.png").is_file()
+    coarse = next(run for run in study["runs"] if run["step"] == 0.001)
+    by_hand = simulate(load_any_scenario(PAPER_3D), "combined", duration=1.0, progress=False)
+    evaluation = evaluate_spatial_result(by_hand)
+    assert by_hand.metadata["dimension"] == "spatial"
+    assert coarse["values"] == {key: item.value for key, item in evaluation.requirements.items()}
+    assert coarse["passed"] == {key: item.passed for key, item in evaluation.requirements.items()}
+    assert coarse["peak_contact_force"] == evaluation.metrics["peak_contact_force"] > 1.0  # the impact in 1 s
+    assert coarse["impulse_balance_error"] == max(spatial_momentum(by_hand).errors()) < 1e-4
+
+
+def test_converge_refuses_a_strategy_not_built_in_3d_before_its_folder(tmp_path):
+    result = CliRunner().invoke(app, ["converge", "--scenario", str(PAPER_3D), "--strategy", "combined_jm",
+                                      "--out", str(tmp_path / "c")])  # fmt: skip
+    assert result.exit_code == 2, result.output
+    (line,) = result.output.strip().splitlines()
+    assert line.startswith("error: the spatial law is built for none, combined") and "'combined_jm'" in line
+    assert not (tmp_path / "c").exists()

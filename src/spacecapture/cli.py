@@ -567,10 +567,15 @@ def converge(
     contact force, impulse-balance error and wall time; the cheapest setting that agrees with the finest."""
     from .convergence import converge as run_study
     from .outputs import prepare_folder, record_outputs
-    from .scenario import load_scenario
+    from .scenario import Scenario
+    from .scenario.files import load_any_scenario
     from .writing import write_file
 
-    scn = load_scenario(scenario)  # before the folder: a scenario refused leaves nothing behind
+    scn = load_any_scenario(scenario)  # before the folder: a scenario refused leaves nothing behind
+    if not isinstance(scn, Scenario):  # spatial: a strategy not built in 3-D too
+        from .spatial_simulate import check_spatial_run
+
+        check_spatial_run(scn, strategy, duration=duration)
     # matplotlib (0.9 s) after the scenario's checks, which refuse a file in one line without it; before
     # the folder and the study, as run's _load_writers: a library that cannot load here costs neither
     from .plotting.convergence import convergence_figure

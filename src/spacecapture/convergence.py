@@ -1,5 +1,6 @@
 """Convergence in the physics step: the same capture on a ladder of steps for each integrator, so that a
-verdict is published only where a finer step gives the same one."""
+verdict is published only where a finer step gives the same one. A spatial scenario's runs are the spatial
+loop's (:func:`~spacecapture.spatial_simulate.simulate_spatial`), judged in 3-D."""
 
 from __future__ import annotations
 
@@ -8,9 +9,13 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from .errors import ScenarioError
-from .requirements import REQUIREMENTS, evaluate
-from .scenario import Scenario, scenario_from_dict
+from .requirements import REQUIREMENTS, Evaluation
+from .result import Result
+from .scenario import Scenario
+from .scenario.files import any_scenario_from_dict
+from .scenario.spatial import SpatialScenario
 from .simulate import simulate
+from .spatial_requirements import evaluate_run
 
 __all__ = ["ConvergenceRun", "ConvergenceStudy", "DEFAULT_STEPS", "converge"]
 
@@ -82,14 +87,30 @@ class ConvergenceStudy:
         }
 
 
-def _setting(scenario: Scenario, integrator: str, step: float) -> Scenario:
+def _setting(
+    scenario: Scenario | SpatialScenario, integrator: str, step: float
+) -> Scenario | SpatialScenario:
     data = scenario.model_dump()
     data["simulation"] = {**data["simulation"], "integrator": integrator, "physics_step": step}
-    return scenario_from_dict(data, source=f"converge ({integrator}, {step:g} s)")
+    return any_scenario_from_dict(data, source=f"converge ({integrator}, {step:g} s)")
+
+
+def impulse_balance_error(
+    result: Result, evaluation: Evaluation, scenario: Scenario | SpatialScenario
+) -> float:
+    """The run's momentum balance's largest miss: the planar metric (:mod:`spacecapture.metrics`: over the
+    momentum the target brought); in 3-D the total balance's of :func:`~spacecapture.spatial_momentum.
+    spatial_momentum`, the larger of its linear and angular misses, each over the largest impulse of its
+    kind."""
+    if not isinstance(scenario, SpatialScenario):
+        return evaluation.metrics["impulse_balance_error"]
+    from .spatial_momentum import spatial_momentum
+
+    return max(spatial_momentum(result, scenario).errors())
 
 
 def converge(
-    scenario: Scenario,
+    scenario: Scenario | SpatialScenario,
     strategy: str = "combined",
     *,
     steps: tuple[float, ...] = DEFAULT_STEPS,
@@ -109,7 +130,7 @@ def converge(
         start = time.perf_counter()
         result = simulate(setting, strategy, duration=duration, progress=progress)
         wall = time.perf_counter() - start
-        evaluation = evaluate(result, setting)
+        evaluation = evaluate_run(result, setting)
         checks = evaluation.requirements
         study.runs.append(ConvergenceRun(
             integrator=setting.simulation.integrator,
@@ -120,7 +141,7 @@ def converge(
             all_passed=evaluation.all_passed,
             stable_since=evaluation.stable_since,
             peak_contact_force=evaluation.metrics["peak_contact_force"],
-            impulse_balance_error=evaluation.metrics["impulse_balance_error"],
+            impulse_balance_error=impulse_balance_error(result, evaluation, setting),
             wall_time=wall,
         ))  # fmt: skip
     return study

@@ -41,6 +41,15 @@ def test_the_spatial_model_gives_the_engines_accelerations_and_rk4_converges_at_
     assert 12 < ratio < 20, ratio
 
 
+def test_a_users_arm_attached_to_the_scene_is_the_chaser_only_models_arm():
+    """examples/spatial-arm.toml (chaser.arm, attached with MjSpec.attach in both models): the law's model
+    gives the engine's accelerations, its four joints with the default torques -0.3, 2.3, 1.2, -0.3 N*m."""
+    run = validate_spatial_model(load_any_scenario(ROOT / "examples" / "spatial-arm.toml"), duration=0.5)
+    assert run.joint_torques == (-0.3, 2.3, 1.2, -0.3)
+    assert max(run.statewise_max_rel_error.values()) < 1e-10
+    assert max(run.trajectory_max_abs_error.values()) < 1e-9
+
+
 def test_a_spatial_scenarios_validation_section_and_its_default_torques():
     scenario = spatial_scenario_from_dict({"chaser": {"dimension": "spatial"}, "validation": {
         "joint_torques": ["1 N*m", 0, -1], "duration": 2}})  # fmt: skip

@@ -175,16 +175,22 @@ def validate(
     out: Annotated[Path, typer.Option(help="Folder for figures and the summary.")] = Path("out/validate"),
     as_json: Annotated[bool, typer.Option("--json", help="Print the summary as JSON only.")] = False,
 ) -> None:
-    """Section 4.2: the Lagrangian model against MuJoCo under constant joint torques."""
+    """Section 4.2: the Lagrangian model against MuJoCo under constant joint torques (a spatial scenario:
+    the spatial law's model against the spatial scene, docs/spatial.md)."""
     from .outputs import prepare_folder, record_outputs, write_validation
     from .report import VALIDATION_COLUMNS, validation_rows
-    from .scenario import load_scenario
+    from .scenario import Scenario
+    from .scenario.files import load_any_scenario
+    from .spatial_validation import validate_spatial_model
     from .validation import validate_model
 
-    scn = load_scenario(scenario)
+    scn = load_any_scenario(scenario)
     started = prepare_folder(out)
     tau = _parse_floats(torques, "torques", "N*m") if torques is not None else None
-    result = validate_model(scn, tau, duration)
+    if isinstance(scn, Scenario):
+        result = validate_model(scn, tau, duration)
+    else:
+        result = validate_spatial_model(scn, tau, duration)
     summary = write_validation(out, scn, result)
     record_outputs(out, started)
     if as_json:
@@ -561,10 +567,15 @@ def converge(
     contact force, impulse-balance error and wall time; the cheapest setting that agrees with the finest."""
     from .convergence import converge as run_study
     from .outputs import prepare_folder, record_outputs
-    from .scenario import load_scenario
+    from .scenario import Scenario
+    from .scenario.files import load_any_scenario
     from .writing import write_file
 
-    scn = load_scenario(scenario)  # before the folder: a scenario refused leaves nothing behind
+    scn = load_any_scenario(scenario)  # before the folder: a scenario refused leaves nothing behind
+    if not isinstance(scn, Scenario):  # spatial: a strategy not built in 3-D too
+        from .spatial_simulate import check_spatial_run
+
+        check_spatial_run(scn, strategy, duration=duration)
     # matplotlib (0.9 s) after the scenario's checks, which refuse a file in one line without it; before
     # the folder and the study, as run's _load_writers: a library that cannot load here costs neither
     from .plotting.convergence import convergence_figure

@@ -79,6 +79,11 @@ E. **Eq. 25's threshold above the navigation's error** (``eps``): the reference 
    ``P``, ``s_w sqrt(P / (2 T_v + P))``; the bias; the random walk at the end of the run,
    ``s_rw sqrt(duration)``, in quadrature; and no lower than the paper's threshold. The approach speeds
    (5-25 cm/s) stay far above it, so the approach and the impact keep the paper's reference.
+
+In 3-D the spatial ``allocated`` takes rules J, V, B and E with the planar arithmetic, one home
+(:func:`estimator_rules`, :func:`speed_threshold`), on the spatial fields (:func:`spatial_estimator`): V's
+filter on the relative twist's six components, E's threshold the largest of their six errors; rules S, P
+and L stay planar.
 """
 
 from __future__ import annotations
@@ -96,7 +101,18 @@ from ..scenario import Scenario
 from ..scenario.schema import Control
 from ..scenario.spatial import SpatialScenario
 
-__all__ = ["Design", "Plan", "design", "designed_scenario", "follows", "hold_gains", "spatial_hold"]
+__all__ = [
+    "Design",
+    "Plan",
+    "design",
+    "designed_scenario",
+    "estimator_rules",
+    "follows",
+    "hold_gains",
+    "spatial_estimator",
+    "spatial_hold",
+    "speed_threshold",
+]
 
 #: Rule P: the share of the wheels kept for the hold's corrections; rules H and P: the share the
 #: navigation's error may ask.
@@ -196,6 +212,24 @@ def spatial_hold(scenario: SpatialScenario,
     bound = np.array([*forces, *torques], dtype=float)
     threshold = np.array([req.base_position / math.sqrt(3)] * 3 + [req.base_attitude / math.sqrt(3)] * 3)
     return hold_gains(bound, threshold, np.diag(H)[:6], scenario.sensing, 6)
+
+
+def spatial_estimator(scenario: SpatialScenario, control: Control) -> dict[str, Any]:
+    """Rules J, V, B and E in 3-D, for the spatial ``allocated``: the planar arithmetic
+    (:func:`estimator_rules`, :func:`speed_threshold`) on ``[sensing]``'s spatial fields (the joints' N
+    components, the base pose's six, the target twist's six), with the spatial law's ``control`` (the
+    paper's: the planar ``[control]`` defaults). ``joint_filter`` (J: ``1 / (5 sqrt(joint_kp))``),
+    ``relative_twist_filter`` (V: ``sqrt(Mc / Kc)``, Eq. 15, the same along and about every axis in 3-D; at
+    least two of the target twist's update periods) on the relative twist's six components,
+    ``held_base_kinematics`` (B) and ``eps`` (E: Eq. 25's threshold at three sigmas of the filtered error, the
+    largest of the six components', the velocity's in m/s and the angular velocity's in rad/s, as the plane's
+    one threshold serves both; at least the paper's)."""
+    n = scenario.chaser.n_links
+    sizes = {"joint_angles": n, "joint_rates": n, "base_pose": 6, "target_twist": 6}
+    rules = estimator_rules(control, scenario.sensing, sizes)
+    twist_filter = rules["relative_twist_filter"]
+    rules["eps"] = speed_threshold(scenario.sensing, scenario.simulation, control.eps, twist_filter, size=6)
+    return rules
 
 
 #: Rule P's path check: the steps along the plan's path, the Newton iterations a step, the pose error a
@@ -305,35 +339,55 @@ RULES = {
 
 
 def _estimator(scenario: Scenario) -> dict[str, Any]:
-    """Rules J, V and B: the filters and the arm's base pose, from the sensors' errors."""
-    ctrl, sensing = scenario.control, scenario.sensing
-    encoders = any(_sigma(sensing, f, ("white", "markov")).any() for f in ("joint_angles", "joint_rates"))
-    twist = _sigma(sensing, "target_twist", ("white", "markov")).any()
+    """Rules J, V and B (:func:`estimator_rules`), and S: the target's twist from the springs in contact."""
+    sensing = scenario.sensing
+    return {
+        **estimator_rules(scenario.control, sensing),
+        "contact_twist": bool(_sigma(sensing, "target_twist").any() or sensing.target_twist.timed),
+    }
+
+
+def estimator_rules(ctrl: Control, sensing: Any, sizes: dict[str, int] | None = None) -> dict[str, Any]:
+    """Rules J, V and B, the plane's and space's one home: the joints' and the relative twist's filter
+    times and whether the arm's kinematics take the held base, from ``sensing``'s errors; ``sizes``: the
+    fields' components where they are not the planar ones (:func:`_sigma`)."""
+    size = (sizes or {}).get
+    encoders = any(
+        _sigma(sensing, f, ("white", "markov"), size(f)).any() for f in ("joint_angles", "joint_rates")
+    )
+    twist = _sigma(sensing, "target_twist", ("white", "markov"), size("target_twist")).any()
     rate = sensing.target_twist.rate
     mass, stiffness = ctrl.impedance_mass[0], ctrl.impedance_stiffness[0]
     natural = math.sqrt(mass / stiffness) if stiffness > 0 else 0.0
     return {
         "joint_filter": 1.0 / (5.0 * math.sqrt(ctrl.joint_kp)) if encoders and ctrl.joint_kp > 0 else 0.0,
         "relative_twist_filter": max(natural, 2.0 / rate if rate > 0 else 0.0) if twist else 0.0,
-        "held_base_kinematics": bool(_sigma(sensing, "base_pose").any()),
-        "contact_twist": bool(_sigma(sensing, "target_twist").any() or sensing.target_twist.timed),
+        "held_base_kinematics": bool(_sigma(sensing, "base_pose", size=size("base_pose")).any()),
     }
 
 
 def _threshold(scenario: Scenario, twist_filter: float) -> float:
+    """Rule E for the planar scenario (:func:`speed_threshold`)."""
+    return speed_threshold(scenario.sensing, scenario.simulation, scenario.control.eps, twist_filter)
+
+
+def speed_threshold(
+    sensing: Any, simulation: Any, eps: float, twist_filter: float, size: int | None = None
+) -> float:
     """Rule E: Eq. 25's speed threshold, above the navigation's error on the target's relative twist after
-    the filter of time ``twist_filter`` (module docstring) [m/s, rad/s]."""
-    sensing, table = scenario.sensing, scenario.sensing.target_twist
-    period = 1.0 / table.rate if table.rate > 0 else scenario.simulation.control_period
+    the filter of time ``twist_filter`` (module docstring), at least ``eps`` (the paper's); the plane's and
+    space's one home, the largest of the twist's ``size`` components (default the planar 3) [m/s, rad/s]."""
+    table = sensing.target_twist
+    period = 1.0 / table.rate if table.rate > 0 else simulation.control_period
     tau, T_v = table.markov_time, twist_filter
 
     def sigma(model: str) -> np.ndarray:
-        return _sigma(sensing, "target_twist", (model,))
+        return _sigma(sensing, "target_twist", (model,), size)
 
     variance = (sigma("white") ** 2 * period / (2 * T_v + period) + sigma("markov") ** 2 * tau / (tau + T_v)
-                + sigma("bias") ** 2 + sigma("random_walk") ** 2 * scenario.simulation.duration)  # fmt: skip
+                + sigma("bias") ** 2 + sigma("random_walk") ** 2 * simulation.duration)  # fmt: skip
     error = np.sqrt(variance)
-    return float(max(scenario.control.eps, CLEARED_SIGMAS * max(error[0], error[1], error[2])))
+    return float(max(eps, CLEARED_SIGMAS * max(error)))
 
 
 def _floor(scenario: Scenario, first: Measurement, plan: Plan, dyn: ChainModel) -> float:

@@ -9,7 +9,14 @@ import numpy as np
 
 from ..buffers import EstimatorFields, SensorFields
 
-__all__ = ["Estimator", "SpringSensor"]
+__all__ = ["Estimator", "SpringSensor", "low_pass"]
+
+
+def low_pass(filtered: np.ndarray, value: np.ndarray, dt: float, time_constant: float) -> np.ndarray:
+    """One sample of a first-order low-pass filter of time constant ``time_constant`` (> 0) discretized at
+    ``dt`` (backward Euler): ``y + dt / (T + dt) (u - y)``, the estimator's one filter, planar and spatial."""
+    alpha = dt / (time_constant + dt)
+    return filtered + alpha * (value - filtered)
 
 
 class SpringSensor(SensorFields):
@@ -50,8 +57,7 @@ class Estimator(EstimatorFields):
         discretized at the control period ``dt``) when it is > 0; as measured otherwise."""
         if self.twist_filter <= 0:
             return twist
-        alpha = dt / (self.twist_filter + dt)
-        self.twist = self.twist + alpha * (twist - self.twist)
+        self.twist = low_pass(self.twist, twist, dt, self.twist_filter)
         return self.twist
 
     def estimated(self, dt: float, m: Any, held_pose: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -62,10 +68,9 @@ class Estimator(EstimatorFields):
         q, qd = m.q.copy(), m.qd.copy()
         j = m.layout.joints
         if self.joint_filter > 0:
-            alpha = dt / (self.joint_filter + dt)
             angles, rates = self.joint_angles, self.joint_rates
-            angles += alpha * (q[j] - angles)
-            rates += alpha * (qd[j] - rates)
+            angles[:] = low_pass(angles, q[j], dt, self.joint_filter)
+            rates[:] = low_pass(rates, qd[j], dt, self.joint_filter)
             q[j], qd[j] = angles, rates
         if self.held_base:
             q[m.layout.base] = held_pose

@@ -22,8 +22,12 @@ The parts, each the planar one's reading in 3-D:
 - ``allocated``'s allocation (:class:`SpatialAllocation`): the actuated accelerations realized by the
   allocation's quadratic program (:mod:`.allocation`) over the six base rows and the N joints', within the
   actuator limits per axis of the base and Eq. 26; its base gains by design rule H in 3-D
-  (:func:`~.design.spatial_hold`) where the base's actuators are bounded. No other design rule, estimator
-  or capture profile in 3-D: the rest of the spatial law has the paper's settings (docs/spatial.md).
+  (:func:`~.design.spatial_hold`) where the base's actuators are bounded;
+- ``allocated``'s estimator (:class:`SpatialEstimator`, the planar :class:`~.estimate.Estimator` in 3-D) and
+  Eq. 25's threshold by design rules J, V, B and E in 3-D (:func:`~.design.spatial_estimator`): the joints
+  and the relative twist low-passed, the arm's kinematics at the base pose the PD holds, where the sensors
+  have errors. No rule S, P or L nor capture profile in 3-D: the rest of the spatial law has the paper's
+  settings (docs/spatial.md).
 """
 
 from __future__ import annotations
@@ -42,7 +46,8 @@ from ..plant.spatial_scene import SpatialLayout, spatial_chaser_model
 from ..scenario.schema import PAPER_BASE_KD, PAPER_BASE_KP, Control
 from ..scenario.spatial import SpatialScenario
 from .allocation import FALLBACK, RELAXED, SpatialLimits, allocate
-from .design import RULES, spatial_hold
+from .design import RULES, spatial_estimator, spatial_hold
+from .estimate import low_pass
 from .joints import JointCommand
 from .reference import shift
 
@@ -52,6 +57,7 @@ __all__ = [
     "SpatialAllocation",
     "SpatialBasePD",
     "SpatialCapture",
+    "SpatialEstimator",
     "SpatialMeasurement",
     "SpatialModel",
     "SpatialNone",
@@ -381,6 +387,56 @@ class SpatialBasePD:
 
 
 @dataclass
+class SpatialEstimator:
+    """The planar :class:`~.estimate.Estimator` in 3-D (``allocated``; design rules J, V and B,
+    :func:`~.design.spatial_estimator`): the target's relative twist (6) low-passed with ``twist_filter``,
+    the joints' angles and rates with ``joint_filter`` (first order at the control period,
+    :func:`~.estimate.low_pass`; 0: as measured), and with ``held_base`` the base at the pose its PD holds
+    in the coordinates the law's kinematics and model read. The base PD reads the measured base."""
+
+    twist_filter: float
+    joint_filter: float
+    held_base: bool
+    twist: np.ndarray = field(default_factory=lambda: np.zeros(6))
+    joint_angles: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    joint_rates: np.ndarray = field(default_factory=lambda: np.zeros(0))
+
+    @classmethod
+    def from_control(cls, control: Control) -> SpatialEstimator:
+        return cls(control.relative_twist_filter or 0.0, control.joint_filter or 0.0,
+                   bool(control.held_base_kinematics))  # fmt: skip
+
+    def reset(self, first: SpatialMeasurement) -> None:
+        """From the first measurement: the filters start at the measured values."""
+        lay = first.layout
+        self.twist = first.relative_twist()
+        self.joint_angles, self.joint_rates = first.qpos[lay.joints_q].copy(), first.qvel[lay.joints_v].copy()
+
+    def filtered(self, dt: float, twist: np.ndarray) -> np.ndarray:
+        """The relative twist (6,), low-passed where ``twist_filter`` > 0; as measured otherwise."""
+        if self.twist_filter <= 0:
+            return twist
+        self.twist = low_pass(self.twist, twist, dt, self.twist_filter)
+        return self.twist
+
+    def estimated(self, dt: float, m: SpatialMeasurement, position: np.ndarray,
+                  quat: np.ndarray) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
+        """The chaser's ``qpos`` and ``qvel`` the law works with: the joints low-passed, and with
+        ``held_base`` the base at the held ``position`` and ``quat``; the measured ones otherwise."""
+        q, qd = m.qpos, m.qvel
+        if self.joint_filter <= 0 and not self.held_base:
+            return q, qd
+        q, qd, lay = q.copy(), qd.copy(), m.layout
+        if self.joint_filter > 0:
+            self.joint_angles = low_pass(self.joint_angles, q[lay.joints_q], dt, self.joint_filter)
+            self.joint_rates = low_pass(self.joint_rates, qd[lay.joints_v], dt, self.joint_filter)
+            q[lay.joints_q], qd[lay.joints_v] = self.joint_angles, self.joint_rates
+        if self.held_base:
+            q[:3], q[3:7] = position, quat
+        return q, qd
+
+
+@dataclass
 class SpatialSpringSensor:
     """Eq. 1-2 in 3-D, no force sensor: with the slider and the plate light against the target, the axial
     spring carries the contact force along the tool axis, the plate's hinges the contact moment about their
@@ -490,6 +546,7 @@ class SpatialCapture:
         self.sensor = SpatialSpringSensor(s.spring_k, s.spring_c)
         self.base = SpatialBasePD(s.base_kp, s.base_kd, s.d0)
         self.reference = SpatialReference(c.xi, c.lam, c.eps)
+        self.estimator = SpatialEstimator.from_control(c)
         self.admittance = SpatialAdmittance(s.impedance_m, s.impedance_b, s.impedance_k)
         lo, hi = (np.array(side) for side in zip(*s.joint_limits, strict=True))
         self.joints = JointCommand(lo=lo, hi=hi, rate_limit=s.rate_limit, accel_limit=s.accel_limit,
@@ -509,6 +566,7 @@ class SpatialCapture:
             self.channels["allocation_level"] = Channel(("allocation_level",), ("",))
             self.allocation_level = np.zeros(1)
         q = first.qpos
+        self.estimator.reset(first)
         self.base.reset(q[:3], q[3:7])
         self.joints.reset(q[self.layout.joints_q])
         # the attitude's origin: the face's first attitude with the springs at rest (the pose the arm
@@ -518,13 +576,20 @@ class SpatialCapture:
         self.reference.reset(self._pose(*self.dyn.face_at(q)))
 
     def _settings(self, scenario: SpatialScenario, first: SpatialMeasurement) -> SpatialSettings:
-        """The paper's settings; ``allocated``'s base gains by rule H (:func:`~.design.spatial_hold`) from
-        the mass matrix at the first state, where the base's force and torque are bounded (``self.hold``:
-        those gains, or None)."""
+        """The paper's settings; ``allocated``'s estimator and Eq. 25's threshold by rules J, V, B and E
+        (:func:`~.design.spatial_estimator`; ``self.estimator_rules``, recorded where ``[sensing]`` gives
+        the law a navigation), and its base gains by rule H (:func:`~.design.spatial_hold`) from the mass
+        matrix at the first state, where the base's force and torque are bounded (``self.hold``: those
+        gains, or None)."""
         settings = SpatialSettings.from_scenario(scenario)
         self.hold: tuple[tuple[float, ...], tuple[float, ...]] | None = None
+        self.estimator_rules: dict[str, Any] = {}
         if self.base_law == BaseLaw.ALLOCATED:
             self.hold = spatial_hold(scenario, self.dyn.terms(first.qpos, first.qvel)[0])
+            rules = spatial_estimator(scenario, settings.control)
+            control = settings.control.model_copy(update=rules)
+            settings = dataclasses.replace(settings, control=control)
+            self.estimator_rules = rules if scenario.sensing.active else {}
         if self.hold is None:
             return settings
         kp, kd = (np.array(gains) for gains in self.hold)
@@ -541,7 +606,7 @@ class SpatialCapture:
 
     def __call__(self, t: float, m: SpatialMeasurement) -> Command:
         lay, dt, dyn = self.layout, self.settings.dt, self.dyn
-        q, qd = m.qpos, m.qvel
+        q, qd = self.estimator.estimated(dt, m, self.base.position_d, self.base.quat_d)
         H, C, J, Jg = dyn.terms(q, qd)
         pose = self._pose(*dyn.face())
         springs_q, springs_v = q[lay.springs_q], qd[lay.springs_v]
@@ -549,7 +614,7 @@ class SpatialCapture:
 
         # the reference (Eq. 23, 25) keyed on the target's twist relative to the base, then the
         # admittance (Eq. 15) under the sensed wrench
-        self.ee_ref = self.reference.update(pose, m.relative_twist()).copy()
+        self.ee_ref = self.reference.update(pose, self.estimator.filtered(dt, m.relative_twist())).copy()
         self.admittance.step(dt, self.ee_ref, wrench)
 
         # the joint command (Eq. 24, 26): the commanded pose's error, springs at rest, through the
@@ -568,10 +633,11 @@ class SpatialCapture:
                      + control.joint_kp * (cmd.angles - q[lay.joints_q]))  # fmt: skip
         a_max = cmd.accel_limit
         joint_acc = self.joint_acceleration = np.minimum(np.maximum(joint_acc, -a_max), a_max)
+        base_acc = self.base.acceleration(m.qpos, m.qvel)  # the measured base (the estimator's for the arm)
         if self.allocation is not None:
-            wanted = np.concatenate([self.base.acceleration(q, qd), joint_acc])
-            return self._allocated(H, C, J, wanted, wrench, q[3:7])
-        return self._torques(H, C, J, self.base.acceleration(q, qd), joint_acc, wrench)
+            wanted = np.concatenate([base_acc, joint_acc])
+            return self._allocated(H, C, J, wanted, wrench, m.qpos[3:7])
+        return self._torques(H, C, J, base_acc, joint_acc, wrench)
 
     def _allocated(self, H: np.ndarray, C: np.ndarray, J: np.ndarray, wanted: np.ndarray, wrench: np.ndarray,
                    quat: np.ndarray) -> Command:  # fmt: skip
@@ -603,13 +669,17 @@ class SpatialCapture:
         """The model and implementation; for ``allocated``, ``allocation``: the samples at which Eq. 26 gave
         way (``relaxed``, level 1) and those commanded by the fallback (``fallback``, level 2); ``design``:
         rule H's base gains (acceleration gains, ``[x, y, z, about x, about y, about z]``) where it gave
-        them."""
+        them, and rules J, V, B and E's settings where ``[sensing]`` gives the law a navigation (without
+        it they are the paper's: no filter, the measured base, eps 1 cm/s), each with its rule."""
         recorded: dict[str, Any] = {"controller_model": "engine", "implementation": "python"}
         if self.allocation is not None:
             counts = self.allocation
             recorded["allocation"] = {"relaxed": counts.relaxed, "fallback": counts.fallback}
+        settings: dict[str, Any] = {}
         if self.hold is not None:
             settings = {"base_kp": list(self.hold[0]), "base_kd": list(self.hold[1])}
+        settings.update(self.estimator_rules)
+        if settings:
             recorded["design"] = {"settings": settings, "rules": {key: RULES[key] for key in settings}}
         return recorded
 

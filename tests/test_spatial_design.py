@@ -1,7 +1,8 @@
-"""Design rules J, V, B and E in 3-D (spacecapture.control.design.spatial_estimator) for the spatial
+"""Design rules J, V, B, S and E in 3-D (spacecapture.control.design.spatial_estimator) for the spatial
 ``allocated``: on a constructed spatial spacecraft each rule's value equals the answer worked by hand from
 the planar rule on the spatial fields; perfect sensing gives the paper's settings; the law flies the rules'
-settings (its estimator's filters, the held base in its kinematics, Eq. 25's threshold) and records them."""
+settings (its estimator's filters, the held base in its kinematics, the plate's normal velocity in contact,
+Eq. 25's threshold) and records them."""
 
 from __future__ import annotations
 
@@ -41,12 +42,12 @@ def _first(scenario):
 
 def test_perfect_sensing_gives_the_papers_settings():
     assert _rules() == {"joint_filter": 0.0, "relative_twist_filter": 0.0, "held_base_kinematics": False,
-                        "eps": 0.01}  # fmt: skip
+                        "contact_twist": False, "eps": 0.01}  # fmt: skip
     scenario = _spatial()
     law = SPATIAL_STRATEGIES["allocated"]()
     law.reset(scenario, _first(scenario))
     est = law.estimator
-    assert (est.twist_filter, est.joint_filter, est.held_base) == (0.0, 0.0, False)
+    assert (est.twist_filter, est.joint_filter, est.held_base, est.contact_twist) == (0.0, 0.0, False, False)
     assert law.reference.eps == Control().eps == 0.01
     assert set(law.result_metadata()["design"]["settings"]) == {"base_kp", "base_kd"}  # rule H's alone
 
@@ -91,6 +92,23 @@ def test_rule_e_clears_three_sigma_of_the_filtered_error_on_the_largest_of_six_c
     assert _rules({"target_twist": {"markov": 0.001}})["eps"] == 0.01
 
 
+def test_rule_s_takes_the_plates_velocity_along_the_normal_in_contact():
+    # any error, a rate or a latency on the target's twist
+    assert _rules({"target_twist": {"bias": [0, 0, 0, 0, 0, 1e-4]}})["contact_twist"] is True
+    assert _rules({"target_twist": {"rate": "5 Hz"}})["contact_twist"] is True
+    assert _rules({"target_pose": {"white": 0.01}})["contact_twist"] is False
+    est = SpatialEstimator(0.0, 0.0, False, contact_twist=True)
+    twist = np.array([0.03, -0.02, 0.01, 0.1, 0.2, 0.3])
+    tool = np.array([0.6, 0.8, 0.0])  # the normal
+    plate = np.array([-0.05, 0.02, 0.04])  # along the normal: -0.03 + 0.016 = -0.014
+    got = est.in_contact(twist, plate, tool, force=2.0, floor=0.5)
+    # by hand: the normal component 0.6 * 0.03 - 0.8 * 0.02 = 0.002 becomes -0.014, the rest kept
+    assert got[:3] == pytest.approx(twist[:3] + tool * (-0.014 - 0.002), abs=1e-15)
+    assert float(tool @ got[:3]) == pytest.approx(-0.014, abs=1e-15) and (got[3:] == twist[3:]).all()
+    assert est.in_contact(twist, plate, tool, force=0.5, floor=0.5) is twist  # not above the floor
+    assert SpatialEstimator(0.0, 0.0, False).in_contact(twist, plate, tool, 2.0, 0.5) is twist  # no rule S
+
+
 def test_the_filter_answers_a_step_as_a_first_order_lag():
     """Each of the six components of the relative twist, and the joints, follow a unit step as the
     backward-Euler first-order filter: ``1 - (T / (T + dt))^k`` after k samples, within ``dt / T`` of
@@ -114,8 +132,9 @@ def test_the_law_flies_the_rules_the_held_base_in_its_model_and_records_them(mon
     law = SPATIAL_STRATEGIES["allocated"]()
     first = _first(scenario)
     law.reset(scenario, first)
-    assert (law.estimator.twist_filter, law.estimator.joint_filter, law.estimator.held_base) == (
-        0.4, JOINT, True)  # fmt: skip
+    est = law.estimator
+    assert (est.twist_filter, est.joint_filter, est.held_base, est.contact_twist) == (0.4, JOINT, True, True)
+    assert law.floor == pytest.approx(0.5)  # the tenth of the first impact's 5 N
     assert law.reference.eps == rules["eps"] == pytest.approx(3 * 0.005 * math.sqrt(2 / 2.4), rel=1e-12)
     recorded = law.result_metadata()["design"]
     assert {k: recorded["settings"][k] for k in rules} == rules
@@ -132,8 +151,13 @@ def test_the_law_flies_the_rules_the_held_base_in_its_model_and_records_them(mon
     # combined keeps the paper's: no filter, the measured base, eps 1 cm/s, nothing recorded
     combined = SPATIAL_STRATEGIES["combined"]()
     combined.reset(scenario, first)
-    assert (combined.estimator.twist_filter, combined.estimator.held_base, combined.reference.eps) == (
-        0.0, False, 0.01)  # fmt: skip
+    est = combined.estimator
+    assert (est.twist_filter, est.held_base, est.contact_twist, combined.reference.eps) == (
+        0.0,
+        False,
+        False,
+        0.01,
+    )
     assert "design" not in combined.result_metadata()
 
 

@@ -339,18 +339,15 @@ RULES = {
 
 
 def _estimator(scenario: Scenario) -> dict[str, Any]:
-    """Rules J, V and B (:func:`estimator_rules`), and S: the target's twist from the springs in contact."""
-    sensing = scenario.sensing
-    return {
-        **estimator_rules(scenario.control, sensing),
-        "contact_twist": bool(_sigma(sensing, "target_twist").any() or sensing.target_twist.timed),
-    }
+    """Rules J, V, B and S for the planar scenario (:func:`estimator_rules`)."""
+    return estimator_rules(scenario.control, scenario.sensing)
 
 
 def estimator_rules(ctrl: Control, sensing: Any, sizes: dict[str, int] | None = None) -> dict[str, Any]:
-    """Rules J, V and B, the plane's and space's one home: the joints' and the relative twist's filter
-    times and whether the arm's kinematics take the held base, from ``sensing``'s errors; ``sizes``: the
-    fields' components where they are not the planar ones (:func:`_sigma`)."""
+    """Rules J, V, B and S, the plane's and space's one home: the joints' and the relative twist's filter
+    times, whether the arm's kinematics take the held base, and whether the target's twist comes from the
+    springs in contact, from ``sensing``'s errors; ``sizes``: the fields' components where they are not the
+    planar ones (:func:`_sigma`)."""
     size = (sizes or {}).get
     encoders = any(
         _sigma(sensing, f, ("white", "markov"), size(f)).any() for f in ("joint_angles", "joint_rates")
@@ -359,10 +356,12 @@ def estimator_rules(ctrl: Control, sensing: Any, sizes: dict[str, int] | None = 
     rate = sensing.target_twist.rate
     mass, stiffness = ctrl.impedance_mass[0], ctrl.impedance_stiffness[0]
     natural = math.sqrt(mass / stiffness) if stiffness > 0 else 0.0
+    any_twist = _sigma(sensing, "target_twist", size=size("target_twist")).any()
     return {
         "joint_filter": 1.0 / (5.0 * math.sqrt(ctrl.joint_kp)) if encoders and ctrl.joint_kp > 0 else 0.0,
         "relative_twist_filter": max(natural, 2.0 / rate if rate > 0 else 0.0) if twist else 0.0,
         "held_base_kinematics": bool(_sigma(sensing, "base_pose", size=size("base_pose")).any()),
+        "contact_twist": bool(any_twist or sensing.target_twist.timed),
     }
 
 

@@ -39,7 +39,7 @@ from typing import Any
 
 import numpy as np
 
-from ..buffers import BaseLaw, Jacobian, Torques
+from ..buffers import CONTACT_LEFT, BaseLaw, Jacobian, Torques
 from ..interface import Channel, Command
 from ..plant.plant import SpatialActuatorLimits
 from ..plant.spatial_scene import SpatialLayout, spatial_chaser_model
@@ -392,11 +392,14 @@ class SpatialEstimator:
     :func:`~.design.spatial_estimator`): the target's relative twist (6) low-passed with ``twist_filter``,
     the joints' angles and rates with ``joint_filter`` (first order at the control period,
     :func:`~.estimate.low_pass`; 0: as measured), and with ``held_base`` the base at the pose its PD holds
-    in the coordinates the law's kinematics and model read. The base PD reads the measured base."""
+    in the coordinates the law's kinematics and model read. The base PD reads the measured base. With
+    ``contact_twist`` (rule S in 3-D), in contact the relative twist's component along the tool axis is
+    the plate's (:meth:`in_contact`)."""
 
     twist_filter: float
     joint_filter: float
     held_base: bool
+    contact_twist: bool = False
     twist: np.ndarray = field(default_factory=lambda: np.zeros(6))
     joint_angles: np.ndarray = field(default_factory=lambda: np.zeros(0))
     joint_rates: np.ndarray = field(default_factory=lambda: np.zeros(0))
@@ -404,7 +407,7 @@ class SpatialEstimator:
     @classmethod
     def from_control(cls, control: Control) -> SpatialEstimator:
         return cls(control.relative_twist_filter or 0.0, control.joint_filter or 0.0,
-                   bool(control.held_base_kinematics))  # fmt: skip
+                   bool(control.held_base_kinematics), bool(control.contact_twist))  # fmt: skip
 
     def reset(self, first: SpatialMeasurement) -> None:
         """From the first measurement: the filters start at the measured values."""
@@ -418,6 +421,20 @@ class SpatialEstimator:
             return twist
         self.twist = low_pass(self.twist, twist, dt, self.twist_filter)
         return self.twist
+
+    def in_contact(self, twist: np.ndarray, plate: np.ndarray, tool: np.ndarray, force: float,
+                   floor: float) -> np.ndarray:  # fmt: skip
+        """Rule S in 3-D, along the contact normal: while the spring-sensed ``force`` is above ``floor`` (and
+        ``contact_twist``), ``twist`` (6,) with its velocity's component along ``tool`` (the tool axis, the
+        normal the axial spring senses) replaced by the plate's, ``plate`` (3,) the face's velocity relative
+        to the base from the joints and springs: the plate moves with the target along the normal while it
+        touches it, sensed without the navigation's error and delay. Across the face and the angular
+        velocity stay the navigation's (the plate may slide and turn on the target)."""
+        if not self.contact_twist or force <= floor:
+            return twist
+        out = np.array(twist, dtype=float)
+        out[:3] += tool * (float(tool @ plate) - float(tool @ out[:3]))
+        return out
 
     def estimated(self, dt: float, m: SpatialMeasurement, position: np.ndarray,
                   quat: np.ndarray) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
@@ -547,6 +564,9 @@ class SpatialCapture:
         self.base = SpatialBasePD(s.base_kp, s.base_kd, s.d0)
         self.reference = SpatialReference(c.xi, c.lam, c.eps)
         self.estimator = SpatialEstimator.from_control(c)
+        #: The spring-sensed force above which the plate touches the target (rule S; the tenth of the
+        #: first impact's threshold, as the planar law without rule L's floor).
+        self.floor = CONTACT_LEFT * c.contact_threshold
         self.admittance = SpatialAdmittance(s.impedance_m, s.impedance_b, s.impedance_k)
         lo, hi = (np.array(side) for side in zip(*s.joint_limits, strict=True))
         self.joints = JointCommand(lo=lo, hi=hi, rate_limit=s.rate_limit, accel_limit=s.accel_limit,
@@ -610,11 +630,15 @@ class SpatialCapture:
         H, C, J, Jg = dyn.terms(q, qd)
         pose = self._pose(*dyn.face())
         springs_q, springs_v = q[lay.springs_q], qd[lay.springs_v]
-        wrench = self.sensor.wrench(springs_q, springs_v, dyn.spring_axes())
+        axes = dyn.spring_axes()
+        wrench = self.sensor.wrench(springs_q, springs_v, axes)
 
-        # the reference (Eq. 23, 25) keyed on the target's twist relative to the base, then the
-        # admittance (Eq. 15) under the sensed wrench
-        self.ee_ref = self.reference.update(pose, self.estimator.filtered(dt, m.relative_twist())).copy()
+        # the reference (Eq. 23, 25) keyed on the target's twist relative to the base (as filtered; in
+        # contact, along the normal, the plate's: rule S), then the admittance (Eq. 15) under the wrench
+        relative = self.estimator.filtered(dt, m.relative_twist())
+        force = math.sqrt(float(wrench[:3] @ wrench[:3]))
+        relative = self.estimator.in_contact(relative, J[:3] @ qd - qd[:3], axes[0], force, self.floor)
+        self.ee_ref = self.reference.update(pose, relative).copy()
         self.admittance.step(dt, self.ee_ref, wrench)
 
         # the joint command (Eq. 24, 26): the commanded pose's error, springs at rest, through the

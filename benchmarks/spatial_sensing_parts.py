@@ -25,6 +25,8 @@ from spacecapture.scenario.files import spatial_scenario_from_dict
 ROOT = Path(__file__).resolve().parents[1]
 TARGET, BASE = ("target_pose", "target_twist"), ("base_pose", "base_twist")
 ARM = ("joint_angles", "joint_rates", "spring_offsets", "spring_rates")
+#: The contact force above which the plate holds the target [N] (the first impact's threshold's tenth).
+CONTACT = 0.5
 
 
 def _keep(*fields: str) -> Callable[[dict], None]:
@@ -102,8 +104,11 @@ def main() -> None:
         )
         verdict = "all five met" if evaluation.all_passed else "not all five"
         force = evaluation.metrics["peak_base_force_axis"]
+        touching = result["t"].ravel()[result["contact_force"].ravel() > CONTACT]
+        held = f"{touching[0]:.2f} to {touching[-1]:.2f} s" if touching.size else "never"
         print(f"{name}: {result.status.value}, {verdict}; {values}; peak base force along an axis "
-              f"{force:.3g} N; {time.perf_counter() - wall:.0f} s", flush=True)  # fmt: skip
+              f"{force:.3g} N; contact above {CONTACT} N from {held}; {time.perf_counter() - wall:.0f} s",
+              flush=True)  # fmt: skip
 
 
 if __name__ == "__main__":

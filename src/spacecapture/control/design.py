@@ -80,10 +80,11 @@ E. **Eq. 25's threshold above the navigation's error** (``eps``): the reference 
    ``s_rw sqrt(duration)``, in quadrature; and no lower than the paper's threshold. The approach speeds
    (5-25 cm/s) stay far above it, so the approach and the impact keep the paper's reference.
 
-In 3-D the spatial ``allocated`` takes rules J, V, B and E with the planar arithmetic, one home
+In 3-D the spatial ``allocated`` takes rules J, V, B, S and E with the planar arithmetic, one home
 (:func:`estimator_rules`, :func:`speed_threshold`), on the spatial fields (:func:`spatial_estimator`): V's
-filter on the relative twist's six components, E's threshold the largest of their six errors; rules S, P
-and L stay planar.
+filter on the relative twist's six components, E's threshold the largest of their six errors, S (no capture
+profile in 3-D) on Eq. 25's reference along the contact normal alone (the plate's velocity along the tool
+axis in contact); rules P and L stay planar.
 """
 
 from __future__ import annotations
@@ -215,15 +216,16 @@ def spatial_hold(scenario: SpatialScenario,
 
 
 def spatial_estimator(scenario: SpatialScenario, control: Control) -> dict[str, Any]:
-    """Rules J, V, B and E in 3-D, for the spatial ``allocated``: the planar arithmetic
+    """Rules J, V, B, S and E in 3-D, for the spatial ``allocated``: the planar arithmetic
     (:func:`estimator_rules`, :func:`speed_threshold`) on ``[sensing]``'s spatial fields (the joints' N
     components, the base pose's six, the target twist's six), with the spatial law's ``control`` (the
     paper's: the planar ``[control]`` defaults). ``joint_filter`` (J: ``1 / (5 sqrt(joint_kp))``),
     ``relative_twist_filter`` (V: ``sqrt(Mc / Kc)``, Eq. 15, the same along and about every axis in 3-D; at
     least two of the target twist's update periods) on the relative twist's six components,
-    ``held_base_kinematics`` (B) and ``eps`` (E: Eq. 25's threshold at three sigmas of the filtered error, the
-    largest of the six components', the velocity's in m/s and the angular velocity's in rad/s, as the plane's
-    one threshold serves both; at least the paper's)."""
+    ``held_base_kinematics`` (B), ``contact_twist`` (S: the spatial law applies it along the contact normal,
+    :meth:`~.spatial.SpatialEstimator.in_contact`) and ``eps`` (E: Eq. 25's threshold at three sigmas of
+    the filtered error, the largest of the six components', the velocity's in m/s and the angular
+    velocity's in rad/s, as the plane's one threshold serves both; at least the paper's)."""
     n = scenario.chaser.n_links
     sizes = {"joint_angles": n, "joint_rates": n, "base_pose": 6, "target_twist": 6}
     rules = estimator_rules(control, scenario.sensing, sizes)

@@ -24,10 +24,10 @@ The parts, each the planar one's reading in 3-D:
   actuator limits per axis of the base and Eq. 26; its base gains by design rule H in 3-D
   (:func:`~.design.spatial_hold`) where the base's actuators are bounded;
 - ``allocated``'s estimator (:class:`SpatialEstimator`, the planar :class:`~.estimate.Estimator` in 3-D) and
-  Eq. 25's threshold by design rules J, V, B and E in 3-D (:func:`~.design.spatial_estimator`): the joints
-  and the relative twist low-passed, the arm's kinematics at the base pose the PD holds, where the sensors
-  have errors. No rule S, P or L nor capture profile in 3-D: the rest of the spatial law has the paper's
-  settings (docs/spatial.md).
+  Eq. 25's threshold by design rules J, V, B, S and E in 3-D (:func:`~.design.spatial_estimator`): the
+  joints and the relative twist low-passed, the arm's kinematics at the base pose the PD holds, in contact
+  the plate's velocity along the normal, where the sensors have errors. No rule P or L nor capture profile
+  in 3-D: the rest of the spatial law has the paper's settings (docs/spatial.md).
 """
 
 from __future__ import annotations
@@ -596,7 +596,7 @@ class SpatialCapture:
         self.reference.reset(self._pose(*self.dyn.face_at(q)))
 
     def _settings(self, scenario: SpatialScenario, first: SpatialMeasurement) -> SpatialSettings:
-        """The paper's settings; ``allocated``'s estimator and Eq. 25's threshold by rules J, V, B and E
+        """The paper's settings; ``allocated``'s estimator and Eq. 25's threshold by rules J, V, B, S and E
         (:func:`~.design.spatial_estimator`; ``self.estimator_rules``, recorded where ``[sensing]`` gives
         the law a navigation), and its base gains by rule H (:func:`~.design.spatial_hold`) from the mass
         matrix at the first state, where the base's force and torque are bounded (``self.hold``: those
@@ -693,7 +693,7 @@ class SpatialCapture:
         """The model and implementation; for ``allocated``, ``allocation``: the samples at which Eq. 26 gave
         way (``relaxed``, level 1) and those commanded by the fallback (``fallback``, level 2); ``design``:
         rule H's base gains (acceleration gains, ``[x, y, z, about x, about y, about z]``) where it gave
-        them, and rules J, V, B and E's settings where ``[sensing]`` gives the law a navigation (without
+        them, and rules J, V, B, S and E's settings where ``[sensing]`` gives the law a navigation (without
         it they are the paper's: no filter, the measured base, eps 1 cm/s), each with its rule."""
         recorded: dict[str, Any] = {"controller_model": "engine", "implementation": "python"}
         if self.allocation is not None:

@@ -167,3 +167,39 @@ def test_a_spatial_run_with_sensing_records_the_rules():
     settings = result.metadata["design"]["settings"]
     assert settings["joint_filter"] == pytest.approx(JOINT) and settings["eps"] == 0.01
     assert settings["relative_twist_filter"] == 0.0 and settings["held_base_kinematics"] is False
+
+
+def test_in_contact_the_law_keys_eq25_on_the_plates_normal_velocity(monkeypatch):
+    """Rule S wired in the law: with the axial spring compressed, the relative velocity given to Eq. 25 has
+    the plate's component along the tool axis (the face's velocity less the base's, from the model at the
+    state) and the filtered navigation's across it and for the angular velocity; at rest, the filtered."""
+    scenario = _spatial({"target_twist": {"markov": 0.005, "markov_time": "2 s"}})
+    first = _first(scenario)
+    lay = first.layout
+    seen = []
+
+    def given(qpos, qvel):
+        law = SPATIAL_STRATEGIES["allocated"]()
+        law.reset(scenario, first)
+        update = law.reference.update
+        monkeypatch.setattr(
+            law.reference, "update", lambda pose, rel: (seen.append(rel.copy()), update(pose, rel))[1]
+        )
+        law(0.001, SpatialMeasurement(np.r_[0.0, qpos, first.target_qpos, qvel, first.target_qvel], lay))
+        return law, seen[-1]
+
+    qpos, qvel = first.qpos.copy(), first.qvel.copy()
+    qvel[lay.joints_v] = 0.05
+    resting, at_rest = given(qpos, qvel)
+    assert (at_rest == resting.estimator.twist).all()  # no contact: the filtered navigation as it is
+    qpos[np.arange(qpos.size)[lay.springs_q][0]] = -0.01  # the axial spring 1 cm compressed
+    qvel[np.arange(qvel.size)[lay.springs_v][0]] = -0.02
+    law, got = given(qpos, qvel)
+    _, _, J, _ = law.dyn.terms(qpos, qvel)
+    tool = law.dyn.spring_axes()[0]
+    plate, filtered = J[:3] @ qvel - qvel[:3], law.estimator.twist
+    assert abs(plate @ tool - filtered[:3] @ tool) > 1e-3  # the two differ: the test can tell them apart
+    assert got[:3] @ tool == pytest.approx(plate @ tool, abs=1e-15)
+    across = got[:3] - tool * (got[:3] @ tool)
+    assert across == pytest.approx(filtered[:3] - tool * (filtered[:3] @ tool), abs=1e-15)
+    assert (got[3:] == filtered[3:]).all()

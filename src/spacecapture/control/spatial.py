@@ -388,7 +388,7 @@ class SpatialBasePD:
 
 @dataclass
 class SpatialEstimator:
-    """The planar :class:`~.estimate.Estimator` in 3-D (``allocated``; design rules J, V and B,
+    """The planar :class:`~.estimate.Estimator` in 3-D (``allocated``; design rules J, V, B and S,
     :func:`~.design.spatial_estimator`): the target's relative twist (6) low-passed with ``twist_filter``,
     the joints' angles and rates with ``joint_filter`` (first order at the control period,
     :func:`~.estimate.low_pass`; 0: as measured), and with ``held_base`` the base at the pose its PD holds

@@ -116,16 +116,34 @@ def test_a_run_says_whether_its_profile_flew():
     """The profile engages at the first spring-sensed force above control.contact_threshold (5 N); a light
     target arriving slowly never presses that hard, and its plan is then not flown (on the fourth grid, 115
     of 504 scenarios): the metadata says whether it was."""
-    slow = _scenario(target={"mass": 40.0, "inertia": 2.0},
+    budget = {"momentum_budget": 0.65}  # set: flown although a 3 s run leaves no room for its plan
+    slow = _scenario(target={"mass": 40.0, "inertia": 2.0}, control=budget,
                      initial={"target": {"speed": 0.05, "approach_angle": "8 deg"}})  # fmt: skip
-    fast = _scenario(initial={"target": {"speed": 0.15, "approach_angle": "8 deg"}})
+    fast = _scenario(initial={"target": {"speed": 0.15, "approach_angle": "8 deg"}}, control=budget)
     for scenario, engaged in ((slow, False), (fast, True)):
         result = simulate(scenario, "allocated", duration=3.0, progress=False)
         assert result.metadata["design"]["plan"]["time"] > 0.5  # a profile planned
         flown = result.metadata["profile"]
         peak = float(np.max(result.channels["contact_force"]))
         assert flown["engaged"] is engaged and (flown["contact"] is None) is (not engaged), (flown, peak)
-    assert "profile" not in simulate(slow, "combined", duration=0.01, progress=False).metadata
+    assert "profile" not in simulate(_scenario(), "combined", duration=0.01, progress=False).metadata
+
+
+def test_a_plan_that_fails_its_checks_is_not_flown():
+    """Rule P: where the plan says it cannot (here the friction), the rules fly no profile (the paper's
+    reference); a budget the scenario sets is flown as set, whatever its plan says."""
+    scenario = _scenario(initial={"target": {"approach_angle": "15 deg"}}, contact={"friction": 0.2})
+    made = design(scenario, _first(scenario))
+    assert not made.plan.feasible and not made.plan.flown and made.settings["momentum_budget"] == 0.0
+    assert made.plan.reason.endswith("not flown: the paper's reference instead") and made.plan.time > 0
+    fits = _scenario(initial={"target": {"approach_angle": "8 deg"}})
+    assert design(fits, _first(fits)).plan.flown
+    set_budget = _scenario(initial={"target": {"approach_angle": "15 deg"}}, contact={"friction": 0.2},
+                           control={"momentum_budget": 0.65})  # fmt: skip
+    kept = design(set_budget, _first(set_budget))
+    assert not kept.plan.feasible and kept.plan.flown and kept.settings["momentum_budget"] == 0.65
+    result = simulate(scenario, "allocated", duration=0.05, progress=False)
+    assert result.metadata["design"]["plan"]["flown"] is False and "profile" not in result.metadata
 
 
 def test_the_plan_says_when_the_friction_is_too_low():

@@ -114,7 +114,8 @@ def run_one(spec: RunSpec, base: dict, duration: float | None) -> dict:
         plan = result.metadata.get("design", {}).get("plan")
         if plan is not None:  # a strategy's capture plan (allocated's design rules): whether it can
             row.update({"plan_feasible": bool(plan["feasible"]), "plan_reason": str(plan["reason"]),
-                        "plan_duration": float(plan["time"])})  # fmt: skip
+                        "plan_duration": float(plan["time"]),
+                        "plan_flown": bool(plan.get("flown", True))})  # fmt: skip
         flown = result.metadata.get("profile")
         if flown is not None:  # whether the planned profile flew (its first contact above the threshold)
             row["profile_engaged"] = bool(flown["engaged"])

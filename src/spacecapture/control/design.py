@@ -56,7 +56,14 @@ P. **The capture plan** (``momentum_budget`` and the plan recorded in the run's 
    little more keeps it; with the share of the path the arm follows and the joint that stops it where
    even the whole torque is not enough); the contact's friction at least ``tan`` of
    the approach's angle (a uniform deceleration across the face needs it). A plan that fails a check is
-   still flown (the profile does its best) and says so: ``plan.feasible`` false with its reason.
+   not flown (``plan.flown`` false, ``momentum_budget`` 0): the paper's reference captures instead, and
+   the plan says why (``plan.feasible`` false with its reason). A profile flown where its own checks fail
+   is the fold-and-throw divergence: the profile's force law holds a small push the arm cannot follow
+   to the end, the target re-impacts at 20-40 N and the arm, folded at its limits, throws it; the paper's
+   reference never diverged on the fourth grid (0 of its 504 scenarios with ``momentum_budget = 0``,
+   measured after that grid's verdict: there the plan's infeasible 50 of the ceiling's captures met all
+   five 3 times either way, and 16 of its 27 divergences were among them). A budget the scenario sets
+   is flown as set.
 L. **The contact's floor** (``contact_floor``): the profile's force law holds the push
    ``P_d = m_t v_n / T`` (the uniform deceleration that stops the approach speed ``v_n`` in ``T``), below
    a newton for a long plan (115 kg at 0.15 m/s over 20 s: 0.86 N), so a fixed tenth of the first
@@ -90,7 +97,7 @@ axis in contact); rules P and L stay planar.
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -134,6 +141,8 @@ class Plan:
     contact_time: float  # t_c [s]
     feasible: bool
     reason: str
+    #: False where the plan fails a check and the rules chose the paper's reference instead (rule P)
+    flown: bool = True
 
 
 @dataclass(frozen=True)
@@ -435,7 +444,10 @@ def design(scenario: Scenario, first: Measurement, dyn: ChainModel | None = None
                                  else given_filter)  # fmt: skip
     given = scenario.control.momentum_budget  # a budget the scenario sets is the plan's (rule P checks it)
     plan = _plan(scenario, first, dyn, PLAN_BUDGET if given is None else given, adjustable=given is None)
-    settings["momentum_budget"] = plan.budget if scenario.chaser.actuators.base_torque is not None else 0.0
+    if given is None and not plan.feasible:  # rule P: a plan that fails its checks is not flown
+        plan = replace(plan, flown=False, reason=f"{plan.reason}; not flown: the paper's reference instead")
+    limited = scenario.chaser.actuators.base_torque is not None
+    settings["momentum_budget"] = plan.budget if limited and plan.flown else 0.0
     settings["contact_floor"] = _floor(scenario, first, plan, dyn)
     return Design(settings, plan, {key: RULES[key] for key in settings})
 

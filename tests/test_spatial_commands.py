@@ -1,4 +1,5 @@
-"""``validate`` and ``converge`` on spatial scenarios (issue 30, item 3; docs/spatial.md)."""
+"""``validate``, ``converge``, and ``run``'s and ``compare``'s figures and report.html on spatial scenarios
+(issue 30, item 3; docs/spatial.md)."""
 
 from __future__ import annotations
 
@@ -120,3 +121,104 @@ def test_converge_refuses_a_strategy_not_built_in_3d_before_its_folder(tmp_path)
     (line,) = result.output.strip().splitlines()
     assert line.startswith("error: the spatial law is built for none, combined") and "'combined_jm'" in line
     assert not (tmp_path / "c").exists()
+
+
+# --- run's and compare's figures and report.html --------------------------------------------------------
+
+
+def _embedded(page: str) -> list[str]:
+    """The figures a report embeds, by name (each image's alt text), in order."""
+    import re
+
+    return re.findall(r'<img alt="([^"]+)"', page)
+
+
+def test_run_on_a_spatial_scenario_writes_a_figure_per_requirement_and_actuator_and_its_report(tmp_path):
+    """1 s of examples/spatial-paper.toml: a figure for each requirement's quantity ((e) is the stable state
+    shaded in them) and for each actuator, each embedded in report.html with the verdict table (each value
+    as the evaluation has it) and what the metadata records of the controller."""
+    from spacecapture.plotting.spatial_capture import ACTUATOR_FIGURES, REQUIREMENT_FIGURES
+    from spacecapture.requirements import REQUIREMENT, REQUIREMENT_KEYS
+
+    out = tmp_path / "run"
+    args = ["run", "--scenario", str(PAPER_3D), "--duration", "1", "--out", str(out)]
+    result = CliRunner().invoke(app, args)
+    assert result.exit_code == 0, result.output
+    assert "figures and report.html in" in result.output and "not built" not in result.output
+    assert {row[2] for row in REQUIREMENT_FIGURES} == set(REQUIREMENT_KEYS) - {"e_stable_time"}
+    names = [row[0] for row in REQUIREMENT_FIGURES] + list(ACTUATOR_FIGURES)
+    assert all((out / f"{name}.png").stat().st_size > 10_000 for name in names)
+    page = (out / "report.html").read_text()
+    assert _embedded(page) == names
+    evaluation = json.loads((out / "evaluation.json").read_text())
+    assert not evaluation["all_passed"] and not evaluation["requirements"]["e_stable_time"]["passed"]  # 1 s
+    assert '<td>all passed</td><td></td><td><span class="fail">no</span> (completed)</td>' in page
+    for key, item in evaluation["requirements"].items():
+        assert f"<td>{REQUIREMENT[key].display(item['value'])} <span class=" in page
+    assert "<h2>Design settings and plan</h2>" in page and "<td>controller_model</td><td>engine</td>" in page
+    assert "largest base torque applied about any one of the base&#x27;s axes" in page
+
+
+def test_compare_on_a_spatial_scenario_overlays_each_strategy_and_tabulates_them(tmp_path, monkeypatch):
+    """Two strategies for 0.5 s: each result in its folder, every figure with a curve of each strategy
+    (the legends read as drawn), the report's table a column for each."""
+    import spacecapture.plotting.spatial_capture as figures
+
+    drawn = {}
+    save = figures.save
+
+    def legends(fig, path):
+        drawn[path.stem] = {t.get_text() for ax in fig.axes if ax.get_legend() for t in ax.get_legend().texts}
+        return save(fig, path)
+
+    monkeypatch.setattr(figures, "save", legends)
+    out = tmp_path / "cmp"
+    args = ["compare", "--scenario", str(PAPER_3D), "--strategies", "combined,fixed_base", "--out", str(out)]
+    result = CliRunner().invoke(app, [*args, "--duration", "0.5"])
+    assert result.exit_code == 0, result.output
+    assert (out / "combined" / "metadata.json").is_file() and (out / "fixed_base" / "metadata.json").is_file()
+    assert set(json.loads((out / "comparison.json").read_text())) == {"combined", "fixed_base"}
+    assert len(drawn) == 10
+    for name, texts in drawn.items():
+        for strategy in ("combined", "fixed_base"):
+            assert any(text.startswith(strategy) for text in texts), (name, strategy, texts)
+    page = (out / "report.html").read_text()
+    assert "<th>threshold</th><th>combined</th><th>fixed_base</th></tr>" in page
+    assert len(_embedded(page)) == 10
+
+
+def test_a_spatial_runs_report_shows_its_design_rules_settings_each_with_its_rule(tmp_path):
+    """allocated on examples/spatial-7dof-realistic.toml (0.05 s): every setting its metadata records, with
+    the rule that gave it, and the allocation's counts, in the report."""
+    import html
+
+    from spacecapture import simulate
+    from spacecapture.outputs import write_run
+    from spacecapture.spatial_requirements import evaluate_spatial_result
+
+    scenario = load_any_scenario(ROOT / "examples" / "spatial-7dof-realistic.toml")
+    result = simulate(scenario, "allocated", duration=0.05, progress=False)
+    write_run(tmp_path, scenario, "allocated", result, evaluate_spatial_result(result, scenario))
+    page = (tmp_path / "report.html").read_text()
+    design = result.metadata["design"]
+    assert set(design["settings"]) >= {"base_kp", "base_kd", "eps"}
+    for key in design["settings"]:
+        assert f"<td>setting {key}</td>" in page and f"<td>{html.escape(design['rules'][key])}</td>" in page
+    assert "<td>allocation relaxed</td>" in page and "<td>allocation fallback</td>" in page
+
+
+def test_a_spatial_runs_base_wrench_in_the_base_axes_by_hand():
+    """The base turned 90 deg about z: a world force along +x is along the base's -y; the torque is logged
+    in the base's axes already; what the figures and the metrics (peak per axis) read."""
+    import numpy as np
+
+    from spacecapture.spatial_requirements import base_axes_wrench
+
+    half = np.sqrt(0.5)
+    run = {
+        "base_quaternion": np.array([[1.0, 0, 0, 0], [half, 0, 0, half]]),
+        "base_wrench": np.array([[1.0, 2, 3, 4, 5, 6], [1.0, 0, 0, 0, 0, 7]]),
+    }
+    local = base_axes_wrench(run)  # type: ignore[arg-type]
+    assert local[0] == pytest.approx([1, 2, 3, 4, 5, 6], abs=1e-15)
+    assert local[1] == pytest.approx([0, -1, 0, 0, 0, 7], abs=1e-15)

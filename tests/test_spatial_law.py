@@ -321,8 +321,9 @@ def test_run_on_a_spatial_scenario_prints_its_five_requirements(tmp_path):
     assert (
         shown.exit_code == 0
         and "(c) base rotation" in shown.output
-        and "not built for spatial" in shown.output
+        and "figures and report.html in" in shown.output
     )
+    assert (out / "report.html").is_file() and (out / "a_distance.png").is_file()
 
 
 def test_run_refuses_a_spatial_log_beyond_the_size_limit_in_one_line(tmp_path):

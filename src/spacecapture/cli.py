@@ -349,7 +349,7 @@ def run(
     from .simulate import check_run, simulate
 
     scn = load_any_scenario(scenario)
-    if not isinstance(scn, Scenario):  # spatial (issue 30): its law in Python, no figures yet
+    if not isinstance(scn, Scenario):  # spatial (issue 30): its law in Python, its figures, no video
         shown = "json" if as_json else "quiet" if quiet else "table"
         return _run_spatial(scn, strategy, duration, out, shown=shown, figures=figures, check=check,
                             allow_large=allow_large)  # fmt: skip
@@ -388,23 +388,22 @@ def run(
 def _run_spatial(scn: Any, strategy: str, duration: float | None, out: Path, *, shown: str, figures: bool,
                  check: bool, allow_large: bool) -> None:  # fmt: skip
     """``run`` on a spatial scenario (docs/spatial.md): the strategies built in 3-D, the result (Parquet +
-    JSON) and ``evaluation.json`` written; the figures, the video and report.html are not built for spatial
-    runs yet, and the output says so. ``shown``: "json", "quiet" or "table"."""
-    from .outputs import prepare_folder, record_outputs
+    JSON), ``evaluation.json`` and, with ``figures``, the requirements' and the actuators' figures and
+    report.html; no video (``animate`` renders one). ``shown``: "json", "quiet" or "table"."""
+    from .outputs import prepare_folder, record_outputs, write_run
     from .simulate import simulate
     from .spatial_requirements import evaluate_spatial_result
     from .spatial_simulate import check_spatial_run
-    from .writing import write_file
 
     # what the run would refuse (a strategy not built in 3-D, implementation c, the log's size): one line
     # before the output folder is cleared of an earlier run's files
     check_spatial_run(scn, strategy, duration=duration, allow_large=allow_large)
+    _load_writers(figures)
     started = prepare_folder(out)
     with _controller_prints(shown == "json"):
         result = simulate(scn, strategy, duration=duration, allow_large=allow_large)
     evaluation = evaluate_spatial_result(result, scn)
-    result.save(out)
-    write_file(out / "evaluation.json", json.dumps(evaluation.to_dict(), indent=2))
+    write_run(out, scn, strategy, result, evaluation, figures=figures, animation=False)
     record_outputs(out, started)
     _say_failure(strategy, result, evaluation, check)
     if shown == "json":
@@ -423,10 +422,8 @@ def _run_spatial(scn: Any, strategy: str, duration: float | None, out: Path, *, 
         console.print(_requirements_table({strategy: evaluation}, title, False))
         since = evaluation.stable_since
         console.print(f"stable since {since:.2f} s" if since is not None else "never stable at the end")
-        skipped = (
-            " (figures, the video and report.html are not built for spatial runs yet)" if figures else ""
-        )
-        console.print(f"result and evaluation in {out}/{skipped}")
+        written = ", figures and report.html" if figures else ""
+        console.print(f"result, evaluation{written} in {out}/ (no video: 'spacecapture animate' renders one)")
     if not result.success or (check and not evaluation.all_passed):
         raise typer.Exit(EXIT_FAILED_RUN)
 
@@ -434,25 +431,23 @@ def _run_spatial(scn: Any, strategy: str, duration: float | None, out: Path, *, 
 def _compare_spatial(scn: Any, names: list[str], duration: float | None, out: Path, *, as_json: bool,
                      allow_large: bool) -> None:  # fmt: skip
     """``compare`` on a spatial scenario: each strategy built in 3-D (all checked before any run), its result
-    in ``out/<strategy>/``, ``comparison.json`` and the requirements side by side; no figures yet (said)."""
-    from .outputs import folder_name, prepare_folder, record_outputs
+    in ``out/<strategy>/``, ``comparison.json``, the figures overlaid and report.html with the requirements
+    side by side; no video."""
+    from .outputs import folder_name, prepare_folder, record_outputs, write_comparison
     from .simulate import simulate
     from .spatial_requirements import evaluate_spatial_result
     from .spatial_simulate import check_spatial_run
-    from .writing import write_file
 
     for name in names:  # what a run would refuse: one line before the folder is cleared, before any run
         check_spatial_run(scn, name, duration=duration, allow_large=allow_large)
+    _load_writers(True)
     started = prepare_folder(out, subfolders=tuple(folder_name(n) for n in names))
     runs = []
     for name in names:
         result = simulate(scn, name, duration=duration, allow_large=allow_large)
-        result.save(out / folder_name(name))
         runs.append((name, result, evaluate_spatial_result(result, scn)))
+    write_comparison(out, scn, runs, animation=False)
     evaluations = {name: evaluation for name, _r, evaluation in runs}
-    write_file(
-        out / "comparison.json", json.dumps({n: e.to_dict() for n, e in evaluations.items()}, indent=2)
-    )
     record_outputs(out, started)
     failed = [(name, r) for name, r, _e in runs if not r.success]
     if failed:
@@ -466,8 +461,7 @@ def _compare_spatial(scn: Any, names: list[str], duration: float | None, out: Pa
         console = Console()
         for title, part in _table_parts(evaluations, " vs ".join(names) + " (spatial)"):
             console.print(_requirements_table(part, title, False))
-        console.print(f"results and comparison.json in {out}/ (figures and report.html are not built for "
-                      "spatial runs yet)")  # fmt: skip
+        console.print(f"results, figures and report.html in {out}/ (no video)")
     if failed:
         raise typer.Exit(EXIT_FAILED_RUN)
 
@@ -507,7 +501,7 @@ def compare(
     for name in names:
         resolve_strategy(name)  # every name checked before any run
     scn = load_any_scenario(scenario)
-    if not isinstance(scn, Scenario):  # spatial (issue 30): the laws in Python, no figures yet
+    if not isinstance(scn, Scenario):  # spatial (issue 30): the laws in Python, no video
         return _compare_spatial(scn, names, duration, out, as_json=as_json, allow_large=allow_large)
     from .outputs import folder_name, prepare_folder, record_outputs
 

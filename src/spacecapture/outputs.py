@@ -5,7 +5,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from .energy import energy_budget
+from .energy import EnergyBudget, energy_budget
 from .requirements import Evaluation
 from .result import Result
 from .scenario import Scenario
@@ -35,9 +35,13 @@ OUTPUT_NAMES = ("channels.parquet", "metadata.json", "evaluation.json", "compari
                 "fig20_joint_accelerations.png")  # fmt: skip
 
 
+#: What a run's metadata records of its controller that its report shows (``result_metadata``).
+RECORDED = ("design", "profile", "allocation", "controller_model", "implementation")
+
+
 def write_capture_outputs(
     folder: Path,
-    scenario: Scenario,
+    scenario: Scenario | SpatialScenario,
     runs: list[tuple[str, Result, Evaluation]],
     *,
     animation: bool = True,
@@ -46,17 +50,55 @@ def write_capture_outputs(
 ) -> dict[str, Path]:
     """Fig. 12-20 (runs overlaid), an energy budget per run (figure + JSON), a video of the first run (from
     its result saved in ``saved``: rendered by MuJoCo, or drawn in 2-D where no GL context can be made, said
-    on stderr) and ``report.html``. Each file is written as soon as it is ready."""
-    from .plotting.capture import capture_figures
-    from .plotting.energy import energy_figure
-    from .plotting.render import make_video
+    on stderr) and ``report.html``. A spatial scenario's runs: the requirements in 3-D and the actuators
+    (:mod:`~spacecapture.plotting.spatial_capture`) and ``report.html``, no energy budget nor video
+    (docs/spatial.md). Each file is written as soon as it is ready."""
+    from .plotting.interactive import interactive_figure
     from .report import capture_report
 
     folder.mkdir(parents=True, exist_ok=True)
     logged = [run for run in runs if len(run[1].t) > 0]  # a run that ended at its first sample has no figure
-    figures = capture_figures(logged, scenario, folder) if logged else {}
+    spatial = isinstance(scenario, SpatialScenario)
+    figures = _figures(logged, scenario, folder) if logged else {}
+    budgets = {} if spatial else _budgets(folder, scenario, logged)  # type: ignore[arg-type]
+    paths = {**figures, **{f"energy_{name}": fig for name, (_b, fig) in budgets.items()}}
+    movie = None
+    if animation and logged and not spatial:
+        movie = paths["animation"] = _video(saved or folder, folder / animation_name, logged[0][1])
+    extra = {
+        "strategies": ", ".join(name for name, _r, _e in runs),
+        "mujoco": runs[0][1].metadata.get("mujoco_version", "?"),
+        "duration": f"{runs[0][1].t[-1]:g} s" if len(runs[0][1].t) else "0 s (nothing logged)",
+        **({"dimension": "spatial"} if spatial else {}),
+    }
+    evaluations = {name: evaluation for name, _r, evaluation in runs}
+    faults = {name: str(r.metadata["traceback"]) for name, r, _e in runs if "traceback" in r.metadata}
+    recorded = {name: {k: r.metadata[k] for k in RECORDED if k in r.metadata} for name, r, _e in runs}
+    paths["report"] = capture_report(folder / "report.html", scenario, evaluations, figures, budgets,
+                                     animation=movie, extra=extra, faults=faults, recorded=recorded,
+                                     interactive=interactive_figure(runs, scenario))  # fmt: skip
+    return paths
+
+
+def _figures(runs: list[tuple[str, Result, Evaluation]], scenario: Scenario | SpatialScenario,
+             folder: Path) -> dict[str, Path]:  # fmt: skip
+    """The figures of a run or of runs overlaid: the paper's Fig. 12-20, or the spatial run's."""
+    if isinstance(scenario, SpatialScenario):
+        from .plotting.spatial_capture import spatial_capture_figures
+
+        return spatial_capture_figures(runs, scenario, folder)
+    from .plotting.capture import capture_figures
+
+    return capture_figures(runs, scenario, folder)
+
+
+def _budgets(folder: Path, scenario: Scenario,
+             runs: list[tuple[str, Result, Evaluation]]) -> dict[str, tuple[EnergyBudget, Path]]:  # fmt: skip
+    """Each planar run's energy budget: its figure and ``energy_<strategy>.json``."""
+    from .plotting.energy import energy_figure
+
     budgets = {}
-    for name, result, _evaluation in logged:
+    for name, result, _evaluation in runs:
         budget = energy_budget(result, scenario)
         stem = f"energy_{folder_name(name)}"  # a file name valid on every system, as the folder's
         figure = energy_figure(budget, folder / f"{stem}.png", f"Energy budget ({name})")
@@ -67,30 +109,20 @@ def write_capture_outputs(
                       for k, v in budget.terms.items()},
         }, indent=2))  # fmt: skip
         budgets[name] = (budget, figure)
-    paths = {**figures, **{f"energy_{name}": fig for name, (_b, fig) in budgets.items()}}
-    movie = None
-    if animation and logged:
-        # the run's own video: smaller and shorter than `animate`'s default, so that it does not dominate
-        movie, note = make_video(saved or folder, folder / animation_name, fps=20, speed=8.0,
-                                 size=(1024, 576), result=logged[0][1])  # fmt: skip
-        if note:
-            import sys
+    return budgets
 
-            print(f"note: {note}", file=sys.stderr)
-        paths["animation"] = movie
-    extra = {
-        "strategies": ", ".join(name for name, _r, _e in runs),
-        "mujoco": runs[0][1].metadata.get("mujoco_version", "?"),
-        "duration": f"{runs[0][1].t[-1]:g} s" if len(runs[0][1].t) else "0 s (nothing logged)",
-    }
-    evaluations = {name: evaluation for name, _r, evaluation in runs}
-    faults = {name: str(r.metadata["traceback"]) for name, r, _e in runs if "traceback" in r.metadata}
-    from .plotting.interactive import interactive_figure
 
-    paths["report"] = capture_report(folder / "report.html", scenario, evaluations, figures, budgets,
-                                     animation=movie, extra=extra, faults=faults,
-                                     interactive=interactive_figure(runs, scenario))  # fmt: skip
-    return paths
+def _video(saved: Path, path: Path, result: Result) -> Path:
+    """The run's own video: smaller and shorter than ``animate``'s default, so that it does not dominate;
+    a note (drawn in 2-D, and why) on stderr."""
+    from .plotting.render import make_video
+
+    movie, note = make_video(saved, path, fps=20, speed=8.0, size=(1024, 576), result=result)
+    if note:
+        import sys
+
+        print(f"note: {note}", file=sys.stderr)
+    return movie
 
 
 def prepare_folder(folder: Path, *, subfolders: tuple[str, ...] = ()) -> float:
@@ -164,11 +196,13 @@ def record_outputs(folder: Path, started: float) -> None:
     write_file(folder / MANIFEST, "\n".join(written) + "\n")
 
 
-def write_run(folder: Path, scenario: Scenario, name: str, result: Result, evaluation: Evaluation, *,
-              figures: bool = True, animation: bool = True) -> dict[str, Path]:  # fmt: skip
+def write_run(folder: Path, scenario: Scenario | SpatialScenario, name: str, result: Result,
+              evaluation: Evaluation, *, figures: bool = True,
+              animation: bool = True) -> dict[str, Path]:  # fmt: skip
     """Everything ``spacecapture run`` leaves: the result (Parquet + JSON), ``evaluation.json`` and, with
-    ``figures``, Fig. 12-20, the energy budget, the animation and ``report.html``. The result is written
-    first, so nothing computed is lost if a later step fails."""
+    ``figures``, Fig. 12-20, the energy budget, the animation and ``report.html`` (a spatial run: its
+    figures and ``report.html``, :func:`write_capture_outputs`). The result is written first, so nothing
+    computed is lost if a later step fails."""
     result.save(folder)
     write_file(folder / "evaluation.json", json.dumps(evaluation.to_dict(), indent=2))
     paths = {"result": folder, "evaluation": folder / "evaluation.json"}
@@ -177,7 +211,8 @@ def write_run(folder: Path, scenario: Scenario, name: str, result: Result, evalu
     return paths
 
 
-def write_comparison(folder: Path, scenario: Scenario, runs: list[tuple[str, Result, Evaluation]], *,
+def write_comparison(folder: Path, scenario: Scenario | SpatialScenario,
+                     runs: list[tuple[str, Result, Evaluation]], *,
                      animation: bool = True) -> dict[str, Path]:  # fmt: skip
     """``spacecapture compare``: each result in ``folder/<strategy>/``, ``comparison.json`` with every
     evaluation, the overlaid figures, energy budgets and ``report.html``."""

@@ -35,9 +35,11 @@ figcaption { color: #555; font-size: 0.85em; } pre { background: #f7f7f7; paddin
 """
 
 
-def is_papers_scenario(scenario: Scenario) -> bool:
+def is_papers_scenario(scenario: Scenario | SpatialScenario) -> bool:
     """Whether ``scenario`` is the paper's (Section 4.3), its numerical settings (``[simulation]``: steps,
     integrator, duration) aside: only then is the paper's column beside ours."""
+    if not isinstance(scenario, Scenario):  # a spatial scenario: the paper's capture is planar
+        return False
     skip = {"simulation"}
     return scenario.model_dump(exclude=skip) == Scenario().model_dump(exclude=skip)
 
@@ -161,15 +163,18 @@ def _contact_check(budget: EnergyBudget) -> str:
     )
 
 
-def _metrics_table(evaluations: dict[str, Evaluation]) -> str:
+def _metrics_table(evaluations: dict[str, Evaluation], spatial: bool = False) -> str:
+    """The metrics beside the requirements, described by :data:`~spacecapture.metrics.METRICS` (planar) or
+    :data:`~spacecapture.spatial_requirements.SPATIAL_METRICS`."""
     from .metrics import METRICS
+    from .spatial_requirements import SPATIAL_METRICS
 
     head = "".join(f"<th>{html.escape(name)}</th>" for name in evaluations)
     rows = "".join(
         f"<tr><td>{html.escape(text)} [{unit}]</td>"
         + "".join(f"<td>{e.metrics.get(key, float('nan')):.4g}</td>" for e in evaluations.values())
         + "</tr>"
-        for key, (unit, text) in METRICS.items()
+        for key, (unit, text) in (SPATIAL_METRICS if spatial else METRICS).items()
     )
     return f"<table><tr><th>metric</th>{head}</tr>{rows}</table>"
 
@@ -211,16 +216,20 @@ def _joint_acceleration_note(scenario: Scenario, evaluations: dict[str, Evaluati
     return "<p>" + "<br>".join(notes) + "</p>"
 
 
-def _actuator_note(scenario: Scenario) -> str:
+def _actuator_note(scenario: Scenario | SpatialScenario) -> str:
     act = scenario.chaser.actuators
     if not act.limited:
         return "<p>Actuators unlimited, as in the paper (<code>[chaser.actuators]</code> sets bounds).</p>"
 
     def show(value, unit):
-        return "unlimited" if value is None else f"{value} {unit}"
+        if value is None:
+            return "unlimited"
+        shown = ", ".join(f"{v:g}" for v in value) if isinstance(value, tuple) else value
+        return f"{shown} {unit}"
 
+    where = " per axis of the base's own frame" if isinstance(scenario, SpatialScenario) else ""
     return (
-        f"<p>Actuator limits: base force {show(act.base_force, 'N')}, base torque "
+        f"<p>Actuator limits{where}: base force {show(act.base_force, 'N')}, base torque "
         f"{show(act.base_torque, 'N·m')}, joint torque {show(act.joint_torque, 'N·m')}.</p>"
     )
 
@@ -228,6 +237,8 @@ def _actuator_note(scenario: Scenario) -> str:
 def figure_captions(scenario: Scenario | SpatialScenario) -> dict[str, str]:
     """What each figure of a run shows and which requirement of Section 4.1 it checks, with the scenario's
     own thresholds (the shaded interval: the final stable state; right of Fig. 12-15 and 17: the impact)."""
+    if isinstance(scenario, SpatialScenario):
+        return _spatial_captions(scenario)
     req = scenario.requirements
     window = f"over the last {req.stable_time:g} s (dotted)"
     return {
@@ -252,9 +263,77 @@ def figure_captions(scenario: Scenario | SpatialScenario) -> dict[str, str]:
     }
 
 
+def _spatial_captions(scenario: SpatialScenario) -> dict[str, str]:
+    """The captions of a spatial run's figures (:mod:`spacecapture.plotting.spatial_capture`)."""
+    from .requirements import REQUIREMENT
+
+    req = scenario.requirements
+
+    def limit(key: str) -> str:
+        r = REQUIREMENT[key]
+        return f"requirement {r.name[:3]}, at most {r.display(getattr(req, r.field))}"
+
+    window = f"over the last {req.stable_time:g} s (dotted); shaded: the stable state. Right: the impact."
+    whole = "over the whole run (dotted). Right: the impact."
+    return {
+        "a_distance": f"Distance from the contact face's centre to the target's box; {limit('a_distance')} "
+        + window,
+        "b_target_speed": "The target's speed relative to the base (the magnitude of the difference of the "
+        f"two centres of mass' velocities); {limit('b_velocity')} {window}",
+        "b_target_spin": "The target's angular velocity relative to the base, its magnitude; "
+        f"{limit('b_angular_velocity')} {window}",
+        "c_base_displacement": f"The base's displacement from where it started; {limit('c_base_position')} "
+        + whole,
+        "c_base_rotation": "The angle of the base's rotation from its initial attitude (about any axis); "
+        f"{limit('c_base_attitude')} {whole}",
+        "d_contact_force": "The contact force the engine applied (compressive, along the face's outward "
+        f"normal; light: raw samples, dark: 50 ms mean); {limit('d_contact_force')} {window}",
+        "actuators_base_force": "The base force along each of the base's own axes, applied (solid) and asked "
+        "by the controller (dashed, where they differ), with the thrusters' bound per axis "
+        "(chaser.actuators.base_force).",
+        "actuators_base_torque": "The base torque about each of the base's own axes, applied and asked, with "
+        "the wheels' bound per axis (chaser.actuators.base_torque).",
+        "actuators_joint_torques": "Each joint's torque, applied and asked, with its bound "
+        "(chaser.actuators.joint_torque).",
+        "actuators_joint_rates": "Each joint's rate with the limit of Eq. 26 (control.joint_rate_limit).",
+    }
+
+
+def _recorded_section(recorded: dict[str, dict[str, Any]]) -> list[str]:
+    """What each run's metadata records of its controller (``result_metadata``): the design rules'
+    settings, each with its rule, the capture plan, the allocation's counts, the profile; [] if nothing."""
+    sections = []
+    for name, data in recorded.items():
+        design = data.get("design") or {}
+        rules = design.get("rules", {})
+        rows = [(f"setting {k}", v, rules.get(k, "")) for k, v in design.get("settings", {}).items()]
+        rows += [(f"plan {k}", v, "") for k, v in (design.get("plan") or {}).items()]
+        for part in ("allocation", "profile"):
+            rows += [(f"{part} {k}", v, "") for k, v in (data.get(part) or {}).items()]
+        rows += [(k, data[k], "") for k in ("controller_model", "implementation") if k in data]
+        if not rows:
+            continue
+        body = "".join(f"<tr><td>{html.escape(key)}</td><td>{html.escape(_shown(value))}</td>"
+                       f"<td>{html.escape(str(rule))}</td></tr>" for key, value, rule in rows)  # fmt: skip
+        sections.append(f"<h3>{html.escape(name)}</h3><table><tr><th>recorded</th><th>value (SI)</th>"
+                        f"<th>rule</th></tr>{body}</table>")  # fmt: skip
+    return ["<h2>Design settings and plan</h2>", *sections] if sections else []
+
+
+def _shown(value: Any) -> str:
+    """A recorded value in a table cell: numbers to 4 significant digits, lists of them likewise."""
+    if isinstance(value, bool) or value is None:
+        return str(value)
+    if isinstance(value, float):
+        return f"{value:.4g}"
+    if isinstance(value, list | tuple):
+        return "[" + ", ".join(_shown(v) for v in value) + "]"
+    return str(value)
+
+
 def capture_report(  # noqa: PLR0913 (the parts of a page, each optional but the first five)
     path: Path,
-    scenario: Scenario,
+    scenario: Scenario | SpatialScenario,
     evaluations: dict[str, Evaluation],
     figures: dict[str, Path],
     budgets: dict[str, tuple[EnergyBudget, Path]],
@@ -263,9 +342,11 @@ def capture_report(  # noqa: PLR0913 (the parts of a page, each optional but the
     extra: dict | None = None,
     faults: dict[str, str] | None = None,
     interactive: str = "",
+    recorded: dict[str, dict[str, Any]] | None = None,
 ) -> Path:
-    """The report of ``spacecapture run`` (one strategy) or ``compare`` (several); ``faults``: the
-    traceback of each strategy whose controller raised."""
+    """The report of ``spacecapture run`` (one strategy) or ``compare`` (several), planar or spatial;
+    ``faults``: the traceback of each strategy whose controller raised; ``recorded``: what each run's
+    metadata records of its controller (its design settings and plan)."""
     names = ", ".join(evaluations)
     sections = [
         "<h2>Requirements of Section 4.1</h2>",
@@ -288,24 +369,31 @@ def capture_report(  # noqa: PLR0913 (the parts of a page, each optional but the
         sections += ["<h2>Zoom and read off</h2>", "<p class='meta'>The requirements' time series: drag to "
                      "zoom (the impact is in the first seconds), double-click to reset, hover to read a "
                      "value; the thresholds dotted.</p>", interactive]  # fmt: skip
-    sections.append('<h2>Figures 12–20</h2><div class="grid">')
-    captions = figure_captions(scenario)
-    sections += [_embed(p, captions.get(name, name.replace("_", " "))) for name, p in figures.items()]
-    sections.append("</div>")
-    sections += [
-        "<h2>Metrics beside the requirements</h2>",
-        _actuator_note(scenario),
-        _metrics_table(evaluations),
-        _joint_acceleration_note(scenario, evaluations),
-        "<h2>Momentum accounting</h2>",
-        _momentum_table(evaluations),
-        "<h2>Energy budget</h2>",
-    ]
-    sections += [_energy_section(name, budget, fig) for name, (budget, fig) in budgets.items()]
+    sections += _figures_section(scenario, figures)
+    sections += _recorded_section(recorded or {})
+    planar = isinstance(scenario, Scenario)
+    sections += ["<h2>Metrics beside the requirements</h2>", _actuator_note(scenario),
+                 _metrics_table(evaluations, spatial=not planar)]  # fmt: skip
+    if isinstance(scenario, Scenario):  # the planar metrics' and accounts (not built in 3-D yet)
+        sections += [_joint_acceleration_note(scenario, evaluations), "<h2>Momentum accounting</h2>",
+                     _momentum_table(evaluations)]  # fmt: skip
+    if budgets:
+        sections.append("<h2>Energy budget</h2>")
+        sections += [_energy_section(name, budget, fig) for name, (budget, fig) in budgets.items()]
     sections += ["<h2>Scenario</h2>", f"<pre>{html.escape(scenario_to_toml(scenario, header=False))}</pre>"]
     page = _page(f"spacecapture — {names}", _provenance(scenario, extra or {}), sections)
     write_file(path, page)
     return path
+
+
+def _figures_section(scenario: Scenario | SpatialScenario, figures: dict[str, Path]) -> list[str]:
+    """The run's figures in a grid, each with its caption: the paper's Fig. 12-20 (planar), or the
+    requirements in 3-D and the actuators (spatial)."""
+    planar = isinstance(scenario, Scenario)
+    title = "Figures 12–20" if planar else "Figures: the requirements in 3-D, the actuators"
+    captions = figure_captions(scenario)
+    shown = [_embed(p, captions.get(name, name.replace("_", " "))) for name, p in figures.items()]
+    return [f'<h2>{title}</h2><div class="grid">', *shown, "</div>"]
 
 
 #: Columns of the model-validation table (Section 4.2).

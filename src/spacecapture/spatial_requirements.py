@@ -16,16 +16,20 @@ import dataclasses
 import numpy as np
 
 from .plant.spatial_scene import SpatialScene, build_spatial_scene
-from .requirements import Evaluation, evaluate, judge
+from .requirements import Evaluation, capture_metrics, evaluate, judge
 from .result import Result
 from .scenario import Scenario
 from .scenario.spatial import SpatialScenario
 
 __all__ = [
+    "SPATIAL_METRICS",
+    "base_axes_wrench",
     "evaluate_spatial",
     "evaluate_spatial_result",
+    "requirement_series",
     "spatial_actuator_metrics",
     "spatial_capture_metrics",
+    "spatial_result_metrics",
 ]
 
 
@@ -80,6 +84,21 @@ def spatial_capture_metrics(scene: SpatialScene, qpos: np.ndarray, qvel: np.ndar
     }
 
 
+def spatial_result_metrics(result: Result, scenario: SpatialScenario | None = None) -> dict[str, np.ndarray]:
+    """The series behind the requirements of a spatial run, each (T,): :func:`spatial_capture_metrics` on
+    its state channels and its compressive ``contact_force`` [N]; the scenario from the run's metadata
+    unless given. The keys are the planar :func:`~spacecapture.requirements.capture_metrics`' (without
+    ``relative_attitude``), so that a figure of either reads the same names."""
+    from .scenario.files import spatial_scenario_from_dict
+    from .spatial_simulate import spatial_state
+
+    if scenario is None:
+        scenario = spatial_scenario_from_dict(result.metadata["scenario"])
+    qpos, qvel = spatial_state(result)
+    series = spatial_capture_metrics(build_spatial_scene(scenario), qpos, qvel)
+    return {**series, "contact_force": np.asarray(result["contact_force"])}
+
+
 def evaluate_spatial(scene: SpatialScene, t: np.ndarray, qpos: np.ndarray, qvel: np.ndarray,
                      contact_force: np.ndarray, status: str = "completed") -> Evaluation:  # fmt: skip
     """The five requirements (the scenario's thresholds) on a state log of ``scene``: times ``t`` (T,) [s],
@@ -115,6 +134,32 @@ def evaluate_spatial_result(result: Result, scenario: SpatialScenario | None = N
                                metrics=spatial_actuator_metrics(result))  # fmt: skip
 
 
+def base_axes_wrench(result: Result, channel: str = "base_wrench") -> np.ndarray:
+    """(T, 6) a spatial run's base wrench (``channel``: ``base_wrench`` as applied, or
+    ``base_wrench_wanted``) in the base's own axes, where ``chaser.actuators`` bounds it: the force turned
+    from world axes, ``R^T F``, at the logged attitude; the torque as logged (MuJoCo's free joint takes it
+    in the base's axes)."""
+    wrench = result[channel]
+    rotations = _rotations(result["base_quaternion"])
+    return np.c_[np.einsum("tji,tj->ti", rotations, wrench[:, :3]), wrench[:, 3:]]
+
+
+#: The metrics of a spatial run (:func:`spatial_actuator_metrics`): name -> (unit, what it is), as the planar
+#: :data:`~spacecapture.metrics.METRICS`.
+SPATIAL_METRICS: dict[str, tuple[str, str]] = {
+    "peak_base_force": ("N", "largest base force applied (magnitude of the 3-vector)"),
+    "peak_base_force_axis": ("N", "largest base force applied along any one of the base's axes"),
+    "peak_base_torque": ("N*m", "largest base torque applied (magnitude of the 3-vector)"),
+    "peak_base_torque_axis": ("N*m", "largest base torque applied about any one of the base's axes"),
+    "peak_joint_torque": ("N*m", "largest joint torque applied, any joint"),
+    "base_impulse": ("N*s", "integral of the base force magnitude: the thrusters' budget"),
+    "peak_wanted_base_force": ("N", "largest base force the controller asked for (magnitude)"),
+    "peak_wanted_base_torque": ("N*m", "largest base torque the controller asked for (magnitude)"),
+    "peak_wanted_joint_torque": ("N*m", "largest joint torque the controller asked for"),
+    "peak_contact_force": ("N", "largest compressive contact force"),
+}  # fmt: skip
+
+
 def spatial_actuator_metrics(result: Result) -> dict[str, float]:
     """What a spatial run asked of its actuators, the planar metrics' (:mod:`spacecapture.metrics`) in 3-D:
     the largest base force and torque applied (magnitudes of the 3-vectors) and along any one of the base's
@@ -122,13 +167,12 @@ def spatial_actuator_metrics(result: Result) -> dict[str, float]:
     impulse (the integral of the force's magnitude), and the largest the controller wanted of each."""
     wrench, wanted = result["base_wrench"], result["base_wrench_wanted"]
     force, torque = np.linalg.norm(wrench[:, :3], axis=1), np.linalg.norm(wrench[:, 3:], axis=1)
-    rotations = _rotations(result["base_quaternion"])
-    local = np.einsum("tji,tj->ti", rotations, wrench[:, :3])  # the force in the base's axes, R^T F
+    local = base_axes_wrench(result)
     dt = np.diff(result.t)
     return {
         "peak_base_force": float(force.max()), "peak_base_torque": float(torque.max()),
-        "peak_base_force_axis": float(np.abs(local).max()),
-        "peak_base_torque_axis": float(np.abs(wrench[:, 3:]).max()),
+        "peak_base_force_axis": float(np.abs(local[:, :3]).max()),
+        "peak_base_torque_axis": float(np.abs(local[:, 3:]).max()),
         "peak_joint_torque": float(np.abs(result["tau"]).max()),
         "base_impulse": float(np.sum(force[:-1] * dt)),
         "peak_contact_force": float(result["contact_force"].max()),
@@ -136,6 +180,15 @@ def spatial_actuator_metrics(result: Result) -> dict[str, float]:
         "peak_wanted_base_torque": float(np.linalg.norm(wanted[:, 3:], axis=1).max()),
         "peak_wanted_joint_torque": float(np.abs(result["tau_wanted"]).max()),
     }  # fmt: skip
+
+
+def requirement_series(result: Result, scenario: Scenario | SpatialScenario) -> dict[str, np.ndarray]:
+    """The series behind the requirements of a planar or a spatial run, by the same names (``distance``,
+    ``target_speed``, ``target_spin``, ``base_displacement``, ``base_rotation``; a spatial run's with its
+    ``contact_force``): :func:`spatial_result_metrics`, or :func:`~.requirements.capture_metrics`."""
+    if isinstance(scenario, SpatialScenario):
+        return spatial_result_metrics(result, scenario)
+    return capture_metrics(result, scenario)
 
 
 def evaluate_run(result: Result, scenario: Scenario | SpatialScenario | None = None, *,

@@ -12,7 +12,7 @@ from ..result import Result
 from ..scenario import Scenario
 from ._common import plt, save, strategy_color
 
-__all__ = ["capture_figures"]
+__all__ = ["capture_figures", "requirement_figure"]
 
 
 def _finish(ax, ylabel: str, threshold: float | None = None, symmetric: bool = False) -> None:
@@ -33,9 +33,11 @@ def _shade_stable(ax, evaluation: Evaluation, t_end: float, color: str) -> None:
 IMPACT_WINDOW = 3.0
 
 
-def _single(runs, scenario, key: str, scale: float, ylabel: str, title: str,  # noqa: PLR0913 (a figure's options)
-            threshold=None, symmetric=False, log: bool = False, smooth: bool = False):  # fmt: skip
-    """The whole run, and beside it the impact (the first ``IMPACT_WINDOW`` seconds) on the same scale."""
+def requirement_figure(runs, key: str, scale: float, ylabel: str, title: str,  # noqa: PLR0913 (a figure's options)
+                       threshold=None, symmetric=False, log: bool = False, smooth: bool = False):  # fmt: skip
+    """The whole run, and beside it the impact (the first ``IMPACT_WINDOW`` seconds) on the same scale:
+    ``runs`` as ``(name, result, evaluation, series)``, the series ``key`` of ``series`` (else the channel
+    of the result) times ``scale``, the threshold dotted; planar and spatial runs alike."""
     fig, (ax, zoom) = plt.subplots(1, 2, figsize=(10, 3), width_ratios=[2, 1], sharey=True)
     for name, result, evaluation, metrics in runs:
         color = strategy_color(name)
@@ -147,20 +149,20 @@ def capture_figures(
         (name, result, evaluation, capture_metrics(result, scenario)) for name, result, evaluation in runs
     ]
     figures = {
-        "fig12_distance": _single(with_metrics, scenario, "distance", 100.0, "distance [cm]",
+        "fig12_distance": requirement_figure(with_metrics, "distance", 100.0, "distance [cm]",
                                   "Fig. 12: distance from the contact face to the target", req.distance),
-        "fig13_relative_attitude": _single(with_metrics, scenario, "relative_attitude", np.degrees(1.0),
+        "fig13_relative_attitude": requirement_figure(with_metrics, "relative_attitude", np.degrees(1.0),
                                            "relative attitude [deg]",
                                            "Fig. 13: attitude of the plate relative to the target face"),
-        "fig14_target_velocity": _single(with_metrics, scenario, "target_speed", 100.0, "speed [cm/s]",
+        "fig14_target_velocity": requirement_figure(with_metrics, "target_speed", 100.0, "speed [cm/s]",
                                          "Fig. 14: target velocity relative to the base", req.velocity,
                                          log=True),
-        "fig15_target_angular_velocity": _single(with_metrics, scenario, "target_spin", np.degrees(1.0),
+        "fig15_target_angular_velocity": requirement_figure(with_metrics, "target_spin", np.degrees(1.0),
                                                  "angular velocity [deg/s]",
                                                  "Fig. 15: target angular velocity relative to the base",
                                                  req.angular_velocity, symmetric=True),
         "fig16_base_pose": _base(with_metrics, scenario),
-        "fig17_contact_force": _single(with_metrics, scenario, "contact_force", 1.0, "contact force [N]",
+        "fig17_contact_force": requirement_figure(with_metrics, "contact_force", 1.0, "contact force [N]",
                                        "Fig. 17: contact force (compressive, along the tool axis)",
                                        req.contact_force, log=True, smooth=True),
         "fig18_joint_angles": _joints(with_metrics, scenario, 0),

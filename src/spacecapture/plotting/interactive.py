@@ -8,9 +8,10 @@ from typing import Any
 
 import numpy as np
 
-from ..requirements import capture_metrics
 from ..result import Result
 from ..scenario import Scenario
+from ..scenario.spatial import SpatialScenario
+from ..spatial_requirements import requirement_series
 from ._common import strategy_color
 
 __all__ = ["interactive_figure"]
@@ -34,7 +35,7 @@ def _samples(t: np.ndarray, impact: float = 3.0, rest: int = 4000) -> np.ndarray
     return np.concatenate([head, tail[::step], tail[-1:]]) if len(tail) else head
 
 
-def interactive_figure(runs: list[tuple[str, Result, Any]], scenario: Scenario) -> str:
+def interactive_figure(runs: list[tuple[str, Result, Any]], scenario: Scenario | SpatialScenario) -> str:
     """The HTML of one figure (its plotly script inline) of the requirements' time series of ``runs``,
     one colour per strategy, the thresholds dotted; "" for runs that logged nothing."""
     from matplotlib.colors import to_hex
@@ -50,7 +51,7 @@ def interactive_figure(runs: list[tuple[str, Result, Any]], scenario: Scenario) 
     fig = make_subplots(rows=len(_ROWS), cols=1, shared_xaxes=True, vertical_spacing=0.03,
                         subplot_titles=[f"{title} [{unit}]" for title, _k, _s, unit in _ROWS])  # fmt: skip
     for name, result in logged:
-        metrics = capture_metrics(result, scenario)
+        metrics = requirement_series(result, scenario)
         rows = _samples(result.t)
         for i, (_title, key, scale, unit) in enumerate(_ROWS, start=1):
             values = (metrics[key] if key in metrics else result[key])[rows] * scale
@@ -60,7 +61,8 @@ def interactive_figure(runs: list[tuple[str, Result, Any]], scenario: Scenario) 
                             hovertemplate=f"%{{x:.3f}} s, %{{y:.4g}} {unit}<extra>{name}</extra>",
                             )  # fmt: skip
     for i, (_title, key, scale, _unit) in enumerate(_ROWS, start=1):
-        for sign in (1, -1) if key in ("target_spin", "base_rotation") else (1,):
+        signed = key in ("target_spin", "base_rotation") and isinstance(scenario, Scenario)  # 3-D: magnitudes
+        for sign in (1, -1) if signed else (1,):
             fig.add_hline(y=sign * thresholds[key] * scale, line={"dash": "dot", "width": 1}, row=i, col=1)
     fig.update_xaxes(title_text="time [s]", row=len(_ROWS), col=1)
     fig.update_layout(height=220 * len(_ROWS), margin={"l": 60, "r": 20, "t": 40, "b": 40},

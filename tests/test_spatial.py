@@ -148,18 +148,18 @@ def test_a_planar_loader_refuses_a_spatial_scenario_in_one_line():
 # --- the command line -----------------------------------------------------------------------------------
 
 
-def test_tune_is_not_built_for_spatial_scenarios_exit_2_in_one_line(tmp_path):
-    """Nothing not built in 3-D runs on a spatial scenario (``run``, ``compare`` and ``campaign`` are:
-    tests/test_spatial_law.py, tests/test_spatial_campaign.py; ``validate`` and ``converge``:
-    tests/test_spatial_commands.py): one line, exit 2, nothing written."""
+def test_tune_refuses_a_key_the_spatial_scenario_does_not_take_exit_2_in_one_line(tmp_path):
+    """A planar gain tuned on a spatial base scenario (the spatial law takes only Eq. 26's joint limits of
+    ``[control]``): one line naming the key and the keys allowed, exit 2, nothing written (``tune`` on a
+    spatial scenario: tests/test_spatial_commands.py)."""
     file = tmp_path / "tune.toml"
     file.write_text(f'[tune]\nstrategy = "combined"\ntrials = 2\nscenario = "{PAPER_3D}"\n'
-                    '[[parameter]]\nkey = "contact.friction"\nlow = 0.1\nhigh = 0.5\n')  # fmt: skip
-    args = ["tune", str(file)]
-    result = CliRunner().invoke(app, [*args, "--out", str(tmp_path / "o")])
+                    '[[parameter]]\nkey = "control.joint_kp"\nlow = 10\nhigh = 50\n')  # fmt: skip
+    result = CliRunner().invoke(app, ["tune", str(file), "--out", str(tmp_path / "o")])
     assert result.exit_code == 2, result.output
     (line,) = result.output.strip().splitlines()
-    assert line.startswith("error: ") and "not built for spatial scenarios yet" in line
+    assert line.startswith("error: ") and "unknown key 'control.joint_kp'" in line
+    assert "joint_acceleration_limit, joint_angle_limits, joint_rate_limit" in line
     assert not (tmp_path / "o").exists()
 
 

@@ -222,3 +222,41 @@ def test_a_spatial_runs_base_wrench_in_the_base_axes_by_hand():
     local = base_axes_wrench(run)  # type: ignore[arg-type]
     assert local[0] == pytest.approx([1, 2, 3, 4, 5, 6], abs=1e-15)
     assert local[1] == pytest.approx([0, -1, 0, 0, 0, 7], abs=1e-15)
+
+
+# --- tune -----------------------------------------------------------------------------------------------
+
+
+def test_tune_on_a_spatial_scenario_scores_each_trial_on_the_spatial_runs_of_its_parameters(tmp_path):
+    """Two trials of the axial spring's stiffness on examples/spatial-paper.toml (0.6 s: the impact at about
+    0.33 s): each trial's score is :func:`~spacecapture.tune.score` of the spatial runs of its value built
+    by hand (simulate, the spatial evaluation), the two differ, and best.toml loads as that spatial
+    scenario."""
+    from spacecapture import simulate
+    from spacecapture.spatial_requirements import evaluate_spatial_result
+    from spacecapture.tune import load_tune, run_tune, score
+
+    file = tmp_path / "tune.toml"
+    file.write_text(f'[tune]\nstrategy = "combined"\ntrials = 2\nseed = 3\nduration = 0.6\nscenario = '
+                    f'"{PAPER_3D}"\n[[parameter]]\nkey = "chaser.end_effector.axial_spring.stiffness"\n'
+                    'low = "200 N/m"\nhigh = "2000 N/m"\nlog = true\n')  # fmt: skip
+    summary = run_tune(load_tune(file), tmp_path / "o", workers=1)
+    key = "chaser.end_effector.axial_spring.stiffness"
+    base = load_any_scenario(PAPER_3D)
+    scores = []
+    for trial in summary["trials"]:
+        ee = base.chaser.end_effector
+        spring = ee.axial_spring.model_copy(update={"stiffness": trial["params"][key]})
+        ee = ee.model_copy(update={"axial_spring": spring})
+        chaser = base.chaser.model_copy(update={"end_effector": ee})
+        scenario = base.model_copy(update={"chaser": chaser})
+        evaluation = evaluate_spatial_result(simulate(scenario, "combined", duration=0.6, progress=False))
+        row = {"all_passed": evaluation.all_passed, "status": evaluation.status}
+        for name, item in evaluation.requirements.items():
+            row[f"{name}:value"], row[f"{name}:margin"] = item.value, item.margin
+        scores.append(score([row]))
+        assert trial["score"] == pytest.approx(scores[-1], rel=1e-12), trial
+    assert scores[0] != scores[1]
+    best = load_any_scenario(tmp_path / "o" / "best.toml")
+    assert best.chaser.end_effector.axial_spring.stiffness == summary["best"]["params"][key]
+    assert (tmp_path / "o" / "report.html").is_file()

@@ -81,13 +81,7 @@ def _campaign(section: TuneSection, vary: list[dict[str, Any]], path: Path) -> C
                             "samples": section.samples, "duration": section.duration,
                             "scenario": section.scenario, "run_timeout": section.run_timeout}  # fmt: skip
     head = {k: v for k, v in head.items() if v is not None}
-    campaign = campaign_from_data({"campaign": head, "vary": vary}, path)
-    if campaign.dimension == "spatial":
-        from .scenario.spatial import NOT_BUILT
-
-        raise ScenarioError(f'{path}: tune.scenario = {section.scenario!r}, chaser.dimension = "spatial": '
-                            f"'tune' is {NOT_BUILT}")  # fmt: skip
-    return campaign
+    return campaign_from_data({"campaign": head, "vary": vary}, path)
 
 
 def load_tune(path: str | Path) -> Tune:
@@ -166,14 +160,21 @@ def _with(specs: list[RunSpec], params: dict[str, float]) -> list[RunSpec]:
     return [s.model_copy(update={"values": {**s.values, **params}}) for s in specs]
 
 
-def _fragment(params: dict[str, float]) -> dict[str, Any]:
-    """A scenario fragment that sets ``params`` (dotted keys, list indices allowed)."""
+def _fragment(params: dict[str, float], base: dict[str, Any]) -> dict[str, Any]:
+    """A scenario fragment that sets ``params`` (dotted keys, list indices allowed), the defaults of the
+    study's base scenario's dimension (planar or spatial) where a key's place needs them."""
     from .scenario import scenario_from_dict
+    from .scenario.files import spatial_scenario_from_dict
+    from .scenario.spatial import dimension_of
 
     data: dict[str, Any] = {}
-    defaults = scenario_from_dict({}).model_dump()
+    spatial = dimension_of(base) == "spatial"
+    defaults = (spatial_scenario_from_dict({"chaser": {"dimension": "spatial"}}) if spatial
+                else scenario_from_dict({})).model_dump()  # fmt: skip
     for key, value in params.items():
         set_key(data, key, value, defaults)
+    if spatial:  # the fragment loads as the spatial scenario it tunes
+        data.setdefault("chaser", {})["dimension"] = "spatial"
     return data
 
 
@@ -326,11 +327,12 @@ def _fail_interrupted(optuna: Any, study: Any, start: dict[str, float] | None) -
 
 
 def _start(tune: Tune) -> dict[str, float] | None:
-    """The parameters as the base scenario sets them, or None if one lies outside its bounds."""
-    from .scenario import scenario_from_dict
+    """The parameters as the base scenario (planar or spatial) sets them, or None if one lies outside its
+    bounds."""
+    from .scenario.files import any_scenario_from_dict
     from .scenario.keys import get_key
 
-    scenario = scenario_from_dict(tune.training.base).model_dump()
+    scenario = any_scenario_from_dict(tune.training.base).model_dump()
     values = {}
     for key, (low, high, _log) in tune.bounds.items():
         value = one_number(get_key(scenario, key))
@@ -422,7 +424,7 @@ def _summarize(study: Any, tune: Tune, client: Any, out: Path) -> dict[str, Any]
         raise StudyFailed(f"no trial could be scored ({len(failed)} failed){said}; no best.toml written")
     best = max(complete, key=lambda t: t.value)
     write_file(out / "best.toml", f"# spacecapture tune: trial {best.number}, score {best.value:.4f}\n"
-               + tomlkit.dumps(_fragment(best.params)))  # fmt: skip
+               + tomlkit.dumps(_fragment(best.params, tune.training.base)))  # fmt: skip
     trials = [{"number": t.number, "params": t.params, "score": t.value, "state": t.state.name,
                **({"fault": t.user_attrs["fault"]} if "fault" in t.user_attrs else {})}
               for t in study.trials]  # fmt: skip

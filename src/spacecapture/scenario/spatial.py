@@ -97,12 +97,14 @@ __all__ = [
 NOT_BUILT = (
     "not built for spatial scenarios yet (issue 30): 'spacecapture run', 'compare' and 'campaign' run the "
     "spatial capture law (strategies none, combined, independent, fixed_base, allocated; in Python; with "
-    "[chaser.actuators] and [sensing]), "
+    "[chaser.actuators] and [sensing]; run and compare with their figures and report.html), 'tune' "
+    "tunes a spatial scenario's keys (Eq. 26's joint limits, the end-effector's springs, ...; the law's "
+    "gains are not keys yet), "
     "'animate' renders a saved spatial run, 'mjcf' and 'scenario show' take spatial scenarios (their chain "
     "[[chaser.links]] or a user's MJCF or URDF arm, chaser.arm; the bound in 3-D, feasibility, in "
     "'scenario show --json' and campaign rows), 'validate' checks the spatial law's model against the "
-    "spatial scene, 'converge' runs its ladder through the spatial loop; tune and view take planar "
-    "scenarios only"
+    "spatial scene, 'converge' runs its ladder through the spatial loop; view takes planar scenarios "
+    "only"
 )
 
 _BOTH = (

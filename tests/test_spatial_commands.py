@@ -136,9 +136,12 @@ def _embedded(page: str) -> list[str]:
 def test_run_on_a_spatial_scenario_writes_a_figure_per_requirement_and_actuator_and_its_report(tmp_path):
     """1 s of examples/spatial-paper.toml: a figure for each requirement's quantity ((e) is the stable state
     shaded in them) and for each actuator, each embedded in report.html with the verdict table (each value
-    as the evaluation has it) and what the metadata records of the controller."""
+    as the evaluation has it), what the metadata records of the controller, and the momentum and energy
+    accounts."""
     from spacecapture.plotting.spatial_capture import ACTUATOR_FIGURES, REQUIREMENT_FIGURES
     from spacecapture.requirements import REQUIREMENT, REQUIREMENT_KEYS
+    from spacecapture.result import Result
+    from spacecapture.spatial_momentum import spatial_energy, spatial_momentum
 
     out = tmp_path / "run"
     args = ["run", "--scenario", str(PAPER_3D), "--duration", "1", "--out", str(out)]
@@ -157,6 +160,11 @@ def test_run_on_a_spatial_scenario_writes_a_figure_per_requirement_and_actuator_
         assert f"<td>{REQUIREMENT[key].display(item['value'])} <span class=" in page
     assert "<h2>Design settings and plan</h2>" in page and "<td>controller_model</td><td>engine</td>" in page
     assert "largest base torque applied about any one of the base&#x27;s axes" in page
+    saved = Result.load(out)
+    linear, angular = spatial_momentum(saved).errors()
+    assert f"<tr><td>combined</td><td>{linear:.3g}</td><td>{angular:.3g}</td></tr>" in page
+    contact = spatial_energy(saved).contact[-1]
+    assert contact < -0.01 and f"<td>{contact:.4f}</td>" in page  # the impact dissipates
 
 
 def test_compare_on_a_spatial_scenario_overlays_each_strategy_and_tabulates_them(tmp_path, monkeypatch):

@@ -55,6 +55,7 @@ def write_capture_outputs(
     (docs/spatial.md). Each file is written as soon as it is ready."""
     from .plotting.interactive import interactive_figure
     from .report import capture_report
+    from .spatial_momentum import spatial_accounts
 
     folder.mkdir(parents=True, exist_ok=True)
     logged = [run for run in runs if len(run[1].t) > 0]  # a run that ended at its first sample has no figure
@@ -74,8 +75,12 @@ def write_capture_outputs(
     evaluations = {name: evaluation for name, _r, evaluation in runs}
     faults = {name: str(r.metadata["traceback"]) for name, r, _e in runs if "traceback" in r.metadata}
     recorded = {name: {k: r.metadata[k] for k in RECORDED if k in r.metadata} for name, r, _e in runs}
+    accounts = None
+    if isinstance(scenario, SpatialScenario):  # the planar budget and balances are in the evaluations
+        accounts = {name: spatial_accounts(r, scenario) for name, r, _e in logged}
     paths["report"] = capture_report(folder / "report.html", scenario, evaluations, figures, budgets,
                                      animation=movie, extra=extra, faults=faults, recorded=recorded,
+                                     accounts=accounts,
                                      interactive=interactive_figure(runs, scenario))  # fmt: skip
     return paths
 

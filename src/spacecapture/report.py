@@ -343,10 +343,12 @@ def capture_report(  # noqa: PLR0913 (the parts of a page, each optional but the
     faults: dict[str, str] | None = None,
     interactive: str = "",
     recorded: dict[str, dict[str, Any]] | None = None,
+    accounts: dict[str, dict[str, dict[str, float]]] | None = None,
 ) -> Path:
     """The report of ``spacecapture run`` (one strategy) or ``compare`` (several), planar or spatial;
     ``faults``: the traceback of each strategy whose controller raised; ``recorded``: what each run's
-    metadata records of its controller (its design settings and plan)."""
+    metadata records of its controller (its design settings and plan); ``accounts``: a spatial run's
+    momentum and energy (:func:`~spacecapture.spatial_momentum.spatial_accounts`)."""
     names = ", ".join(evaluations)
     sections = [
         "<h2>Requirements of Section 4.1</h2>",
@@ -377,6 +379,8 @@ def capture_report(  # noqa: PLR0913 (the parts of a page, each optional but the
     if isinstance(scenario, Scenario):  # the planar metrics' and accounts (not built in 3-D yet)
         sections += [_joint_acceleration_note(scenario, evaluations), "<h2>Momentum accounting</h2>",
                      _momentum_table(evaluations)]  # fmt: skip
+    if accounts:
+        sections += _spatial_accounts(accounts)
     if budgets:
         sections.append("<h2>Energy budget</h2>")
         sections += [_energy_section(name, budget, fig) for name, (budget, fig) in budgets.items()]
@@ -384,6 +388,31 @@ def capture_report(  # noqa: PLR0913 (the parts of a page, each optional but the
     page = _page(f"spacecapture — {names}", _provenance(scenario, extra or {}), sections)
     write_file(path, page)
     return path
+
+
+def _spatial_accounts(accounts: dict[str, dict[str, dict[str, float]]]) -> list[str]:
+    """The momentum and energy accounting of spatial runs (:func:`~.spatial_momentum.spatial_accounts`)."""
+    momentum = "".join(f"<tr><td>{html.escape(name)}</td><td>{a['momentum']['linear']:.3g}</td>"
+                       f"<td>{a['momentum']['angular']:.3g}</td></tr>"
+                       for name, a in accounts.items())  # fmt: skip
+    terms = (("mechanical_initial", "mechanical energy at the start"), ("mechanical_final", "at the end"),
+             ("base_work", "work of the base's thrusters and wheels"), ("joint_work", "work of the joints"),
+             ("spring_damping", "dissipated by the end-effector's dampers"),
+             ("contact", "work of the contact (the remainder; < 0: dissipated)"),
+             ("contact_largest", "the contact's largest (> 0 only by the accounting's error)"))  # fmt: skip
+    head = "".join(f"<th>{html.escape(name)}</th>" for name in accounts)
+    energy = "".join(f"<tr><td>{html.escape(text)}</td>"
+                     + "".join(f"<td>{_joules(a['energy'][key])}</td>" for a in accounts.values()) + "</tr>"
+                     for key, text in terms)  # fmt: skip
+    return [
+        "<h2>Momentum and energy accounting</h2>",
+        "<p>The total momentum balance (chaser and target: the base's thrusters and wheels are the only "
+        "external action): its largest miss over the run, relative to the largest impulse of its kind.</p>"
+        f"<table><tr><th>strategy</th><th>linear</th><th>angular</th></tr>{momentum}</table>",
+        "<p>The energy [J] from MuJoCo's mechanical energy, the actuators' work and the dampers' "
+        "dissipation; the contact's work is what remains.</p>"
+        f"<table><tr><th>term</th>{head}</tr>{energy}</table>",
+    ]
 
 
 def _figures_section(scenario: Scenario | SpatialScenario, figures: dict[str, Path]) -> list[str]:

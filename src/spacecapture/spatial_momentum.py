@@ -25,7 +25,7 @@ from .result import Result
 from .scenario.spatial import SpatialScenario
 from .spatial_simulate import spatial_state
 
-__all__ = ["SpatialEnergy", "SpatialMomentum", "spatial_energy", "spatial_momentum"]
+__all__ = ["SpatialEnergy", "SpatialMomentum", "spatial_accounts", "spatial_energy", "spatial_momentum"]
 
 
 @dataclass(frozen=True)
@@ -142,3 +142,23 @@ def spatial_energy(result: Result, scenario: SpatialScenario | None = None) -> S
         joint_work=work(held[1], result["joint_rates"]),
         spring_damping=_integral(np.sum(damping * result["spring_rates"] ** 2, axis=1), t),
     )  # fmt: skip
+
+
+def spatial_accounts(result: Result, scenario: SpatialScenario | None = None) -> dict[str, dict[str, float]]:
+    """A spatial run's accounts as its report shows them: ``momentum``, the total balance's largest misses
+    (:meth:`SpatialMomentum.errors`: ``linear`` and ``angular``, each relative); ``energy`` [J], the
+    mechanical energy at the start and the end, and at the end the actuators' work, the dampers'
+    dissipation and the contact's work (:class:`SpatialEnergy`), with the contact's largest (> 0 only by
+    the accounting's own error)."""
+    linear, angular = spatial_momentum(result, scenario).errors()
+    energy = spatial_energy(result, scenario)
+    return {
+        "momentum": {"linear": linear, "angular": angular},
+        "energy": {
+            "mechanical_initial": float(energy.mechanical[0]),
+            "mechanical_final": float(energy.mechanical[-1]),
+            "base_work": float(energy.base_work[-1]), "joint_work": float(energy.joint_work[-1]),
+            "spring_damping": float(energy.spring_damping[-1]), "contact": float(energy.contact[-1]),
+            "contact_largest": float(energy.contact.max()),
+        },
+    }  # fmt: skip

@@ -172,6 +172,7 @@ def test_compare_on_a_spatial_scenario_overlays_each_strategy_and_tabulates_them
     (the legends read as drawn), the report's table a column for each."""
     import spacecapture.plotting.spatial_capture as figures
 
+    count = len(figures.REQUIREMENT_FIGURES) + len(figures.ACTUATOR_FIGURES)
     drawn = {}
     save = figures.save
 
@@ -186,13 +187,13 @@ def test_compare_on_a_spatial_scenario_overlays_each_strategy_and_tabulates_them
     assert result.exit_code == 0, result.output
     assert (out / "combined" / "metadata.json").is_file() and (out / "fixed_base" / "metadata.json").is_file()
     assert set(json.loads((out / "comparison.json").read_text())) == {"combined", "fixed_base"}
-    assert len(drawn) == 10
+    assert len(drawn) == count
     for name, texts in drawn.items():
         for strategy in ("combined", "fixed_base"):
             assert any(text.startswith(strategy) for text in texts), (name, strategy, texts)
     page = (out / "report.html").read_text()
     assert "<th>threshold</th><th>combined</th><th>fixed_base</th></tr>" in page
-    assert len(_embedded(page)) == 10
+    assert len(_embedded(page)) == count
 
 
 def test_a_spatial_runs_report_shows_its_design_rules_settings_each_with_its_rule(tmp_path):

@@ -296,6 +296,8 @@ def _spatial_captions(scenario: SpatialScenario) -> dict[str, str]:
         "actuators_joint_torques": "Each joint's torque, applied and asked, with its bound "
         "(chaser.actuators.joint_torque).",
         "actuators_joint_rates": "Each joint's rate with the limit of Eq. 26 (control.joint_rate_limit).",
+        "actuators_joint_angles": "Each joint's angle with the limits of Eq. 26 (control.joint_angle_limits; "
+        "a user's arm: its file's ranges by default).",
     }
 
 

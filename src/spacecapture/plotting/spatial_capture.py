@@ -40,6 +40,7 @@ ACTUATOR_FIGURES = {
     "actuators_base_torque": "base torque about each of the base's axes (wheels)",
     "actuators_joint_torques": "joint torques",
     "actuators_joint_rates": "joint rates (Eq. 26)",
+    "actuators_joint_angles": "joint angles (Eq. 26)",
 }
 
 _Runs = list[tuple[str, Result, Evaluation, dict[str, np.ndarray]]]
@@ -66,29 +67,32 @@ def _per_axis(runs: _Runs, title: str, labels: list[str], unit: str, scale: floa
               channels: Callable[[Result], tuple[np.ndarray, np.ndarray | None]],
               limits: np.ndarray | None) -> plt.Figure:  # fmt: skip
     """One row per axis: each run's applied (or measured) values, solid, and, where given, what the
-    controller asked, dashed; the bound +-``limits`` dotted where it does not flatten the curves, and said
-    in words."""
+    controller asked, dashed; the bounds dotted where they do not flatten the curves, and said in words.
+    ``limits``: (N,) the bound +-limit of each axis, or (N, 2) its [low, high]; None: unlimited."""
     fig, axes = plt.subplots(len(labels), 1, figsize=(7, 1.6 * len(labels) + 0.8), sharex=True)
     axes = np.atleast_1d(axes)
-    peaks = np.zeros(len(labels))
+    spans = np.tile([np.inf, -np.inf], (len(labels), 1))  # the smallest and largest value on each axis
     for name, result, _evaluation, _metrics in runs:
         applied, wanted = channels(result)
         color = strategy_color(name)
         for i, ax in enumerate(axes):
             what = "applied" if wanted is not None else "measured"
-            ax.plot(result.t, applied[:, i] * scale, lw=1.1, color=color, label=f"{name} ({what})")
-            peaks[i] = max(peaks[i], float(np.abs(applied[:, i]).max()) * scale)
+            shown = applied[:, i] * scale
+            ax.plot(result.t, shown, lw=1.1, color=color, label=f"{name} ({what})")
+            spans[i] = min(spans[i, 0], shown.min()), max(spans[i, 1], shown.max())
             if wanted is not None and not np.array_equal(wanted[:, i], applied[:, i]):
                 ax.plot(result.t, wanted[:, i] * scale, lw=0.8, ls="--", color=color, label=f"{name} (asked)")
+    bounds = None if limits is None else np.c_[-limits, limits] if limits.ndim == 1 else limits
     for i, ax in enumerate(axes):
-        bound = None if limits is None else float(limits[i]) * scale
-        drawn = False
-        if bound is not None and bound < 5 * max(peaks[i], 1e-300):
-            drawn = True
-            ax.axhline(bound, color="k", ls=":", lw=1, label="bound")
-            ax.axhline(-bound, color="k", ls=":", lw=1)
-        said = "unlimited" if bound is None else f"bound ±{bound:.4g} {unit}"
-        said += "" if drawn or bound is None else " (off the scale)"
+        said = "unlimited"
+        if bounds is not None:
+            low, high = bounds[i] * scale
+            said = f"bound ±{high:.4g} {unit}" if low == -high else f"limits [{low:.4g}, {high:.4g}] {unit}"
+            if high - low < 5 * max(spans[i, 1] - spans[i, 0], 1e-300):  # else it flattens the curves
+                ax.axhline(high, color="k", ls=":", lw=1, label="bound")
+                ax.axhline(low, color="k", ls=":", lw=1)
+            else:
+                said += " (off the scale)"
         ax.text(0.99, 0.92, said, transform=ax.transAxes, ha="right", va="top", fontsize=8)
         ax.set_ylabel(f"{labels[i]} [{unit}]")
         ax.grid(alpha=0.3)
@@ -118,6 +122,8 @@ def _actuators(runs: _Runs, scenario: SpatialScenario) -> dict[str, plt.Figure]:
                                     lambda r: (r["tau"], r["tau_wanted"]), limits(act.joint_limits(n))),
         "actuators_joint_rates": ([f"{j} rate" for j in joints], "deg/s", float(np.degrees(1.0)),
                                   lambda r: (r["joint_rates"], None), rates),
+        "actuators_joint_angles": (joints, "deg", float(np.degrees(1.0)), lambda r: (r["joint_angles"], None),
+                                   np.asarray(scenario.joint_limits, dtype=float)),
     }  # fmt: skip
     return {name: _per_axis(runs, ACTUATOR_FIGURES[name], *part) for name, part in parts.items()}
 

@@ -152,7 +152,7 @@ def test_run_on_a_spatial_scenario_writes_a_figure_per_requirement_and_actuator_
     names = [row[0] for row in REQUIREMENT_FIGURES] + list(ACTUATOR_FIGURES)
     assert all((out / f"{name}.png").stat().st_size > 10_000 for name in names)
     page = (out / "report.html").read_text()
-    assert _embedded(page) == names
+    assert _embedded(page) == [*names, "energy_combined"]  # the accounting's figure last
     evaluation = json.loads((out / "evaluation.json").read_text())
     assert not evaluation["all_passed"] and not evaluation["requirements"]["e_stable_time"]["passed"]  # 1 s
     assert '<td>all passed</td><td></td><td><span class="fail">no</span> (completed)</td>' in page
@@ -193,7 +193,8 @@ def test_compare_on_a_spatial_scenario_overlays_each_strategy_and_tabulates_them
             assert any(text.startswith(strategy) for text in texts), (name, strategy, texts)
     page = (out / "report.html").read_text()
     assert "<th>threshold</th><th>combined</th><th>fixed_base</th></tr>" in page
-    assert len(_embedded(page)) == count
+    assert len(_embedded(page)) == count + 2  # and each strategy's energy accounting
+    assert (out / "energy_combined.png").is_file() and (out / "energy_fixed_base.png").is_file()
 
 
 def test_a_spatial_runs_report_shows_its_design_rules_settings_each_with_its_rule(tmp_path):

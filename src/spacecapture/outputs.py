@@ -55,7 +55,6 @@ def write_capture_outputs(
     (docs/spatial.md). Each file is written as soon as it is ready."""
     from .plotting.interactive import interactive_figure
     from .report import capture_report
-    from .spatial_momentum import spatial_accounts
 
     folder.mkdir(parents=True, exist_ok=True)
     logged = [run for run in runs if len(run[1].t) > 0]  # a run that ended at its first sample has no figure
@@ -77,7 +76,8 @@ def write_capture_outputs(
     recorded = {name: {k: r.metadata[k] for k in RECORDED if k in r.metadata} for name, r, _e in runs}
     accounts = None
     if isinstance(scenario, SpatialScenario):  # the planar budget and balances are in the evaluations
-        accounts = {name: spatial_accounts(r, scenario) for name, r, _e in logged}
+        accounts = _spatial_accounts(folder, scenario, logged)
+        paths |= {f"energy_{name}": a["figure"] for name, a in accounts.items()}
     paths["report"] = capture_report(folder / "report.html", scenario, evaluations, figures, budgets,
                                      animation=movie, extra=extra, faults=faults, recorded=recorded,
                                      accounts=accounts,
@@ -115,6 +115,21 @@ def _budgets(folder: Path, scenario: Scenario,
         }, indent=2))  # fmt: skip
         budgets[name] = (budget, figure)
     return budgets
+
+
+def _spatial_accounts(folder: Path, scenario: SpatialScenario,
+                      runs: list[tuple[str, Result, Evaluation]]) -> dict[str, dict]:  # fmt: skip
+    """Each spatial run's momentum and energy accounts (``spatial_accounts``) and, as ``figure``, its energy
+    accounting over time (``energy_<strategy>.png``)."""
+    from .plotting.energy import spatial_energy_figure
+    from .spatial_momentum import spatial_accounts, spatial_energy
+
+    accounts = {}
+    for name, result, _evaluation in runs:
+        path = folder / f"energy_{folder_name(name)}.png"
+        figure = spatial_energy_figure(spatial_energy(result, scenario), path, f"Energy accounting ({name})")
+        accounts[name] = {**spatial_accounts(result, scenario), "figure": figure}
+    return accounts
 
 
 def _video(saved: Path, path: Path, result: Result) -> Path:

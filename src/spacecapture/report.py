@@ -345,12 +345,13 @@ def capture_report(  # noqa: PLR0913 (the parts of a page, each optional but the
     faults: dict[str, str] | None = None,
     interactive: str = "",
     recorded: dict[str, dict[str, Any]] | None = None,
-    accounts: dict[str, dict[str, dict[str, float]]] | None = None,
+    accounts: dict[str, dict[str, Any]] | None = None,
 ) -> Path:
     """The report of ``spacecapture run`` (one strategy) or ``compare`` (several), planar or spatial;
     ``faults``: the traceback of each strategy whose controller raised; ``recorded``: what each run's
     metadata records of its controller (its design settings and plan); ``accounts``: a spatial run's
-    momentum and energy (:func:`~spacecapture.spatial_momentum.spatial_accounts`)."""
+    momentum and energy (:func:`~spacecapture.spatial_momentum.spatial_accounts`), with its energy
+    accounting's ``figure``."""
     names = ", ".join(evaluations)
     sections = [
         "<h2>Requirements of Section 4.1</h2>",
@@ -392,8 +393,9 @@ def capture_report(  # noqa: PLR0913 (the parts of a page, each optional but the
     return path
 
 
-def _spatial_accounts(accounts: dict[str, dict[str, dict[str, float]]]) -> list[str]:
-    """The momentum and energy accounting of spatial runs (:func:`~.spatial_momentum.spatial_accounts`)."""
+def _spatial_accounts(accounts: dict[str, dict[str, Any]]) -> list[str]:
+    """The momentum and energy accounting of spatial runs (:func:`~.spatial_momentum.spatial_accounts`),
+    each run's energy figure where given."""
     momentum = "".join(f"<tr><td>{html.escape(name)}</td><td>{a['momentum']['linear']:.3g}</td>"
                        f"<td>{a['momentum']['angular']:.3g}</td></tr>"
                        for name, a in accounts.items())  # fmt: skip
@@ -402,6 +404,10 @@ def _spatial_accounts(accounts: dict[str, dict[str, dict[str, float]]]) -> list[
              ("spring_damping", "dissipated by the end-effector's dampers"),
              ("contact", "work of the contact (the remainder; < 0: dissipated)"),
              ("contact_largest", "the contact's largest (> 0 only by the accounting's error)"))  # fmt: skip
+    caption = ("the mechanical energy and, from the start, each term; the contact's work is the remainder "
+               "(its curve is the balance, not a check of it).")  # fmt: skip
+    shown = [_embed(a["figure"], f"Energy accounting ({name}): {caption}") for name, a in accounts.items()
+             if "figure" in a]  # fmt: skip
     head = "".join(f"<th>{html.escape(name)}</th>" for name in accounts)
     energy = "".join(f"<tr><td>{html.escape(text)}</td>"
                      + "".join(f"<td>{_joules(a['energy'][key])}</td>" for a in accounts.values()) + "</tr>"
@@ -414,6 +420,9 @@ def _spatial_accounts(accounts: dict[str, dict[str, dict[str, float]]]) -> list[
         "<p>The energy [J] from MuJoCo's mechanical energy, the actuators' work and the dampers' "
         "dissipation; the contact's work is what remains.</p>"
         f"<table><tr><th>term</th>{head}</tr>{energy}</table>",
+        '<div class="grid">',
+        *shown,
+        "</div>",
     ]
 
 

@@ -56,10 +56,16 @@ def main() -> None:
         print(f"  diverged: {int(diverged.sum())}, of which the plan said it could not: "
               f"{int((diverged & s['plan_feasible'].eq(False)).sum())}")  # fmt: skip
     if "profile_engaged" in s:
-        planned = s["plan_duration"].gt(0)
+        planned = s["plan_duration"].gt(0) & s.get("plan_flown", pd.Series(True, index=s.index)).eq(True)
         idle = planned & s["profile_engaged"].eq(False)
-        print(f"  a profile planned: {int(planned.sum())}; not flown (the first contact below the "
-              f"threshold): {int(idle.sum())}, of which met all five {int((idle & got).sum())}")  # fmt: skip
+        print(f"  a profile planned and flown by the rules: {int(planned.sum())}; never engaged (the first "
+              f"contact below the threshold): {int(idle.sum())}, of which met all five "
+              f"{int((idle & got).sum())}")  # fmt: skip
+    if "plan_flown" in s:
+        unflown = s["plan_flown"].eq(False)
+        lost = int((unflown & s["status"].eq("diverged")).sum())
+        print(f"  plans not flown (they failed a check): {int(unflown.sum())}, of which met all five "
+              f"{int((unflown & got).sum())}; diverged {lost}")  # fmt: skip
     only_s = int((got & ~b["all_passed"].astype(bool)).sum())
     only_b = int((~got & b["all_passed"].astype(bool)).sum())
     print(f"paired with {args.baseline}: only {args.strategy} {only_s}, only {args.baseline} {only_b}, "

@@ -157,7 +157,8 @@ def test_the_cli_says_an_overflow_in_one_line_with_exit_2(tmp_path):
 CAMPAIGNS = {"realistic": "realistic", "realistic-heldout": "realistic-heldout",
              "realism-costs": "realism-costs", "strategies": "strategies",
              "realistic-grid": "realistic-grid", "realistic-grid2": "realistic-grid2",
-             "realistic-grid3": "realistic-grid3", "realistic-grid4": "realistic-grid4"}  # fmt: skip
+             "realistic-grid3": "realistic-grid3", "realistic-grid4": "realistic-grid4",
+             "realistic-grid5": "realistic-grid5"}  # fmt: skip
 
 
 @pytest.mark.parametrize("folder", sorted(CAMPAIGNS))

@@ -26,6 +26,7 @@ from spacecapture.control.spatial import (
 from spacecapture.control.strategies import CombinedStrategy, FixedBaseStrategy, IndependentStrategy
 from spacecapture.errors import ScenarioError
 from spacecapture.interface import Command
+from spacecapture.native import find_compiler
 from spacecapture.plant.spatial_scene import SpatialLayout, build_spatial_scene, quat_zyx
 from spacecapture.result import Result
 from spacecapture.scenario import Scenario
@@ -213,7 +214,7 @@ def test_the_spatial_law_on_the_embedded_states_commands_what_the_planar_law_doe
 # --- the closed loop ------------------------------------------------------------------------------------
 
 
-def test_a_spatial_run_names_its_channels_and_refuses_the_compiled_loop():
+def test_a_spatial_run_names_its_channels_and_runs_the_compiled_law():
     scn = _paper_3d()
     result = simulate(scn, "none", duration=0.01)
     assert result.success and len(result.t) == 11
@@ -225,8 +226,8 @@ def test_a_spatial_run_names_its_channels_and_refuses_the_compiled_loop():
     assert qpos[0] == pytest.approx(scene.initial.qpos, abs=0) and qvel[0] == pytest.approx(
         scene.initial.qvel
     )
-    with pytest.raises(ScenarioError, match="not compiled yet"):
-        simulate(scn, "combined", duration=0.01, implementation="c")
+    compiled = simulate(scn, "combined", duration=0.01, implementation="c")
+    assert compiled.metadata["implementation"] == ("c" if find_compiler() else "python")
     with pytest.raises(ScenarioError) as caught:
         simulate(scn, "combined_jm", duration=0.01)
     (line,) = str(caught.value).splitlines()
@@ -338,11 +339,11 @@ def test_run_refuses_a_spatial_log_beyond_the_size_limit_in_one_line(tmp_path):
 
 
 @pytest.mark.parametrize("command", ["run", "compare"])
-@pytest.mark.parametrize("refusal", ["--duration=100000", "SPACECAPTURE_IMPLEMENTATION=c"])
+@pytest.mark.parametrize("refusal", ["--duration=100000", "SPACECAPTURE_IMPLEMENTATION=fortran"])
 def test_a_refused_spatial_run_keeps_the_earlier_run_in_its_folder(command, refusal, tmp_path):
-    """What the spatial run refuses before its first step (the log's size, implementation c) is refused
-    before ``--out`` is cleared: the earlier run's files stay (they were deleted, then the one line said; a
-    reviewer's rerun into the same folder found it)."""
+    """What the spatial run refuses before its first step (the log's size, an unknown implementation) is
+    refused before ``--out`` is cleared: the earlier run's files stay (they were deleted, then the one line
+    said; a reviewer's rerun into the same folder found it)."""
     from typer.testing import CliRunner
 
     from spacecapture.cli import app
@@ -355,7 +356,7 @@ def test_a_refused_spatial_run_keeps_the_earlier_run_in_its_folder(command, refu
     extra, env = (
         ([refusal], {})
         if refusal.startswith("--")
-        else (["--duration", "0.05"], {"SPACECAPTURE_IMPLEMENTATION": "c"})
+        else (["--duration", "0.05"], {"SPACECAPTURE_IMPLEMENTATION": "fortran"})
     )
     refused = CliRunner().invoke(app, [*args, *extra], env=env)
     assert refused.exit_code == 2, refused.output

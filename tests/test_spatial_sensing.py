@@ -177,7 +177,9 @@ def _seven(sensing: dict | None = None):
 
 def test_perfect_sensing_is_no_sensing_bit_for_bit():
     # every field timed at the control rate: a plan with every value taken now, its errors 0
-    truth = simulate(_seven(), "combined", duration=0.4, progress=False)  # through the impact at 0.29 s
+    # through the impact at 0.29 s; the Python law, which a sensed run keeps (the compiled law takes no
+    # delivered navigation yet: tests/test_spatial_compiled.py)
+    truth = simulate(_seven(), "combined", duration=0.4, progress=False, implementation="python")
     perfect = simulate(_seven({f: {"rate": "1 kHz"} for f in FIELDS}), "combined", duration=0.4,
                        progress=False)  # fmt: skip
     assert truth["contact_force"].max() > 1.0
@@ -240,7 +242,10 @@ def test_a_spatial_run_without_sensing_is_the_one_main_wrote_before(case, monkey
     monkeypatch.setattr("spacecapture.control.spatial.spatial_hold", lambda scenario, H: None)
     make, reference = _reference()
     name, scenario, strategy, duration = make.cases()[case]
-    got = make.sampled(simulate(scenario, strategy, duration=duration, progress=False))
+    # the Python law, which wrote them (the compiled law is held to it in tests/test_spatial_compiled.py)
+    got = make.sampled(
+        simulate(scenario, strategy, duration=duration, progress=False, implementation="python")
+    )
     names = {key.split("/", 1)[1] for key in reference.files if key.startswith(f"{name}/")} - {"status"}
     assert names == set(got)
     for channel in sorted(names):

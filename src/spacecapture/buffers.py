@@ -54,6 +54,14 @@ __all__ = [
     "ReferenceFields",
     "SensorFields",
     "SettingsFields",
+    "SPATIAL_BUFFERS",
+    "SPATIAL_LAW",
+    "SPATIAL_OUT",
+    "SpatialAdmittanceFields",
+    "SpatialBasePDFields",
+    "SpatialReferenceFields",
+    "SpatialSensorFields",
+    "SpatialSettingsFields",
     "Torques",
     "c_header",
     "param",
@@ -548,3 +556,75 @@ IMPEDANCE_OUT = Buffer("OUT", (
 
 #: What the chain's compiled code is built with: the law's offsets and choices, the outputs' offsets.
 LAW_BUFFERS = (IMPEDANCE_LAW, IMPEDANCE_OUT)
+
+
+# --- the spatial capture law (control/spatial.py, control/spatial_capture.c) ------------------------------
+
+
+@dataclass(eq=False)
+class SpatialSettingsFields(SettingsFields):
+    """The spatial law's own settings: the planar law's, the task attitude's origin and the indices of the
+    chaser-only model's bodies and joints the spring sensor reads."""
+
+    origin: np.ndarray = param(9, "R0: the face's first attitude with the springs at rest (world, row-major)")
+    slider: float = param(1, "the slider's body id in the chaser-only model (its x: the tool axis)")
+    hinges: np.ndarray = param(2, "the torsional and tilt hinges' joint ids in the chaser-only model")
+
+
+@dataclass(eq=False)
+class SpatialSensorFields(Part):
+    """The contact wrench sensed through the end-effector's three springs (Eq. 1-2 in 3-D)."""
+
+    k: np.ndarray = param(3, "the axial, torsional and tilt springs' stiffness")
+    c: np.ndarray = param(3, "their damping")
+
+
+@dataclass(eq=False)
+class SpatialReferenceFields(Part):
+    """The reference of Eq. 22-23 and 25 on the face's position and attitude (a rotation vector)."""
+
+    xi: float = param(1, "weight of Eq. 23")
+    lam: float = param(1, "lambda of Eq. 25 [m]")
+    eps: float = param(1, "speed threshold of Eq. 25 [m/s, rad/s]")
+    value: np.ndarray = state(6, "the reference x_ed of Eq. 23 (position, rotation vector from R0)")
+
+
+@dataclass(eq=False)
+class SpatialAdmittanceFields(Part):
+    """The admittance of Eq. 15 per task coordinate (x, y, z, and about each)."""
+
+    m: np.ndarray = param(6, "Mc of Eq. 15")
+    b: np.ndarray = param(6, "Bc of Eq. 15")
+    k: np.ndarray = param(6, "Kc of Eq. 15")
+    pose: np.ndarray = state(6, "the commanded pose Xc")
+    rate: np.ndarray = state(6, "its rate")
+
+
+@dataclass(eq=False)
+class SpatialBasePDFields(Part):
+    """The base PD of Eq. 9 in 3-D and the decoupled base wrench of Eq. 12-13."""
+
+    kp: np.ndarray = param(6, "Kp per axis (Eq. 9) [1/s^2]")
+    kd: np.ndarray = param(6, "Kd per axis [1/s]")
+    d0: np.ndarray = param(6, "D0 = diag(M0, M0, M0, Ixx, Iyy, Izz) of Eq. 12-13")
+    position_d: np.ndarray = state(3, "the base position the PD holds (world)")
+    quat_d: np.ndarray = state(4, "the base attitude the PD holds (unit quaternion)")
+
+
+#: The spatial capture's compiled law (``control/spatial_capture.c``): its parts, each the spatial
+#: strategy's attribute of that name (``law``: its own settings), in the order of their buffers.
+SPATIAL_LAW = Law((
+    ("law", SpatialSettingsFields), ("sensor", SpatialSensorFields), ("reference", SpatialReferenceFields),
+    ("admittance", SpatialAdmittanceFields), ("joints", JointCommandFields), ("base", SpatialBasePDFields),
+))  # fmt: skip
+
+#: The outputs of the spatial compiled law: the command, then the declared channels.
+SPATIAL_OUT = Buffer("OUT", (
+    Field("base_wrench", 6, "[Fx, Fy, Fz] world, the torque in the base's axes [N, N*m]"),
+    Field("joint_torques", "N", "[N*m]"),
+    Field("ee_ref", 6, "the reference of Eq. 23"),
+    Field("joint_acceleration", "N", "the joint accelerations asked of the plant"),
+))  # fmt: skip
+
+#: What the spatial law's compiled code is built with.
+SPATIAL_BUFFERS = (SPATIAL_LAW, SPATIAL_OUT)

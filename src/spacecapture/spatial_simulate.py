@@ -2,7 +2,9 @@
 (:mod:`spacecapture.control.spatial`) sampled every control period with its command held, every channel
 logged every log period; the readable Python loop, as :func:`spacecapture.simulate`'s Python loop does in
 the plane (the same order: the state logged before the sample, the command and the sensors after the
-step). :func:`spacecapture.simulate` calls it for a spatial scenario. Not compiled yet.
+step). :func:`spacecapture.simulate` calls it for a spatial scenario. The law of ``combined``,
+``independent`` and ``fixed_base`` runs compiled where a compiler is found (one C call per sample,
+:class:`~spacecapture.control.compiled.SpatialCompiledLaw`), the Python law otherwise.
 
 The channels (:data:`STATE_CHANNELS`, then the command, the contact and the controller's own) name the
 spatial state: MuJoCo's free joints give a position and a unit quaternion ``[w, x, y, z]``, the linear
@@ -79,13 +81,19 @@ def spatial_state(result: Result) -> tuple[np.ndarray, np.ndarray]:
     return out[0], out[1]
 
 
-def _chosen(implementation: str | None) -> None:
+def _chosen(implementation: str | None) -> str:
+    """The implementation asked for (the argument, else ``$SPACECAPTURE_IMPLEMENTATION``, else "auto"):
+    "python" the Python law; "auto" and "c" the compiled law where the strategy has one ("c" refused where
+    no compiler is found), the Python law otherwise (allocated, a sensed run)."""
+    from .native import find_compiler
+
     chosen = implementation or os.environ.get("SPACECAPTURE_IMPLEMENTATION") or "auto"
     if chosen not in ("auto", "c", "python"):
         raise ScenarioError(f"implementation = {chosen!r}: allowed are auto, c, python")
-    if chosen == "c":
-        raise ScenarioError("implementation = 'c': the spatial law and loop are not compiled yet (issue 30: "
-                            "the Python reference); give 'python' or 'auto'")  # fmt: skip
+    if chosen == "c" and find_compiler() is None:
+        raise ScenarioError("implementation = 'c': no C compiler was found here (the spatial law's compiled "
+                            "form needs one); give 'python' or 'auto'")  # fmt: skip
+    return chosen
 
 
 def _controller(strategy: Any) -> tuple[Any, str]:
@@ -204,8 +212,8 @@ def simulate_spatial(scenario: SpatialScenario, strategy: Any = "none", *, durat
         ``reset(scenario, first)`` and ``__call__(t, measurement) -> Command`` (a copy of it is driven).
     duration : float, optional
         Simulated time [s]; default ``simulation.duration``.
-    implementation : {"auto", "python"}, optional
-        "c" is refused: the spatial law is not compiled yet.
+    implementation : {"auto", "c", "python"}, optional
+        "python": the Python law; else the compiled law where the strategy has one (:func:`_chosen`).
     allow_large : bool
         Allow a log larger than ``MAX_LOG_BYTES`` (:func:`~spacecapture.runlog.allocate_log`).
 
@@ -229,6 +237,7 @@ def simulate_spatial(scenario: SpatialScenario, strategy: Any = "none", *, durat
     with np.errstate(all="ignore"), engine_warnings(run.warnings):
         rows, status, message = _loop(run, log)
     wall = time.perf_counter() - wall0
+    getattr(controller, "finish", lambda: None)()  # its parts as the last sample in C left them
     metadata = _metadata(scenario, name, duration, wall)
     metadata.update(getattr(controller, "result_metadata", dict)())
     if run.fault is not None:
@@ -248,8 +257,10 @@ def _begin(
     """A run set up to its first step: the duration, the implementation and the strategy checked, the
     controller reset (one that raises: a ControllerError naming it, as in the plane); its channels."""
     duration = run_duration(duration, scenario.simulation.duration)
-    _chosen(implementation)
+    chosen = _chosen(implementation)
     controller, name = _controller(strategy)
+    if chosen == "python" and getattr(controller, "compiled", False) is None:
+        controller.compiled = False
     run = _Run(scenario, scene or build_spatial_scene(scenario), controller, name, duration)
     snap = run.snapshot()
     first = (

@@ -1,7 +1,9 @@
 """The compiled path of the built-in strategies: one call per sample of the control law in C
 (``impedance_capture.c``, compiled with the chain's generated code), the same law as the Python reference
 of :class:`~spacecapture.control.strategies.ImpedanceCapture`, which stays as the reference and runs where
-no compiler is found (or with ``simulate(..., implementation="python")``)."""
+no compiler is found (or with ``simulate(..., implementation="python")``); the spatial law likewise
+(``spatial_capture.c``, :class:`SpatialCompiledLaw`, the reference
+:class:`~spacecapture.control.spatial.SpatialCapture`)."""
 
 from __future__ import annotations
 
@@ -9,10 +11,10 @@ from typing import Any
 
 import numpy as np
 
-from ..buffers import IMPEDANCE_LAW, IMPEDANCE_OUT, BaseLaw
+from ..buffers import IMPEDANCE_LAW, IMPEDANCE_OUT, SPATIAL_LAW, SPATIAL_OUT, BaseLaw
 from ..interface import Command, LawInC, Measurement
 
-__all__ = ["CompiledLaw", "LawInC"]
+__all__ = ["CompiledLaw", "LawInC", "SpatialCompiledLaw"]
 
 
 class CompiledLaw:
@@ -70,3 +72,45 @@ class CompiledLaw:
         state = IMPEDANCE_LAW.state.views(self.state, self.n_links)
         strategy.allocation.relaxed = float(state["allocation_relaxed"][0])
         strategy.allocation.fallback = float(state["allocation_fallback"][0])
+
+
+class SpatialCompiledLaw:
+    """The spatial capture law of one strategy (a ``SpatialCapture`` without the estimator) in C
+    (``spatial_capture.c``), its parameters and state packed from the strategy's parts after ``reset``
+    (``SPATIAL_LAW``, ``SPATIAL_OUT`` of :mod:`spacecapture.buffers`), its model engine.c's Engine on the
+    strategy's chaser-only model (:class:`~spacecapture.model.engine.SpatialEngine`). Called with the
+    scene's state: the chaser's and the target's positions and rates."""
+
+    def __init__(self, strategy: Any, engine: Any) -> None:
+        lay = strategy.layout
+        self.n_links = N = lay.n_links
+        self.params = SPATIAL_LAW.pack(strategy, "param", N)
+        self.state = SPATIAL_LAW.pack(strategy, "state", N)
+        self.qpos, self.qvel = np.zeros(lay.nq_chaser + 7), np.zeros(lay.nv_chaser + 6)
+        self.out = np.zeros(SPATIAL_OUT.size(N))
+        self._out = SPATIAL_OUT.views(self.out, N)
+        self._engine, self._rel = engine, np.zeros(6)  # rel: unused by the spatial law (spatial_capture.c)
+        self._run = engine.bind("spatial_capture", (self.qpos, self.qvel, self._rel),
+                                (self.params, self.state, self.out))  # fmt: skip
+
+    def in_c(self) -> LawInC:
+        """The law for the loop in C; the strategy's state after a run is synchronized by :meth:`finish`."""
+        address, p = self._engine.function("spatial_capture")
+        return LawInC(address, p, self.params, self.state, self.out)
+
+    def finish(self, strategy: Any) -> None:
+        """The strategy as the last sample in C left it: its channels and the state of its parts."""
+        SPATIAL_LAW.restore(strategy, self.state, self.n_links)
+        self._channels(strategy)
+
+    def __call__(self, strategy: Any, m: Any) -> Command:
+        nq, nv = len(m.qpos), len(m.qvel)
+        self.qpos[:nq], self.qpos[nq:] = m.qpos, m.target_qpos
+        self.qvel[:nv], self.qvel[nv:] = m.qvel, m.target_qvel
+        self._run()
+        self._channels(strategy)
+        return Command(self._out["base_wrench"].copy(), self._out["joint_torques"].copy())
+
+    def _channels(self, strategy: Any) -> None:
+        strategy.ee_ref = self._out["ee_ref"].copy()
+        strategy.joint_acceleration = self._out["joint_acceleration"].copy()

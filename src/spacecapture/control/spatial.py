@@ -1,5 +1,7 @@
 """The spatial capture law (issue 30, item 2), the readable Python reference: the planar law of
-:mod:`.strategies` with every part in three dimensions (docs/spatial.md). It is not compiled yet.
+:mod:`.strategies` with every part in three dimensions (docs/spatial.md). ``combined``, ``independent`` and
+``fixed_base`` run compiled where a compiler is found (``spatial_capture.c``,
+:class:`~.compiled.SpatialCompiledLaw`), this reference otherwise and with ``implementation="python"``.
 
 The parts, each the planar one's reading in 3-D:
 
@@ -39,13 +41,25 @@ from typing import Any
 
 import numpy as np
 
-from ..buffers import CONTACT_LEFT, BaseLaw, Jacobian, Torques
-from ..interface import Channel, Command
+from ..buffers import (
+    CONTACT_LEFT,
+    BaseLaw,
+    Jacobian,
+    SpatialAdmittanceFields,
+    SpatialBasePDFields,
+    SpatialReferenceFields,
+    SpatialSensorFields,
+    SpatialSettingsFields,
+    Torques,
+)
+from ..interface import Channel, Command, LawInC
+from ..model.engine import SpatialEngine
 from ..plant.plant import SpatialActuatorLimits
 from ..plant.spatial_scene import SpatialLayout, spatial_chaser_model
 from ..scenario.schema import PAPER_BASE_KD, PAPER_BASE_KP, Control
 from ..scenario.spatial import SpatialScenario
 from .allocation import FALLBACK, RELAXED, SpatialLimits, allocate
+from .compiled import SpatialCompiledLaw
 from .design import RULES, spatial_estimator, spatial_hold
 from .estimate import low_pass
 from .joints import JointCommand
@@ -221,6 +235,11 @@ class SpatialMeasurement:
         """(6,) the target's world velocity and its angular velocity in its own axes."""
         return self._target(self.layout.target_v, 1 + self._nq)
 
+    @property
+    def delivered(self) -> bool:
+        """Whether a sensing plan delivered the relative pose and twist (the state is then measured)."""
+        return self._relative is not None
+
     def relative_pose(self) -> np.ndarray:
         """(7,) the target's pose relative to the base (:func:`relative_pose`), or as delivered."""
         if self._relative is not None:
@@ -252,8 +271,9 @@ class SpatialModel:
         self.layout = SpatialLayout(scenario.chaser.n_links)
         nv = self.model.nv
         self._site = self.model.site("contact_face").id
-        self._slider = self.model.body("slider").id
-        self._hinges = (self.model.joint("torsional").id, self.model.joint("tilt").id)
+        #: The slider's body id and the torsional and tilt hinges' joint ids (the springs' axes).
+        self.slider = self.model.body("slider").id
+        self.hinges = (self.model.joint("torsional").id, self.model.joint("tilt").id)
         self.H, self.C, self._J = np.zeros((nv, nv)), np.zeros(nv), np.zeros((6, nv))
 
     def kinematics(self, qpos: np.ndarray) -> None:
@@ -294,8 +314,8 @@ class SpatialModel:
         """World axes, at the data's ``qpos``, of the axial spring (the slider's x: the tool axis), the
         torsional hinge (the plate's z) and the tilt hinge (the plate's y after the torsional turn)."""
         data = self.data
-        z, y = self._hinges
-        return data.xmat[self._slider].reshape(3, 3)[:, 0].copy(), data.xaxis[z].copy(), data.xaxis[y].copy()
+        z, y = self.hinges
+        return data.xmat[self.slider].reshape(3, 3)[:, 0].copy(), data.xaxis[z].copy(), data.xaxis[y].copy()
 
 
 # --- the settings ---------------------------------------------------------------------------------------
@@ -361,18 +381,12 @@ class SpatialSettings:
 # --- the parts ------------------------------------------------------------------------------------------
 
 
-@dataclass
-class SpatialBasePD:
+class SpatialBasePD(SpatialBasePDFields):
     """Eq. 9 in 3-D: the base's wanted acceleration ``Kp e - Kd v`` holding it at its first pose; the
     position error in world axes, the attitude error the rotation vector of ``conj(q) q_d`` in the base's
     axes (the quaternion error), the rates MuJoCo's (world linear, the base's own angular).
-    :meth:`wrench_decoupled` is Eq. 12-13, ``D0 a`` per axis, the base taken alone."""
-
-    kp: np.ndarray
-    kd: np.ndarray
-    d0: np.ndarray
-    position_d: np.ndarray = field(default_factory=lambda: np.zeros(3))
-    quat_d: np.ndarray = field(default_factory=lambda: np.array([1.0, 0.0, 0.0, 0.0]))
+    :meth:`wrench_decoupled` is Eq. 12-13, ``D0 a`` per axis, the base taken alone. Its fields are declared
+    in :class:`~spacecapture.buffers.SpatialBasePDFields` (the compiled law's layout)."""
 
     def reset(self, position: np.ndarray, quat: np.ndarray) -> None:
         self.position_d, self.quat_d = np.array(position, dtype=float), np.array(quat, dtype=float)
@@ -453,15 +467,12 @@ class SpatialEstimator:
         return q, qd
 
 
-@dataclass
-class SpatialSpringSensor:
+class SpatialSpringSensor(SpatialSensorFields):
     """Eq. 1-2 in 3-D, no force sensor: with the slider and the plate light against the target, the axial
     spring carries the contact force along the tool axis, the plate's hinges the contact moment about their
     axes. The target's wrench on the end-effector, world axes, at the face: ``[s_a a, T_z h_z + T_y h_y]``
-    with ``s = k offset + c rate`` of each spring (the axial one compressive when < 0)."""
-
-    k: np.ndarray
-    c: np.ndarray
+    with ``s = k offset + c rate`` of each spring (the axial one compressive when < 0). Its fields:
+    :class:`~spacecapture.buffers.SpatialSensorFields`."""
 
     def wrench(self, offsets: np.ndarray, rates: np.ndarray,
                axes: tuple[np.ndarray, np.ndarray, np.ndarray]) -> np.ndarray:  # fmt: skip
@@ -470,16 +481,11 @@ class SpatialSpringSensor:
         return np.concatenate([s[0] * tool, s[1] * hinge_z + s[2] * hinge_y])
 
 
-@dataclass
-class SpatialReference:
+class SpatialReference(SpatialReferenceFields):
     """Eq. 23 and 25 in 3-D, per sample: while the relative speed is at least eps, ``x_ed <- xi x_e + (1 -
     xi) x_ed + G(v_ct)`` with G along the relative velocity (Eq. 22: the impact direction), of magnitude
-    :func:`~.reference.shift`; the attitude likewise, keyed on the relative angular velocity and along it."""
-
-    xi: float
-    lam: float
-    eps: float
-    value: np.ndarray = field(default_factory=lambda: np.zeros(6))
+    :func:`~.reference.shift`; the attitude likewise, keyed on the relative angular velocity and along it.
+    Its fields: :class:`~spacecapture.buffers.SpatialReferenceFields`."""
 
     def reset(self, pose: np.ndarray) -> None:
         self.value = np.array(pose, dtype=float)
@@ -494,16 +500,10 @@ class SpatialReference:
         return ref
 
 
-@dataclass
-class SpatialAdmittance:
+class SpatialAdmittance(SpatialAdmittanceFields):
     """Eq. 15 per task coordinate, ``Mc Xc_ddot + Bc Xc_dot + Kc (Xc - X_ed) = F_ext``, integrated at the
-    control period (semi-implicit Euler), as the planar :class:`~.impedance.Admittance`."""
-
-    m: np.ndarray
-    b: np.ndarray
-    k: np.ndarray
-    pose: np.ndarray = field(default_factory=lambda: np.zeros(6))
-    rate: np.ndarray = field(default_factory=lambda: np.zeros(6))
+    control period (semi-implicit Euler), as the planar :class:`~.impedance.Admittance`. Its fields:
+    :class:`~spacecapture.buffers.SpatialAdmittanceFields`."""
 
     def reset(self, pose: np.ndarray) -> None:
         self.pose, self.rate = np.array(pose, dtype=float), np.zeros(6)
@@ -554,6 +554,10 @@ class SpatialCapture:
     base_law: BaseLaw = BaseLaw.COUPLED
     jacobian: Jacobian = Jacobian.GENERALIZED
     torques: Torques = Torques.COUPLED
+    #: True: the compiled law (one C call per sample, ``spatial_capture.c``) where it is built for the
+    #: strategy and a compiler is found; False: the Python reference; None: as the run's implementation
+    #: says. The two agree from the same state to what rounding allows (tests/test_spatial_compiled.py).
+    compiled: bool | None = None
 
     def reset(self, scenario: SpatialScenario, first: SpatialMeasurement) -> None:
         self.dyn = SpatialModel(scenario)
@@ -594,6 +598,38 @@ class SpatialCapture:
         position, self._R0 = self.dyn.face_at(self._rigid(q))
         self.admittance.reset(np.concatenate([position, np.zeros(3)]))
         self.reference.reset(self._pose(*self.dyn.face_at(q)))
+        c = s.control
+        #: The law's own settings as the compiled law reads them (SPATIAL_LAW's part ``law``).
+        self.law = SpatialSettingsFields(
+            dt=s.dt, base_law=self.base_law, jacobian=self.jacobian, torques=self.torques,
+            joint_kp=c.joint_kp, joint_kd=c.joint_kd, origin=self._R0.reshape(-1),
+            slider=float(self.dyn.slider), hinges=np.array(self.dyn.hinges, dtype=float),
+        )  # fmt: skip
+        self._law = self._compiled_law(first)
+
+    def _compiled_law(self, first: SpatialMeasurement) -> SpatialCompiledLaw | None:
+        """The law in C (:class:`~.compiled.SpatialCompiledLaw`), its own settings the part ``law``, unless
+        the Python reference is asked for, the strategy is ``allocated`` (its allocation and estimator are
+        not compiled yet), the run is sensed (a sensing plan delivers the navigation's relative pose and
+        twist, ``first.delivered``, which the C law does not take yet) or no compiler is found: None, the
+        Python reference runs."""
+        est = self.estimator
+        plain = (
+            est.twist_filter <= 0 and est.joint_filter <= 0 and not est.held_base and not est.contact_twist
+        )
+        if self.compiled is False or self.allocation is not None or first.delivered or not plain:
+            return None
+        engine = SpatialEngine(self.dyn.model, self.layout.n_links)
+        return SpatialCompiledLaw(self, engine) if engine.available else None
+
+    def law_in_c(self) -> LawInC | None:
+        """The compiled law for the loop in C (None: the Python reference runs)."""
+        return None if self._law is None else self._law.in_c()
+
+    def finish(self) -> None:
+        """After a run whose samples ran in C: the parts' state and the channels as C left them."""
+        if self._law is not None:
+            self._law.finish(self)
 
     def _settings(self, scenario: SpatialScenario, first: SpatialMeasurement) -> SpatialSettings:
         """The paper's settings; ``allocated``'s estimator and Eq. 25's threshold by rules J, V, B, S and E
@@ -625,6 +661,12 @@ class SpatialCapture:
         return np.concatenate([position, rotation_vector(rotation @ self._R0.T)])
 
     def __call__(self, t: float, m: SpatialMeasurement) -> Command:
+        if self._law is not None:
+            return self._law(self, m)
+        return self.reference_sample(t, m)
+
+    def reference_sample(self, t: float, m: SpatialMeasurement) -> Command:
+        """One sample of the law in Python: the reference the compiled law is checked against."""
         lay, dt, dyn = self.layout, self.settings.dt, self.dyn
         q, qd = self.estimator.estimated(dt, m, self.base.position_d, self.base.quat_d)
         H, C, J, Jg = dyn.terms(q, qd)
@@ -695,7 +737,8 @@ class SpatialCapture:
         rule H's base gains (acceleration gains, ``[x, y, z, about x, about y, about z]``) where it gave
         them, and rules J, V, B, S and E's settings where ``[sensing]`` gives the law a navigation (without
         it they are the paper's: no filter, the measured base, eps 1 cm/s), each with its rule."""
-        recorded: dict[str, Any] = {"controller_model": "engine", "implementation": "python"}
+        implementation = "python" if self._law is None else "c"
+        recorded: dict[str, Any] = {"controller_model": "engine", "implementation": implementation}
         if self.allocation is not None:
             counts = self.allocation
             recorded["allocation"] = {"relaxed": counts.relaxed, "fallback": counts.fallback}

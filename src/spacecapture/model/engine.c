@@ -7,7 +7,10 @@
  * ``at`` records the positions its stages were computed at (``done``: [stages, q]); a call at the same
  * positions skips what is done (the law's ee_pose after terms_jg at one q), with the same numbers.
  * The engine is reached through the addresses of the library the Python bindings loaded, as plant/stepper.c
- * does: nothing is linked. @n@ is the chain's number of coordinates (nv of the chaser's model).
+ * does: nothing is linked. @n@ is the chain's number of coordinates (nv of the chaser's model); @nq@ and
+ * @nv@ its positions and rates, both @n@ in the plane. The spatial law (control/spatial_capture.c) is
+ * compiled after this file with its own @nq@ = 7 + N + 3 (a free base's quaternion) and @n@ = @nv@ =
+ * 6 + N + 3; it calls at() and the Engine's functions, not the planar ones below (ee_pose, ...).
  */
 #include <math.h>
 #include <string.h>
@@ -57,11 +60,11 @@ static Engine at(const double *q, const double *p, int com) {
     Engine e;
     memcpy(&e, p, sizeof e);
     double *done = e.done;
-    const int same = done[0] > 0 && memcmp(done + 1, q, sizeof(double) * @n@) == 0;
+    const int same = done[0] > 0 && memcmp(done + 1, q, sizeof(double) * @nq@) == 0;
     if (!same) {
-        memcpy(e.d->qpos, q, sizeof(double) * @n@);
+        memcpy(e.d->qpos, q, sizeof(double) * @nq@);
         e.kinematics(e.m, e.d);
-        memcpy(done + 1, q, sizeof(double) * @n@);
+        memcpy(done + 1, q, sizeof(double) * @nq@);
         done[0] = 1.0;
     }
     if (com && done[0] < 2) {
@@ -90,7 +93,7 @@ void mass_matrix(const double *restrict q, const double *restrict p, double *res
 void bias(const double *restrict q, const double *restrict qd, const double *restrict p,
           double *restrict out_C) {
     Engine e = at(q, p, 1);
-    memcpy(e.d->qvel, qd, sizeof(double) * @n@);
+    memcpy(e.d->qvel, qd, sizeof(double) * @nv@);
     e.com_vel(e.m, e.d);
     e.rne(e.m, e.d, 0, out_C); /* no gravity (zero in the scene); the springs are qfrc_passive, not here */
 }
@@ -131,7 +134,7 @@ void terms(const double *restrict q, const double *restrict qd, const double *re
     e.make_m(e.m, e.d);
     e.full_m(e.m, e.d, out_H);
     face_jacobian(&e, out_J);
-    memcpy(e.d->qvel, qd, sizeof(double) * @n@);
+    memcpy(e.d->qvel, qd, sizeof(double) * @nv@);
     e.com_vel(e.m, e.d);
     e.rne(e.m, e.d, 0, out_C);
 }

@@ -35,7 +35,7 @@ from typing import Any
 
 import numpy as np
 
-from ..buffers import LAW_BUFFERS, c_header
+from ..buffers import LAW_BUFFERS, SPATIAL_BUFFERS, c_header
 from ..errors import ScenarioError
 from ..native import build_key, built_library, cache_dir, find_compiler, symbol_address, write_atomic
 from ..scenario import Scenario
@@ -43,7 +43,7 @@ from ..scenario.schema import AUTO_SYMBOLIC_LINKS
 from .codegen import _C_GENERALIZED_JACOBIAN, _control_source, _declare
 from .dynamics import ChainModel, ChaserDynamics
 
-__all__ = ["EngineDynamics", "controller_model", "model_kind"]
+__all__ = ["EngineDynamics", "SpatialEngine", "controller_model", "model_kind"]
 
 _SOURCE = Path(__file__).with_name("engine.c")
 #: The MuJoCo functions engine.c calls, in the order engine_bind takes them.
@@ -99,10 +99,7 @@ class EngineDynamics(ChainModel):
         self._lib = _engine_library(self.n_links, _backend(backend), cache)
         self._e, self._done = np.zeros(0), np.zeros(1 + self.n)  # engine.c's stages done, at which q
         if self._lib is not None:
-            self._e = np.zeros(self._lib.engine_doubles())
-            functions, done = ctypes.addressof(_functions()), self._done.ctypes.data
-            self._lib.engine_bind(self._e.ctypes.data, self.model._address, self.data._address, functions,
-                                  self._site, done)  # fmt: skip
+            self._e = _bind_engine(self._lib, self.model, self.data, self._site, self._done)
         self._bind()
 
     def _bind(self) -> None:
@@ -251,9 +248,12 @@ def _functions() -> Any:
     return (ctypes.c_void_p * len(_ENGINE_FUNCTIONS))(*(symbol_address(lib, f) for f in _ENGINE_FUNCTIONS))
 
 
-def _engine_library(n_links: int, backend: str, folder: Path | None) -> ctypes.CDLL | None:
-    """The compiled engine model and law of an N-link chain; None for the Python back end or where no
-    compiler, header or MuJoCo library is found (``backend = "c"`` then refused in one line)."""
+def _engine_library(
+    n_links: int, backend: str, folder: Path | None, spatial: bool = False
+) -> ctypes.CDLL | None:
+    """The compiled engine model and law of an N-link chain (``spatial``: the spatial law's); None for the
+    Python back end or where no compiler, header or MuJoCo library is found (``backend = "c"`` then
+    refused in one line)."""
     import mujoco
 
     from ..plant.stepper import _mujoco_library
@@ -263,11 +263,92 @@ def _engine_library(n_links: int, backend: str, folder: Path | None) -> ctypes.C
     include = Path(mujoco.__file__).parent / "include"
     cc = find_compiler()
     missing = cc is None or _mujoco_library(mujoco) is None or not (include / "mujoco" / "mujoco.h").exists()
-    lib = None if missing else _load(n_links, cc, str(include), folder or cache_dir())
+    load = _load_spatial if spatial else _load
+    lib = None if missing else load(n_links, cc, str(include), folder or cache_dir())
     if lib is None and backend == "c":
         raise ScenarioError("backend 'c' asked for, but the engine model's C code cannot be built here (no "
                             "compiler, no MuJoCo header or library, or a failing compile; unset "
                             "SPACECAPTURE_BACKEND for MuJoCo's Python functions)")  # fmt: skip
+    return lib
+
+
+def _engine_source(nq: str, nv: str, n: str) -> str:
+    """engine.c for a model of ``nq`` positions and ``nv`` rates (``n``: the planar functions' size)."""
+    return _SOURCE.read_text().replace("@nq@", nq).replace("@nv@", nv).replace("@n@", n)
+
+
+def _bind_engine(lib: ctypes.CDLL, model: Any, data: Any, site: int, done: np.ndarray) -> np.ndarray:
+    """The ``p`` buffer of an Engine (engine.c's engine_bind) on ``model`` and ``data``; ``done`` (1 +
+    nq,) the stages done and at which positions."""
+    engine = np.zeros(lib.engine_doubles())
+    lib.engine_bind(engine.ctypes.data, model._address, data._address, ctypes.addressof(_functions()), site,
+                    done.ctypes.data)  # fmt: skip
+    return engine
+
+
+class SpatialEngine:
+    """The spatial law's compiled code (``control/spatial_capture.c``, after engine.c and the header of
+    :data:`~spacecapture.buffers.SPATIAL_BUFFERS`) on a chaser-only spatial ``MjModel``, with an
+    ``MjData`` of its own: engine.c's Engine bound to them. :attr:`available` is False where no compiler,
+    MuJoCo header or library is found, or with ``SPACECAPTURE_BACKEND=python``: the Python reference runs.
+    """
+
+    def __init__(self, model: Any, n_links: int, *, cache: Path | None = None) -> None:
+        import mujoco
+
+        self.model, self.data = model, mujoco.MjData(model)
+        self._lib = _engine_library(n_links, _backend(None), cache, spatial=True)
+        self._done = np.zeros(1 + model.nq)
+        self._e = np.zeros(0)
+        if self._lib is not None:
+            self._e = _bind_engine(self._lib, model, self.data, model.site(_SITE).id, self._done)
+
+    @property
+    def available(self) -> bool:
+        return self._lib is not None
+
+    def bind(
+        self, name: str, before: tuple[np.ndarray, ...], after: tuple[np.ndarray, ...]
+    ) -> Callable[[], None]:
+        """``name(*before, p, *after)`` on float64 buffers, as a call without arguments (C back end only)."""
+        assert self._lib is not None
+        return _bound(self._lib, self._e, name, before, after)
+
+    def function(self, name: str) -> tuple[int, np.ndarray]:
+        """The address of the compiled function ``name`` and the ``p`` it takes (kept alive by this object
+        with the model and data it points to)."""
+        assert self._lib is not None
+        return symbol_address(self._lib, name), self._e
+
+
+@functools.lru_cache(maxsize=32)
+def _load_spatial(n_links: int, cc: str, include: str, folder: Path) -> ctypes.CDLL | None:
+    """engine.c for the spatial chaser-only model (a free base: nq = 7 + N + 3, nv = 6 + N + 3), the spatial
+    law's header, allocation.c's linear algebra and the spatial law, compiled once and cached."""
+    import mujoco
+
+    here = Path(__file__)
+    package = here.parent.parent
+    control = package / "control"
+    sources = (_SOURCE, package / "buffers.py", control / "allocation.c", control / "spatial_capture.c")
+    key = build_key(cc, *(p.read_bytes() for p in sources), f"N={n_links};mujoco={mujoco.__version__}")
+    target = folder / f"spatial{n_links}-{key}"
+    nq, nv = str(n_links + 10), str(n_links + 9)
+    law = (control / "spatial_capture.c").read_text()
+    # the spatial law uses allocation.c's Cholesky solve, not yet its allocation (allocated stays Python)
+    allocation = ('#pragma GCC diagnostic push\n#pragma GCC diagnostic ignored "-Wunused-function"\n'
+                  + (control / "allocation.c").read_text() + "\n#pragma GCC diagnostic pop")  # fmt: skip
+    law = law.replace("@nq@", nq).replace("@nv@", nv).replace("@N@", str(n_links))
+    code = "\n\n".join((_engine_source(nq, nv, nv), c_header(SPATIAL_BUFFERS, n_links), allocation, law))
+    if not (target / "spatial.c").exists():
+        write_atomic(target / "spatial.c", code)
+    lib = built_library(target / "spatial.c", target / "spatial.so", cc, (include,))
+    if lib is None:
+        return None
+    lib.engine_doubles.argtypes, lib.engine_doubles.restype = [], ctypes.c_longlong
+    lib.engine_bind.argtypes = [ctypes.c_void_p] * 4 + [ctypes.c_longlong, ctypes.c_void_p]
+    lib.engine_bind.restype = None
+    lib.spatial_capture.argtypes, lib.spatial_capture.restype = [ctypes.c_void_p] * 7, None
     return lib
 
 
@@ -285,7 +366,7 @@ def _load(n_links: int, cc: str, include: str, folder: Path) -> ctypes.CDLL | No
     key = build_key(cc, *(p.read_bytes() for p in sources), f"N={n_links};mujoco={mujoco.__version__}")
     target = folder / f"engine{n_links}-{key}"
     n = str(n_links + 5)
-    code = "\n\n".join((_SOURCE.read_text().replace("@n@", n),
+    code = "\n\n".join((_engine_source(n, n, n),
                         _C_GENERALIZED_JACOBIAN.replace("@n@", n).replace("@N@", str(n_links)),
                         c_header(LAW_BUFFERS, n_links),
                         _control_source().replace("@n@", n).replace("@N@", str(n_links))))  # fmt: skip

@@ -1,0 +1,130 @@
+"""The compiled spatial law (``control/spatial_capture.c``) agrees with its readable Python reference
+(``SpatialCapture.reference_sample``), as tests/test_compiled.py holds the planar one: sample by sample from
+the reference's own state along a capture through the impact, and whole runs of either path channel by
+channel; its buffers are the declarations' (``SPATIAL_LAW``, ``SPATIAL_OUT``) and the strategies or runs
+it does not take yet (``allocated``, a sensed run) keep the Python law.
+
+The reference is written with NumPy's products and solves (LU), the compiled law with loops in index order
+and Cholesky solves, so they round differently: from the same state, each output of a sample agrees to
+``SAMPLE_TOLERANCE`` of its scale (max(1, |value|)); over a whole run the rounding of one sample feeds the
+next, through the contact too, and the runs agree to ``RUN_TOLERANCE`` of each channel's scale.
+"""
+
+from __future__ import annotations
+
+import re
+from importlib.resources import files
+
+import numpy as np
+import pytest
+
+from spacecapture import simulate
+from spacecapture.buffers import SPATIAL_BUFFERS, SPATIAL_LAW, SPATIAL_OUT, c_header
+from spacecapture.control.spatial import SpatialMeasurement, make_spatial_controller
+from spacecapture.native import find_compiler
+from spacecapture.plant.spatial_scene import SpatialLayout
+from spacecapture.scenario.files import load_any_scenario
+from spacecapture.spatial_simulate import spatial_state
+
+pytestmark = pytest.mark.skipif(find_compiler() is None, reason="no C compiler: only the Python law exists")
+
+EXAMPLES = ("examples/spatial-paper.toml", "examples/spatial-7dof.toml")
+#: One sample's outputs from the same state, relative to max(1, |x|): machine epsilon (2.2e-16) times the
+#: condition number of the damped solve J J^T + 1e-6 I (1e3 to 1e5 along these captures) with room for
+#: the 6 x 6 solves of J_g and the rotations. Measured at most 1.8e-12 (combined, 3 joints), 1.5e-13 (7-DOF).
+SAMPLE_TOLERANCE = 1e-11
+#: Whole 1.2 s runs through the impact, each channel relative to its largest value. Measured at most
+#: 1.7e-11 (3 joints: the joint accelerations), 2.1e-11 (7-DOF: the base's velocity).
+RUN_TOLERANCE = 1e-9
+#: The penetration channel is MuJoCo's distance sensor of the plate and the target, whose iterative convex
+#: collision moves by up to 1.5e-8 m (7-DOF, at 0.96 s) between states equal to 1e-15 m: the engine's
+#: resolution of a distance, not the law's; [m].
+PENETRATION_TOLERANCE = 1e-7
+#: Through the impact: the plate touches the target from 0.33 s (3 joints; the peak force 49.8 N at
+#: 0.34 s) and 0.26 s (7-DOF; 27.2 N at 0.40 s).
+DURATION = 1.2
+
+
+def _states(result) -> np.ndarray:
+    qpos, qvel = spatial_state(result)
+    return np.column_stack([result.t, qpos, qvel])
+
+
+def _pair(path: str, strategy: str, first: SpatialMeasurement):
+    scenario = load_any_scenario(path)
+    python, compiled = make_spatial_controller(strategy), make_spatial_controller(strategy)
+    python.compiled, compiled.compiled = False, None
+    python.reset(scenario, first)
+    compiled.reset(scenario, first)
+    assert python._law is None and compiled._law is not None
+    return python, compiled
+
+
+@pytest.mark.parametrize("path", EXAMPLES)
+@pytest.mark.parametrize("strategy", ["combined", "fixed_base", "independent"])
+def test_compiled_spatial_law_agrees_sample_by_sample_along_a_capture(path, strategy):
+    scenario = load_any_scenario(path)
+    result = simulate(scenario, strategy, duration=DURATION)
+    assert result["contact_force"].max() > 10.0  # through the impact
+    layout = SpatialLayout(scenario.chaser.n_links)
+    samples = [SpatialMeasurement(row, layout) for row in _states(result)[:-1:5]]
+    python, compiled = _pair(path, strategy, samples[0])
+    n, worst = scenario.chaser.n_links, 0.0
+    for m in samples:
+        compiled._law.state[:] = SPATIAL_LAW.pack(python, "state", n)
+        a, b = python(m.t, m), compiled(m.t, m)
+        pairs = [(a.base_wrench, b.base_wrench), (a.joint_torques, b.joint_torques)]
+        pairs += [(python.ee_ref, compiled.ee_ref), (python.joint_acceleration, compiled.joint_acceleration)]
+        for x, y in pairs:
+            worst = max(worst, float(np.abs(x - y).max()) / max(1.0, float(np.abs(x).max())))
+    assert worst <= SAMPLE_TOLERANCE, worst
+
+
+@pytest.mark.parametrize("path", EXAMPLES)
+def test_compiled_and_python_spatial_runs_agree_channel_by_channel(path):
+    scenario = load_any_scenario(path)
+    python = simulate(scenario, "combined", duration=DURATION, implementation="python")
+    compiled = simulate(scenario, "combined", duration=DURATION)
+    assert (python.metadata["implementation"], compiled.metadata["implementation"]) == ("python", "c")
+    assert python.status == compiled.status and len(python.t) == len(compiled.t)
+    for name in python.channels:
+        x, y = python[name], compiled[name]
+        if name == "penetration":  # MuJoCo's distance sensor: see PENETRATION_TOLERANCE
+            assert float(np.abs(x - y).max()) <= PENETRATION_TOLERANCE, name
+            continue
+        scale = max(float(np.abs(x).max()), 1e-300)
+        assert float(np.abs(x - y).max()) <= RUN_TOLERANCE * scale, name
+    # the parts' state after the run is the last sample's in C (finish)
+    np.testing.assert_allclose(compiled.controller.joints.angles, python.controller.joints.angles,
+                               rtol=0, atol=1e-12)  # fmt: skip
+
+
+def test_allocated_sensed_and_python_runs_keep_the_python_law():
+    scenario = load_any_scenario("examples/spatial-paper.toml")
+    assert simulate(scenario, "allocated", duration=0.01).metadata["implementation"] == "python"
+    sensed = load_any_scenario("examples/spatial-7dof-realistic.toml")
+    assert simulate(sensed, "combined", duration=0.01).metadata["implementation"] == "python"
+    assert simulate(scenario, "combined", duration=0.01, implementation="python").metadata[
+        "implementation"] == "python"  # fmt: skip
+
+
+def test_every_declared_field_is_read_by_the_spatial_law_and_it_reads_no_other():
+    source = (files("spacecapture.control") / "spatial_capture.c").read_text()
+    used = set(re.findall(r"\b(?:CP|MEM|OUT)_[A-Z0-9_]+\b", source))
+    expected = {f"CP_{f.name.upper()}" for f in SPATIAL_LAW.params.fields}
+    expected |= {f"MEM_{f.name.upper()}" for f in SPATIAL_LAW.state.fields}
+    expected |= {f"OUT_{f.name.upper()}" for f in SPATIAL_OUT.fields}
+    defined = set(re.findall(r"#define ((?:CP|MEM|OUT)_\w+) ", c_header(SPATIAL_BUFFERS, 3)))
+    assert {name for name in defined if not name.endswith("_SIZE")} == expected
+    assert sorted(expected - used) == [], "declared but not read by the compiled law"
+    assert sorted(used - expected) == [], "read by the compiled law but not declared"
+    assert not re.search(r"cp\[CP_LAW_\w+\] == \d", source), "a choice compared with a bare number"
+
+
+def test_the_spatial_state_buffer_and_the_parts_round_trip_bit_for_bit():
+    scenario = load_any_scenario("examples/spatial-7dof.toml")
+    result = simulate(scenario, "combined", duration=0.05)
+    controller, n = result.controller, scenario.chaser.n_links
+    buffer = np.random.default_rng(7).normal(size=SPATIAL_LAW.state.size(n))
+    SPATIAL_LAW.restore(controller, buffer, n)
+    assert np.array_equal(SPATIAL_LAW.pack(controller, "state", n), buffer)

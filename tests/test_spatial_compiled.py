@@ -128,3 +128,37 @@ def test_the_spatial_state_buffer_and_the_parts_round_trip_bit_for_bit():
     buffer = np.random.default_rng(7).normal(size=SPATIAL_LAW.state.size(n))
     SPATIAL_LAW.restore(controller, buffer, n)
     assert np.array_equal(SPATIAL_LAW.pack(controller, "state", n), buffer)
+
+
+@pytest.mark.parametrize(
+    ("path", "strategy"),
+    [(EXAMPLES[0], "combined"), (EXAMPLES[1], "combined"), (EXAMPLES[1], "fixed_base"),
+     (EXAMPLES[0], "independent")],
+)  # fmt: skip
+def test_the_spatial_loop_in_c_is_the_python_loop_bit_for_bit(path, strategy, monkeypatch):
+    """The loop in C (plant/stepper.c, the law called there) against the Python loop calling the same
+    compiled law: every channel equal to the bit, the status and message the same; ``independent`` on
+    the paper's chaser diverges at 1.099 s (the energy monitor), inside the run."""
+    import spacecapture.spatial_simulate as spatial_simulate
+
+    scenario = load_any_scenario(path)
+    in_c = simulate(scenario, strategy, duration=DURATION)
+    monkeypatch.setattr(spatial_simulate, "_law_in_c", lambda run: None)
+    in_python = simulate(scenario, strategy, duration=DURATION)
+    assert (in_c.metadata["loop"], in_python.metadata["loop"]) == ("c", "python")
+    assert in_c.metadata["implementation"] == in_python.metadata["implementation"] == "c"
+    assert (in_c.status, in_c.message) == (in_python.status, in_python.message)
+    assert in_c.status.value == ("diverged" if strategy == "independent" else "completed")
+    for name in in_python.channels:
+        assert np.array_equal(in_c[name], in_python[name], equal_nan=True), name
+    assert np.array_equal(in_c.controller.admittance.pose, in_python.controller.admittance.pose)
+
+
+def test_limited_actuators_and_sensed_runs_keep_the_python_loop():
+    limited = load_any_scenario("examples/spatial-7dof.toml")
+    limited = limited.model_copy(update={"chaser": limited.chaser.model_copy(update={
+        "actuators": limited.chaser.actuators.model_copy(update={"joint_torque": 100.0})})})  # fmt: skip
+    result = simulate(limited, "combined", duration=0.01)
+    assert (result.metadata["implementation"], result.metadata["loop"]) == ("c", "python")
+    sensed = load_any_scenario("examples/spatial-7dof-realistic.toml")
+    assert simulate(sensed, "combined", duration=0.01).metadata["loop"] == "python"

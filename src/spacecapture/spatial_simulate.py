@@ -25,10 +25,11 @@ import numpy as np
 
 from .control.spatial import SpatialMeasurement, make_spatial_controller, quat_rotation
 from .errors import CommandError, ScenarioError
-from .interface import Channel, Command
+from .interface import Channel, Command, LawInC
 from .plant.plant import SpatialActuatorLimits, compressive_force, engine_warnings
 from .plant.scene import SENSORS
 from .plant.spatial_scene import SpatialScene, build_spatial_scene
+from .plant.stepper import CLoop, Code, End, c_loop_available
 from .result import Result, Status
 from .runlog import MAX_LOG_BYTES, allocate_log
 from .scenario.schema import data_digest
@@ -39,6 +40,8 @@ from .watch import DivergenceMonitor, reset_controller, run_duration
 __all__ = ["STATE_CHANNELS", "check_spatial_run", "simulate_spatial", "spatial_state"]
 
 _CHECK_EVERY = 10
+#: Physics steps per call into the loop in C (as the planar loop's).
+_C_CHUNK = 2000
 
 
 def _state_table(n: int) -> tuple[tuple[str, str, int, tuple[str, ...], tuple[str, ...]], ...]:
@@ -233,12 +236,14 @@ def simulate_spatial(scenario: SpatialScenario, strategy: Any = "none", *, durat
     log = _Log(
         run.scene, run.n_steps // run.k_log + 1, channels, duration, allow_large, run.sensor is not None
     )
+    law = _law_in_c(run)
     wall0 = time.perf_counter()
     with np.errstate(all="ignore"), engine_warnings(run.warnings):
-        rows, status, message = _loop(run, log)
+        rows, status, message = _loop(run, log) if law is None else _c_loop(run, log, law)
     wall = time.perf_counter() - wall0
     getattr(controller, "finish", lambda: None)()  # its parts as the last sample in C left them
     metadata = _metadata(scenario, name, duration, wall)
+    metadata["loop"] = "python" if law is None else "c"
     metadata.update(getattr(controller, "result_metadata", dict)())
     if run.fault is not None:
         metadata["traceback"] = "".join(traceback.format_exception(run.fault))
@@ -339,6 +344,60 @@ def _loop(run: _Run, log: _Log) -> tuple[int, Status, str]:
             if said is not None:
                 return row, Status.DIVERGED, said
     return row, Status.COMPLETED, f"completed {run.duration:g} s"
+
+
+def _law_in_c(run: _Run) -> LawInC | None:
+    """The controller's law in C where the whole run can go to the loop in C (``plant/stepper.c``): a
+    compiled law (:class:`~spacecapture.control.compiled.SpatialCompiledLaw`), no sensing plan (the C law
+    takes no delivered navigation yet) and no actuator limits (stepper.c's clipping is the planar
+    actuators'); None: the Python loop :func:`_loop`."""
+    law = getattr(run.controller, "law_in_c", lambda: None)()
+    if law is None or run.sensor is not None or not run.limits.unlimited or not c_loop_available():
+        return None
+    return law
+
+
+def _initial_energy(run: _Run) -> float:
+    """The mechanical energy of the first logged row (the engine's sensors at the initial state), from a
+    copy of the data, which the run's own is left as it is."""
+    import mujoco
+
+    data = copy.copy(run.data)
+    mujoco.mj_forward(run.model, data)
+    sensors = data.sensordata
+    return float(sensors[SENSORS["kinetic_energy"].start] + sensors[SENSORS["potential_energy"].start])
+
+
+def _c_loop(run: _Run, log: _Log, law: LawInC) -> tuple[int, Status, str]:
+    """:func:`_loop` in C (``plant/stepper.c``, the law called there at each sample): the same steps, rows,
+    checks and messages, in chunks of ``_C_CHUNK`` steps (Ctrl-C is served between them)."""
+    monitor = DivergenceMonitor(run.scenario.simulation.max_penetration,
+                                run.scenario.simulation.max_energy_growth, _initial_energy(run))  # fmt: skip
+    loop = CLoop.spatial(run, log, _CHECK_EVERY, law, monitor.energy_limit)
+    code = Code.RUNNING
+    while code == Code.RUNNING:
+        code = Code(loop.advance(loop.step + _C_CHUNK))
+    return _c_ending(run, log, loop.end(code), monitor.initial_energy)
+
+
+def _c_ending(run: _Run, log: _Log, end: End, initial: float) -> tuple[int, Status, str]:
+    """The rows, status and message :func:`_loop` gives where the loop in C ended with ``end``."""
+    t, row = run.data.time, end.row
+    if end.code == Code.COMPLETED:
+        return row, Status.COMPLETED, f"completed {run.duration:g} s"
+    if end.code == Code.BAD_COMMAND:
+        return row, Status.ERROR, f"strategy {run.name!r} commanded a non-finite value at t = {t:.4f} s"
+    if end.code == Code.ENGINE_WARNING:
+        said = f"MuJoCo reset the state in the step to t = {t:.4f} s (strategy {run.name!r})"
+        return row, Status.DIVERGED, f"{said}; nothing after it is logged"
+    if end.code == Code.ENGINE_ERROR:
+        first = (end.detail.strip().splitlines() or ["(no message)"])[0]
+        return row, Status.ERROR, f"MuJoCo error at t = {t:.6g} s: {first}"
+    record = log.rows[row - 1]  # BAD_ROW, MONITOR: the checks of the newest rows, as _loop makes them
+    energy = record[log.sensor("kinetic_energy")] + record[log.sensor("potential_energy")]
+    recent = log.rows[max(row - _CHECK_EVERY, 0) : row]
+    found = _diverged(run, recent, energy, initial, record[log.sensor("distance")])
+    return row, Status.DIVERGED, found or f"the loop in C ended with {end.code.name}"
 
 
 def _sample(run: _Run, snap: np.ndarray, step: int) -> str | None:

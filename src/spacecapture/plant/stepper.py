@@ -174,17 +174,50 @@ class CLoop:
             delay=sensing.delay if sensing is not None else 0, ring_len=sensing.ring if sensing else 1,
             source=source,
         )  # fmt: skip
+        self._attach(L, law, lay.n_actuated, run.held)
+
+    @classmethod
+    def spatial(cls, run: Any, log: Any, check_every: int, law: Any, energy_limit: float) -> CLoop:
+        """The spatial scene's loop (:mod:`spacecapture.spatial_simulate`'s run and log, the same row
+        layout), its law in C (``spatial_capture``, which forms the target's relative twist from the scene's
+        state itself: ``target`` 0 hands it zeros); without sensing and actuator limits (those runs stay in
+        Python); ``energy_limit``: the divergence monitor's, from the initial state's energy."""
+        compiled = _compiled()
+        assert compiled is not None, "check c_loop_available() first"
+        self = cls.__new__(cls)
+        self._code, structure, (step, forward, get_state, handler) = compiled
+        self._keep = [log.rows, run.wanted]
+        self.measured = np.zeros(1)
+        model, sim, n_act = run.model, run.scenario.simulation, 6 + run.layout.n_links
+        L = structure(
+            m=model._address, d=run.data._address, do_step=step, do_forward=forward, do_get_state=get_state,
+            error_hook=handler, log=_address(log.rows), wanted=_address(run.wanted), joint_limit=None,
+            base_force=-1.0, base_torque=-1.0, max_penetration=sim.max_penetration, energy_limit=energy_limit,
+            ring=self._buffer(np.zeros(1)), noise=self._buffer(np.zeros(1)),
+            measured=self._buffer(self.measured, copy=False), n_steps=run.n_steps, step=0, row=0, bad=-1,
+            spec=run.spec, n=model.nv, n_act=n_act, nq=model.nq, target=0, k_ctrl=run.k_ctrl,
+            k_log=run.k_log, check_every=check_every, c_cmd=log.command.start, c_want=log.wanted.start,
+            c_sens=log.sensors.start, c_meas=log.measured.start, c_extra=log.measured.stop,
+            width=log.rows.shape[1], n_extra=log.rows.shape[1] - log.measured.stop,
+            i_kin=log.sensor("kinetic_energy"), i_pot=log.sensor("potential_energy"),
+            i_dist=log.sensor("distance"), sensing=0, delay=0, ring_len=1, source=None,
+        )  # fmt: skip
+        self._attach(L, law, n_act, np.zeros(0))
+        return self
+
+    def _attach(self, L: Any, law: Any, n_act: int, held: np.ndarray) -> None:
+        """The law in C (or the held channels of a controller in Python) into the structure ``L``."""
         if law is not None and law.function is not None:
-            if len(law.out) != lay.n_actuated + L.n_extra:
-                raise CommandError(f"law_in_c(): out has {len(law.out)} values; expected {lay.n_actuated} "
+            if len(law.out) != n_act + L.n_extra:
+                raise CommandError(f"law_in_c(): out has {len(law.out)} values; expected {n_act} "
                                    f"(the command) + {L.n_extra} (the declared channels)")  # fmt: skip
             L.law = law.function
             L.law_p, L.law_cp = self._buffer(law.p), self._buffer(law.cp)  # read only: a copy would do
             self._keep += [law.mem, law.out]  # written by the law: the controller's own buffers, never copies
             L.law_mem, L.law_out = _address(law.mem), _address(law.out)
-            L.extra = L.law_out + 8 * lay.n_actuated
+            L.extra = L.law_out + 8 * n_act
         else:  # the held sample's channels, as the controller in Python left them (Run.hold)
-            L.extra = self._buffer(run.held, copy=False)
+            L.extra = self._buffer(held, copy=False)
         #: The ``Loop`` structure itself: its ``step`` and ``row`` are cheapest read here in a hot loop.
         self.fields = L
         self._ref = ctypes.byref(L)

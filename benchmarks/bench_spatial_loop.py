@@ -6,7 +6,8 @@ the logged states).
     python benchmarks/bench_spatial_loop.py [--scenario examples/spatial-paper.toml] [--strategy combined]
         [--duration 40] [--repeat 3] [--implementation auto]
 
-Prints the best wall time of each, their ratio (issue 30's goal: <= 1.3x), and the runs per core-minute
+Prints the best wall time of each, their ratio (issue 30's goal: <= 1.3x; also of their best CPU times,
+which other processes on a shared machine move less), and the runs per core-minute
 of ``simulate`` from its best CPU time (the process's, one thread; the goal: >= 20 for a 40 s capture).
 ``--implementation python`` times the Python reference of the law (and its Python loop); the default
 runs the compiled law in the loop in C where the strategy has one (combined, independent, fixed_base;
@@ -42,7 +43,7 @@ def main() -> None:
         raise SystemExit(f"{args.scenario}: not a spatial scenario")
     scene = build_spatial_scene(scenario)
     model = scene.model
-    loop, cpu, engine = [], [], []
+    loop, cpu, engine, engine_cpu = [], [], [], []
     for _ in range(args.repeat):
         start, start_cpu = time.perf_counter(), time.process_time()
         result = simulate(
@@ -62,21 +63,23 @@ def main() -> None:
         state0 = np.zeros(mujoco.mj_stateSize(model, mujoco.mjtState.mjSTATE_FULLPHYSICS))
         mujoco.mj_getState(model, data, state0, mujoco.mjtState.mjSTATE_FULLPHYSICS)
         control_spec = int(mujoco.mjtState.mjSTATE_QFRC_APPLIED)
-        start = time.perf_counter()
+        start, start_cpu = time.perf_counter(), time.process_time()
         states, _ = rollout.rollout(
             model, data, state0[None], applied, control_spec=control_spec, nstep=steps
         )
         engine.append(time.perf_counter() - start)
+        engine_cpu.append(time.process_time() - start_cpu)
         nq = model.nq
         replayed = states[0, :, 1 : 1 + nq]
         same = np.abs(replayed - qpos[1:]).max()
-        print(f"  loop {loop[-1]:.2f} s (cpu {cpu[-1]:.2f} s), engine {engine[-1]:.3f} s, replay's largest "
-              f"qpos difference {same:.1e}")  # fmt: skip
+        print(f"  loop {loop[-1]:.2f} s (cpu {cpu[-1]:.2f} s), engine {engine[-1]:.3f} s (cpu "
+              f"{engine_cpu[-1]:.3f} s), replay's largest qpos difference {same:.1e}")  # fmt: skip
     best_loop, best_engine = min(loop), min(engine)
     ratio, rate = best_loop / best_engine, 60.0 / min(cpu)
     how = f"law {result.metadata['implementation']}, loop {result.metadata['loop']}"
     print(f"{args.strategy} ({how}), {args.duration:g} s: loop {best_loop:.2f} s, engine replaying its "
-          f"commands {best_engine:.3f} s, {ratio:.2f}x; {rate:.1f} runs per core-minute")  # fmt: skip
+          f"commands {best_engine:.3f} s, {ratio:.2f}x (in CPU time {min(cpu) / min(engine_cpu):.2f}x); "
+          f"{rate:.1f} runs per core-minute")  # fmt: skip
 
 
 if __name__ == "__main__":

@@ -126,10 +126,11 @@ def test_warnings_are_errors_only_where_asked(monkeypatch):
 
 def test_the_packages_c_builds_without_a_warning(tmp_path, capsys):
     """CI's check (SPACECAPTURE_WERROR=1 in .ci/run) made here too: the generated chain with the control
-    law, and the loop in C, compile with -Wall -Werror and say nothing."""
+    law, the spatial law with engine.c, and the loop in C, compile with -Wall -Werror and say nothing."""
     import mujoco
 
     from spacecapture.model.codegen import load_chain
+    from spacecapture.model.engine import _load_spatial
 
     cc = find_compiler()
     if cc is None:
@@ -137,9 +138,12 @@ def test_the_packages_c_builds_without_a_warning(tmp_path, capsys):
     chain = load_chain(3, folder=tmp_path / "cache")
     include = Path(mujoco.__file__).parent / "include"
     stepper = Path(__import__("spacecapture.plant.stepper").plant.stepper.__file__).with_name("stepper.c")
+    _load_spatial(3, cc, str(include), tmp_path / "cache")
+    (spatial,) = (tmp_path / "cache").glob("spatial3-*/spatial.c")
     capsys.readouterr()
     command = [*cc.split(), *flags(), "-Werror", "-o"]
-    for source, extra in ((chain.folder / "chain.c", []), (stepper, [f"-I{include}"])):
+    sources = ((chain.folder / "chain.c", []), (stepper, [f"-I{include}"]), (spatial, [f"-I{include}"]))
+    for source, extra in sources:
         proc = subprocess.run([*command, str(tmp_path / "out.so"), *extra, str(source), "-lm"],
                               capture_output=True, text=True)  # fmt: skip
         assert proc.returncode == 0 and not proc.stderr.strip(), (source.name, proc.stderr[:2000])

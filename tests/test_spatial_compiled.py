@@ -13,7 +13,9 @@ next, through the contact too, and the runs agree to ``RUN_TOLERANCE`` of each c
 from __future__ import annotations
 
 import re
+import subprocess
 from importlib.resources import files
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -51,7 +53,7 @@ def _states(result) -> np.ndarray:
 
 
 def _pair(path: str, strategy: str, first: SpatialMeasurement):
-    scenario = load_any_scenario(path)
+    scenario = _scenario(path)
     python, compiled = make_spatial_controller(strategy), make_spatial_controller(strategy)
     python.compiled, compiled.compiled = False, None
     python.reset(scenario, first)
@@ -60,10 +62,23 @@ def _pair(path: str, strategy: str, first: SpatialMeasurement):
     return python, compiled
 
 
-@pytest.mark.parametrize("path", EXAMPLES)
-@pytest.mark.parametrize("strategy", ["combined", "fixed_base", "independent"])
+def _scenario(path: str):
+    """An example, or ``realistic-7dof``: examples/spatial-7dof.toml with the realistic actuators (22 N and
+    1 N*m per base axis, 100 N*m joints), allocated's."""
+    if path == "realistic-7dof":
+        from .test_spatial_feasibility import realistic_7dof
+
+        return realistic_7dof()
+    return load_any_scenario(path)
+
+
+@pytest.mark.parametrize(
+    ("path", "strategy"),
+    [(path, strategy) for strategy in ("combined", "fixed_base", "independent") for path in EXAMPLES]
+    + [("realistic-7dof", "allocated"), (EXAMPLES[0], "allocated")],
+)  # fmt: skip
 def test_compiled_spatial_law_agrees_sample_by_sample_along_a_capture(path, strategy):
-    scenario = load_any_scenario(path)
+    scenario = _scenario(path)
     result = simulate(scenario, strategy, duration=DURATION)
     assert result["contact_force"].max() > 10.0  # through the impact
     layout = SpatialLayout(scenario.chaser.n_links)
@@ -75,16 +90,19 @@ def test_compiled_spatial_law_agrees_sample_by_sample_along_a_capture(path, stra
         a, b = python(m.t, m), compiled(m.t, m)
         pairs = [(a.base_wrench, b.base_wrench), (a.joint_torques, b.joint_torques)]
         pairs += [(python.ee_ref, compiled.ee_ref), (python.joint_acceleration, compiled.joint_acceleration)]
+        if strategy == "allocated":
+            pairs.append((python.allocation_level, compiled.allocation_level))
         for x, y in pairs:
             worst = max(worst, float(np.abs(x - y).max()) / max(1.0, float(np.abs(x).max())))
     assert worst <= SAMPLE_TOLERANCE, worst
 
 
-@pytest.mark.parametrize("path", EXAMPLES)
-def test_compiled_and_python_spatial_runs_agree_channel_by_channel(path):
-    scenario = load_any_scenario(path)
-    python = simulate(scenario, "combined", duration=DURATION, implementation="python")
-    compiled = simulate(scenario, "combined", duration=DURATION)
+@pytest.mark.parametrize(("path", "strategy"), [*((path, "combined") for path in EXAMPLES),
+                                               ("realistic-7dof", "allocated")])  # fmt: skip
+def test_compiled_and_python_spatial_runs_agree_channel_by_channel(path, strategy):
+    scenario = _scenario(path)
+    python = simulate(scenario, strategy, duration=DURATION, implementation="python")
+    compiled = simulate(scenario, strategy, duration=DURATION)
     assert (python.metadata["implementation"], compiled.metadata["implementation"]) == ("python", "c")
     assert python.status == compiled.status and len(python.t) == len(compiled.t)
     for name in python.channels:
@@ -99,9 +117,8 @@ def test_compiled_and_python_spatial_runs_agree_channel_by_channel(path):
                                rtol=0, atol=1e-12)  # fmt: skip
 
 
-def test_allocated_sensed_and_python_runs_keep_the_python_law():
+def test_sensed_and_python_runs_keep_the_python_law():
     scenario = load_any_scenario("examples/spatial-paper.toml")
-    assert simulate(scenario, "allocated", duration=0.01).metadata["implementation"] == "python"
     sensed = load_any_scenario("examples/spatial-7dof-realistic.toml")
     assert simulate(sensed, "combined", duration=0.01).metadata["implementation"] == "python"
     assert simulate(scenario, "combined", duration=0.01, implementation="python").metadata[
@@ -162,3 +179,78 @@ def test_limited_actuators_and_sensed_runs_keep_the_python_loop():
     assert (result.metadata["implementation"], result.metadata["loop"]) == ("c", "python")
     sensed = load_any_scenario("examples/spatial-7dof-realistic.toml")
     assert simulate(sensed, "combined", duration=0.01).metadata["loop"] == "python"
+
+
+def _spatial_allocate_in_c(folder: Path):
+    """allocation.c's allocate_rows (the spatial allocation of spatial_capture.c) behind a wrapper, compiled
+    with the package's flags: ``(a, u, level)`` as control/allocation.py's allocate."""
+    import ctypes
+
+    from spacecapture.native import flags
+
+    source = Path(str(files("spacecapture.control") / "allocation.c"))
+    wrapper = folder / "spatial_allocate.c"
+    wrapper.write_text(f'#include "{source}"\n'
+                       "int spatial_allocate(int n, const double *M, const double *h, const double *wanted,\n"
+                       "    const double *weights, double rho, const double *limits, const double *R,\n"
+                       "    double a_max, double *a, double *u) {\n"
+                       "    return allocate_rows(n, M, h, wanted, weights, rho, limits, R, a_max, a, u);\n"
+                       "}\n")  # fmt: skip
+    library = folder / "spatial_allocate.so"
+    subprocess.run([*find_compiler().split(), *flags(), "-Wno-unused-function", "-o", str(library),
+                    str(wrapper), "-lm"], check=True)  # fmt: skip
+    lib = ctypes.CDLL(str(library))
+    pointer = ctypes.c_void_p
+    lib.spatial_allocate.argtypes = [ctypes.c_int, *[pointer] * 4, ctypes.c_double, pointer, pointer,
+                                     ctypes.c_double, pointer, pointer]  # fmt: skip
+
+    def allocate(M, h, wanted, weights, rho, limits, a_max):
+        act, n = limits.actuators, len(h)
+        parts = ((act.force, 3), (act.torque, 3), (act.joint_torque, n - 6))
+        bounds = [np.full(size, -1.0) if values is None else np.broadcast_to(values, (size,))
+                  for values, size in parts]  # fmt: skip
+        given = [np.ascontiguousarray(x, dtype=float) for x in (M, h, wanted, weights, np.concatenate(bounds),
+                                                                 limits.rotation)]  # fmt: skip
+        a, u = np.zeros(n), np.zeros(n)
+        level = lib.spatial_allocate(n, *(x.ctypes.data for x in given[:4]), rho, given[4].ctypes.data,
+                                     given[5].ctypes.data, a_max, a.ctypes.data, u.ctypes.data)  # fmt: skip
+        return a, u, level
+
+    return allocate
+
+
+def test_the_spatial_allocation_in_c_is_the_python_one_at_every_level(tmp_path):
+    """allocate_rows against allocation.py's allocate: tests/test_spatial_allocation.py's problems built by
+    hand (the fallback, Eq. 26 relaxed, the box in a turned base's axes) and its 60 random states of the
+    7-DOF chain with the realistic actuators: the same level, a and u within 1e-9 of their scale."""
+    from spacecapture.control.allocation import FALLBACK, MET, RELAXED, allocate
+    from spacecapture.control.spatial import SpatialModel
+
+    from .test_spatial_allocation import M_DIAG, TURN, _limits, _spatial_problem
+
+    in_c = _spatial_allocate_in_c(tmp_path)
+    base = np.r_[np.full(6, 100.0), np.ones(3)]
+    problems = [
+        (M_DIAG, np.array([30.0, -40.0, 25.0, -5.0, 0.5, 4.0, 200.0, -300.0, 0.5]), np.zeros(9),
+         np.r_[np.zeros(6), np.ones(3)], _limits((22.0, 10.0, 5.0), (1.0, 2.0, 3.0), (100.0,) * 3, TURN)),
+        (M_DIAG, np.r_[np.zeros(6), 20.0, -8.0, 1.0], np.zeros(9), base,
+         _limits((22.0, 10.0, 5.0), (1.0, 2.0, 3.0), (5.0,) * 3, TURN)),
+        (M_DIAG, np.zeros(9), np.r_[1.0, np.zeros(8)], base, _limits((22.0, 10.0, 5.0), None, None, TURN)),
+    ]  # fmt: skip
+    scenario = load_any_scenario("examples/spatial-7dof.toml")
+    model, n, rng = SpatialModel(scenario), scenario.chaser.n_links, np.random.default_rng(30)
+    for _ in range(60):
+        M, h, wanted, rotation = _spatial_problem(rng, model, n)
+        problems.append((M, h, wanted, np.r_[np.full(6, 100.0), np.ones(n)],
+                         _limits((22.0,) * 3, (1.0,) * 3, (100.0,) * n, rotation)))  # fmt: skip
+    levels = []
+    for M, h, wanted, weights, limits in problems:
+        a_max = 1.4 if len(h) == 9 else np.radians(80)
+        (a, u, level), (ac, uc, level_c) = (
+            f(M, h, wanted, weights, 0.0, limits, a_max) for f in (allocate, in_c)
+        )
+        assert level == level_c
+        for x, y in ((a, ac), (u, uc)):
+            assert np.abs(x - y).max() <= 1e-9 * max(1.0, float(np.abs(x).max()))
+        levels.append(level)
+    assert {MET, RELAXED, FALLBACK} <= set(levels)

@@ -58,6 +58,7 @@ __all__ = [
     "SPATIAL_LAW",
     "SPATIAL_OUT",
     "SpatialAdmittanceFields",
+    "SpatialAllocationFields",
     "SpatialBasePDFields",
     "SpatialReferenceFields",
     "SpatialSensorFields",
@@ -611,11 +612,26 @@ class SpatialBasePDFields(Part):
     quat_d: np.ndarray = state(4, "the base attitude the PD holds (unit quaternion)")
 
 
+@dataclass(eq=False)
+class SpatialAllocationFields(Part):
+    """What the spatial ``allocated``'s allocation may ask of the actuators (control/allocation.py's box of
+    the base's axes); < 0: unlimited."""
+
+    weights: np.ndarray = param(6, "the weights of the base's accelerations (the joints': 1)")
+    effort: float = param(1, "the weight rho of |u|^2")
+    force: np.ndarray = param(3, "the bound on the base force along each of its axes [N]")
+    torque: np.ndarray = param(3, "the bound on the base torque about each of its axes [N*m]")
+    joint_torques: np.ndarray = param("N", "the bound on each joint torque [N*m]")
+    relaxed: float = state(1, "the samples so far at which Eq. 26 gave way (level 1)")
+    fallback: float = state(1, "the samples so far commanded by the fallback (level 2)")
+
+
 #: The spatial capture's compiled law (``control/spatial_capture.c``): its parts, each the spatial
 #: strategy's attribute of that name (``law``: its own settings), in the order of their buffers.
 SPATIAL_LAW = Law((
     ("law", SpatialSettingsFields), ("sensor", SpatialSensorFields), ("reference", SpatialReferenceFields),
     ("admittance", SpatialAdmittanceFields), ("joints", JointCommandFields), ("base", SpatialBasePDFields),
+    ("allocation", SpatialAllocationFields),
 ))  # fmt: skip
 
 #: The outputs of the spatial compiled law: the command, then the declared channels.
@@ -624,6 +640,8 @@ SPATIAL_OUT = Buffer("OUT", (
     Field("joint_torques", "N", "[N*m]"),
     Field("ee_ref", 6, "the reference of Eq. 23"),
     Field("joint_acceleration", "N", "the joint accelerations asked of the plant"),
+    Field("allocation_level", 1, "allocated: 0 all met, 1 Eq. 26 relaxed, 2 the fallback (the last field: "
+          "the other strategies do not declare it)"),
 ))  # fmt: skip
 
 #: What the spatial law's compiled code is built with.

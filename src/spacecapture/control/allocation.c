@@ -149,10 +149,13 @@ static int solve_qp(int n, int m, double *Q, const double *c, const double *A, c
     return QP_FAILED;
 }
 
-/* The rows of the actuator limits on u = M a + h (A a >= b, n columns): the force polygon, the base
- * torque, the joint torques (limits = [base force, base torque, joint torques (n - 3)], a negative bound:
- * unlimited). Returns the number of rows. */
-static int actuator_rows(int n, const double *M, const double *h, const double *limits, double *A, double *b) {
+/* The rows of the actuator limits on u = M a + h (A a >= b, n columns). In the plane (rotation null): the
+ * force polygon, the base torque, the joint torques (limits = [base force, base torque, joint torques
+ * (n - 3)]); in 3-D (rotation: the base's attitude, row-major, its axes the columns): the box of the base's
+ * axes, |e_i . u_force| <= F_i and |u_torque,i| <= T_i, then the joint torques (limits = [F (3), T (3),
+ * joint torques (n - 6)]; allocation.py's _box_rows). A negative bound: unlimited. Returns the rows. */
+static int actuator_rows(int n, const double *M, const double *h, const double *limits, const double *rotation,
+                         double *A, double *b) {
     int m = 0;
 #define BOUND(ROW, OFFSET, LIMIT)                                                                       \
     do {                                                                                                 \
@@ -160,39 +163,74 @@ static int actuator_rows(int n, const double *M, const double *h, const double *
         b[m] = (OFFSET) - (LIMIT), b[m + 1] = -(OFFSET) - (LIMIT);                                       \
         m += 2;                                                                                          \
     } while (0)
-    const double force = limits[0], torque = limits[1];
-    if (force >= 0) {
-        const double inner = force * cos(M_PI / ALLOC_FACES);
-        for (int k = 0; k < ALLOC_FACES; ++k) {
-            const double angle = 2 * M_PI * k / ALLOC_FACES, ca = cos(angle), sa = sin(angle);
-            for (int i = 0; i < n; ++i) A[m * n + i] = -(ca * M[i] + sa * M[n + i]);
-            b[m++] = ca * h[0] + sa * h[1] - inner;
+    const int base = rotation ? 6 : 3;
+    if (rotation) {
+        double row[n];
+        /* the axes' index is j: BOUND's own loop runs over i */
+        for (int j = 0; j < 3; ++j) {
+            if (limits[j] < 0) continue;
+            const double e[3] = {rotation[j], rotation[3 + j], rotation[6 + j]};
+            for (int c = 0; c < n; ++c) row[c] = e[0] * M[c] + e[1] * M[n + c] + e[2] * M[2 * n + c];
+            BOUND(row, e[0] * h[0] + e[1] * h[1] + e[2] * h[2], limits[j]);
         }
+        for (int j = 0; j < 3; ++j)
+            if (limits[3 + j] >= 0) BOUND(M + (3 + j) * n, h[3 + j], limits[3 + j]);
+    } else {
+        const double force = limits[0], torque = limits[1];
+        if (force >= 0) {
+            const double inner = force * cos(M_PI / ALLOC_FACES);
+            for (int k = 0; k < ALLOC_FACES; ++k) {
+                const double angle = 2 * M_PI * k / ALLOC_FACES, ca = cos(angle), sa = sin(angle);
+                for (int i = 0; i < n; ++i) A[m * n + i] = -(ca * M[i] + sa * M[n + i]);
+                b[m++] = ca * h[0] + sa * h[1] - inner;
+            }
+        }
+        if (torque >= 0) BOUND(M + 2 * n, h[2], torque);
     }
-    if (torque >= 0) BOUND(M + 2 * n, h[2], torque);
-    for (int k = 0; k < n - 3; ++k)
-        if (limits[2 + k] >= 0) BOUND(M + (3 + k) * n, h[3 + k], limits[2 + k]);
+    const double *joints = limits + (rotation ? 6 : 2);
+    for (int k = 0; k < n - base; ++k)
+        if (joints[k] >= 0) BOUND(M + (base + k) * n, h[base + k], joints[k]);
 #undef BOUND
     return m;
 }
 
-/* u <- u with the base force scaled into the circle of `radius` and each torque clipped to its limit
- * (limits as actuator_rows'). */
-static void clip_command(int n, double *u, const double *limits, double radius) {
-    const double size = hypot(u[0], u[1]);
-    if (limits[0] >= 0 && size > radius)
-        for (int i = 0; i < 2; ++i) u[i] *= radius / size;
-    for (int k = 2; k < n; ++k)
-        if (limits[k - 1] >= 0) u[k] = fmin(fmax(u[k], -limits[k - 1]), limits[k - 1]);
+/* u <- u within the actuator limits (limits and rotation as actuator_rows'): in the plane the base force
+ * scaled into the circle of `radius` and each torque clipped; in 3-D the force turned into the base's axes
+ * and clipped there where a component is beyond its bound (SpatialActuatorLimits.saturate), each torque
+ * clipped. */
+static void clip_command(int n, double *u, const double *limits, double radius, const double *rotation) {
+    if (!rotation) {
+        const double size = hypot(u[0], u[1]);
+        if (limits[0] >= 0 && size > radius)
+            for (int i = 0; i < 2; ++i) u[i] *= radius / size;
+        for (int k = 2; k < n; ++k)
+            if (limits[k - 1] >= 0) u[k] = fmin(fmax(u[k], -limits[k - 1]), limits[k - 1]);
+        return;
+    }
+    double local[3];
+    int beyond = 0;
+    for (int i = 0; i < 3; ++i) {
+        local[i] = rotation[i] * u[0] + rotation[3 + i] * u[1] + rotation[6 + i] * u[2];
+        beyond |= limits[i] >= 0 && fabs(local[i]) > limits[i];
+    }
+    if (beyond) {
+        for (int i = 0; i < 3; ++i)
+            if (limits[i] >= 0) local[i] = fmin(fmax(local[i], -limits[i]), limits[i]);
+        for (int r = 0; r < 3; ++r)
+            u[r] = rotation[3 * r] * local[0] + rotation[3 * r + 1] * local[1] + rotation[3 * r + 2] * local[2];
+    }
+    for (int k = 3; k < n; ++k)
+        if (limits[k] >= 0) u[k] = fmin(fmax(u[k], -limits[k]), limits[k]);
 }
 
 /* The actuator-clipped wanted command, the fallback when no solve succeeded: u = M wanted + h with the
- * base force scaled into the polygon's inner circle and each torque clipped; a = M^-1 (u - h). */
+ * base force scaled into the polygon's inner circle (in 3-D: within the box) and each torque clipped;
+ * a = M^-1 (u - h). */
 static void clipped_command(int n, const double *M, const double *h, const double *wanted,
-                            const double *limits, double *a, double *u) {
+                            const double *limits, const double *rotation, double *a, double *u) {
     double Mc[n * n];
     for (int i = 0; i < n; ++i) u[i] = dot(n, M + i * n, wanted) + h[i];
-    clip_command(n, u, limits, limits[0] * cos(M_PI / ALLOC_FACES));
+    clip_command(n, u, limits, rotation ? 0.0 : limits[0] * cos(M_PI / ALLOC_FACES), rotation);
     for (int i = 0; i < n; ++i) a[i] = u[i] - h[i];
     for (int i = 0; i < n * n; ++i) Mc[i] = M[i];
     if (!cholesky_solve(n, Mc, a))
@@ -213,10 +251,13 @@ static int solve_qp_kept(int n, int m, const double *Q, const double *c, const d
  * cannot also be met, its bound is raised to the least the actuators allow (bisection, between a_max
  * and the joints' largest acceleration with the actuator limits alone, to ALLOC_TOLERANCE of it); where
  * no solve succeeds, the actuator-clipped wanted command. Returns the level: ALLOC_MET, ALLOC_RELAXED or
- * ALLOC_FALLBACK. */
-static int allocate(int n, const double *M, const double *h, const double *wanted, const double *weights,
-                    double rho, const double *limits, double a_max, double *a, double *u) {
-    const int rows = ALLOC_FACES + 2 + 4 * (n - 3);
+ * ALLOC_FALLBACK. limits and rotation as actuator_rows' (rotation null: the plane, 3 base rows; else the
+ * spatial base's 6). */
+static int allocate_rows(int n, const double *M, const double *h, const double *wanted, const double *weights,
+                         double rho, const double *limits, const double *rotation, double a_max, double *a,
+                         double *u) {
+    const int base = rotation ? 6 : 3;
+    const int rows = (rotation ? 12 : ALLOC_FACES + 2) + 4 * (n - base);
     double Q[n * n], c[n], A[rows * n], b[rows], best[n];
     for (int i = 0; i < n; ++i) {
         for (int j = 0; j < n; ++j) {
@@ -228,20 +269,20 @@ static int allocate(int n, const double *M, const double *h, const double *wante
         for (int k = 0; k < n; ++k) sum += M[k * n + i] * h[k];
         c[i] = -2 * weights[i] * wanted[i] + 2 * rho * sum;
     }
-    const int m_act = actuator_rows(n, M, h, limits, A, b), m = m_act + 2 * (n - 3);
-    for (int k = 3; k < n; ++k) { /* Eq. 26, last: -a_k >= -a_max, a_k >= -a_max */
-        const int row = m_act + 2 * (k - 3);
+    const int m_act = actuator_rows(n, M, h, limits, rotation, A, b), m = m_act + 2 * (n - base);
+    for (int k = base; k < n; ++k) { /* Eq. 26, last: -a_k >= -a_max, a_k >= -a_max */
+        const int row = m_act + 2 * (k - base);
         for (int i = 0; i < n; ++i) A[row * n + i] = i == k ? -1.0 : 0.0, A[(row + 1) * n + i] = i == k ? 1.0 : 0.0;
         b[row] = -a_max, b[row + 1] = -a_max;
     }
     int level = ALLOC_MET;
     if (solve_qp_kept(n, m, Q, c, A, b, a) != QP_OPTIMAL) {
         if (solve_qp_kept(n, m_act, Q, c, A, b, best) != QP_OPTIMAL) { /* the actuator limits alone */
-            clipped_command(n, M, h, wanted, limits, a, u);
+            clipped_command(n, M, h, wanted, limits, rotation, a, u);
             return ALLOC_FALLBACK;
         }
         double lo = a_max, hi = a_max;
-        for (int k = 3; k < n; ++k) hi = fmax(hi, fabs(best[k]));
+        for (int k = base; k < n; ++k) hi = fmax(hi, fabs(best[k]));
         for (int i = 0; i < ALLOC_BISECTIONS && hi - lo > ALLOC_TOLERANCE * hi; ++i) {
             const double mid = 0.5 * (lo + hi);
             for (int row = m_act; row < m; ++row) b[row] = -mid;
@@ -256,6 +297,12 @@ static int allocate(int n, const double *M, const double *h, const double *wante
         for (int i = 0; i < n; ++i) a[i] = best[i];
     }
     for (int i = 0; i < n; ++i) u[i] = dot(n, M + i * n, a) + h[i];
-    clip_command(n, u, limits, limits[0]); /* the rows are met to 1e-8: the limits exactly */
+    clip_command(n, u, limits, rotation ? 0.0 : limits[0], rotation); /* the rows are met to 1e-8 */
     return level;
+}
+
+/* The plane's allocation (limits = [base force, base torque, joint torques (n - 3)]). */
+static int allocate(int n, const double *M, const double *h, const double *wanted, const double *weights,
+                    double rho, const double *limits, double a_max, double *a, double *u) {
+    return allocate_rows(n, M, h, wanted, weights, rho, limits, (const double *)0, a_max, a, u);
 }

@@ -93,10 +93,12 @@ class SpatialCompiledLaw:
         self._run = engine.bind("spatial_capture", (self.qpos, self.qvel, self._rel),
                                 (self.params, self.state, self.out))  # fmt: skip
 
-    def in_c(self) -> LawInC:
+    def in_c(self, strategy: Any) -> LawInC:
         """The law for the loop in C; the strategy's state after a run is synchronized by :meth:`finish`."""
         address, p = self._engine.function("spatial_capture")
-        return LawInC(address, p, self.params, self.state, self.out)
+        # allocation_level, the buffer's last field, only allocated's (the law writes it only for allocated)
+        declared = len(self.out) - (0 if strategy.base_law == BaseLaw.ALLOCATED else 1)
+        return LawInC(address, p, self.params, self.state, self.out[:declared])
 
     def finish(self, strategy: Any) -> None:
         """The strategy as the last sample in C left it: its channels and the state of its parts."""
@@ -114,3 +116,7 @@ class SpatialCompiledLaw:
     def _channels(self, strategy: Any) -> None:
         strategy.ee_ref = self._out["ee_ref"].copy()
         strategy.joint_acceleration = self._out["joint_acceleration"].copy()
+        strategy.allocation_level = self._out["allocation_level"].copy()
+        state = SPATIAL_LAW.state.views(self.state, self.n_links)
+        strategy.allocation.relaxed = float(state["allocation_relaxed"][0])
+        strategy.allocation.fallback = float(state["allocation_fallback"][0])

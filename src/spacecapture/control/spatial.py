@@ -1,7 +1,8 @@
 """The spatial capture law (issue 30, item 2), the readable Python reference: the planar law of
-:mod:`.strategies` with every part in three dimensions (docs/spatial.md). ``combined``, ``independent`` and
-``fixed_base`` run compiled where a compiler is found (``spatial_capture.c``,
-:class:`~.compiled.SpatialCompiledLaw`), this reference otherwise and with ``implementation="python"``.
+:mod:`.strategies` with every part in three dimensions (docs/spatial.md). ``combined``, ``independent``,
+``fixed_base`` and ``allocated`` run compiled where a compiler is found and the run is not sensed
+(``spatial_capture.c``, :class:`~.compiled.SpatialCompiledLaw`), this reference otherwise and with
+``implementation="python"``.
 
 The parts, each the planar one's reading in 3-D:
 
@@ -46,6 +47,7 @@ from ..buffers import (
     BaseLaw,
     Jacobian,
     SpatialAdmittanceFields,
+    SpatialAllocationFields,
     SpatialBasePDFields,
     SpatialReferenceFields,
     SpatialSensorFields,
@@ -514,28 +516,45 @@ class SpatialAdmittance(SpatialAdmittanceFields):
         self.pose = self.pose + self.rate * dt
 
 
-@dataclass
-class SpatialAllocation:
+def _bounds(values: np.ndarray | None, size: int) -> np.ndarray:
+    """An actuator's bounds as the allocation's part holds them: < 0 unlimited (None)."""
+    if values is None:
+        return np.full(size, -1.0)
+    return np.broadcast_to(np.asarray(values, dtype=float), (size,))
+
+
+def _given(bounds: np.ndarray) -> tuple[float, ...] | None:
+    return None if bool(np.all(bounds < 0)) else tuple(float(v) for v in bounds)
+
+
+class SpatialAllocation(SpatialAllocationFields):
     """``allocated``'s allocation in 3-D (:mod:`.allocation`): each sample, the accelerations of the six base
-    rows and the N joints nearest the wanted ones (weights ``weights``, the base's above the joints' 1) whose
-    generalized force ``u = H_aa a + C_a - J_a^T F_e`` the actuators can give (``actuators``: per axis of the
+    rows and the N joints nearest the wanted ones (weights ``weights`` of the base's six, above the joints'
+    1) whose generalized force ``u = H_aa a + C_a - J_a^T F_e`` the actuators can give (per axis of the
     base's frame, turned into world axes at the sample's attitude, and per joint) with Eq. 26's ``a_max`` as
     constraints; the levels ``MET``, ``RELAXED`` and ``FALLBACK`` as in the plane, the samples at the last two
-    counted."""
+    counted. Its fields: :class:`~spacecapture.buffers.SpatialAllocationFields` (the bounds, < 0
+    unlimited)."""
 
-    weights: np.ndarray
-    effort: float
-    actuators: SpatialActuatorLimits
-    a_max: float
-    relaxed: int = 0
-    fallback: int = 0
+    @classmethod
+    def of(cls, weights: np.ndarray, effort: float, actuators: SpatialActuatorLimits,
+           n_joints: int) -> SpatialAllocation:  # fmt: skip
+        return cls(weights=weights, effort=effort, force=_bounds(actuators.force, 3),
+                   torque=_bounds(actuators.torque, 3),
+                   joint_torques=_bounds(actuators.joint_torque, n_joints))  # fmt: skip
 
-    def __call__(self, M: np.ndarray, h: np.ndarray, wanted: np.ndarray,
-                 quat: np.ndarray) -> tuple[np.ndarray, np.ndarray, int]:  # fmt: skip
-        """``(a, u, level)`` for ``M = H_aa``, ``h = C_a - J_a^T F_e``, the wanted accelerations (6 + N,) and
-        the base's quaternion ``[w, x, y, z]``."""
+    @property
+    def actuators(self) -> SpatialActuatorLimits:
+        """The plant's limits these bounds are."""
+        return SpatialActuatorLimits(_given(self.force), _given(self.torque), _given(self.joint_torques))
+
+    def __call__(self, M: np.ndarray, h: np.ndarray, wanted: np.ndarray, quat: np.ndarray,
+                 a_max: float) -> tuple[np.ndarray, np.ndarray, int]:  # fmt: skip
+        """``(a, u, level)`` for ``M = H_aa``, ``h = C_a - J_a^T F_e``, the wanted accelerations (6 + N,),
+        the base's quaternion ``[w, x, y, z]`` and Eq. 26's bound ``a_max``."""
+        weights = np.concatenate([self.weights, np.ones(len(wanted) - 6)])
         limits = SpatialLimits(self.actuators, quat_rotation(quat))
-        a, u, level = allocate(M, h, wanted, self.weights, self.effort, limits, self.a_max)
+        a, u, level = allocate(M, h, wanted, weights, self.effort, limits, a_max)
         self.relaxed += level == RELAXED
         self.fallback += level == FALLBACK
         return a, u, level
@@ -581,12 +600,12 @@ class SpatialCapture:
             "joint_acceleration": Channel(tuple(f"th{i}" for i in range(1, n + 1)), ("rad/s^2",) * n),
         }
         self.ee_ref, self.joint_acceleration = np.full(6, np.nan), np.zeros(n)
-        self.allocation: SpatialAllocation | None = None
+        #: ``allocated``'s allocation (every strategy has the part, as the compiled law's buffers do;
+        #: only ``allocated`` calls it)
+        self.allocation = SpatialAllocation.of(
+            s.allocation_weights, c.allocation_effort, SpatialActuatorLimits.from_scenario(scenario), n
+        )
         if self.base_law == BaseLaw.ALLOCATED:
-            weights = np.concatenate([s.allocation_weights, np.ones(n)])
-            self.allocation = SpatialAllocation(
-                weights, c.allocation_effort, SpatialActuatorLimits.from_scenario(scenario), s.accel_limit
-            )
             self.channels["allocation_level"] = Channel(("allocation_level",), ("",))
             self.allocation_level = np.zeros(1)
         q = first.qpos
@@ -609,22 +628,22 @@ class SpatialCapture:
 
     def _compiled_law(self, first: SpatialMeasurement) -> SpatialCompiledLaw | None:
         """The law in C (:class:`~.compiled.SpatialCompiledLaw`), its own settings the part ``law``, unless
-        the Python reference is asked for, the strategy is ``allocated`` (its allocation and estimator are
-        not compiled yet), the run is sensed (a sensing plan delivers the navigation's relative pose and
-        twist, ``first.delivered``, which the C law does not take yet) or no compiler is found: None, the
-        Python reference runs."""
+        the Python reference is asked for, the estimator is on (``allocated``'s rules J, V, B, S where
+        ``[sensing]`` gives them: not compiled yet), the run is sensed (a sensing plan delivers the
+        navigation's relative pose and twist, ``first.delivered``, which the C law does not take yet) or
+        no compiler is found: None, the Python reference runs."""
         est = self.estimator
         plain = (
             est.twist_filter <= 0 and est.joint_filter <= 0 and not est.held_base and not est.contact_twist
         )
-        if self.compiled is False or self.allocation is not None or first.delivered or not plain:
+        if self.compiled is False or first.delivered or not plain:
             return None
         engine = SpatialEngine(self.dyn.model, self.layout.n_links)
         return SpatialCompiledLaw(self, engine) if engine.available else None
 
     def law_in_c(self) -> LawInC | None:
         """The compiled law for the loop in C (None: the Python reference runs)."""
-        return None if self._law is None else self._law.in_c()
+        return None if self._law is None else self._law.in_c(self)
 
     def finish(self) -> None:
         """After a run whose samples ran in C: the parts' state and the channels as C left them."""
@@ -700,7 +719,7 @@ class SpatialCapture:
         a_max = cmd.accel_limit
         joint_acc = self.joint_acceleration = np.minimum(np.maximum(joint_acc, -a_max), a_max)
         base_acc = self.base.acceleration(m.qpos, m.qvel)  # the measured base (the estimator's for the arm)
-        if self.allocation is not None:
+        if self.base_law == BaseLaw.ALLOCATED:
             wanted = np.concatenate([base_acc, joint_acc])
             return self._allocated(H, C, J, wanted, wrench, m.qpos[3:7])
         return self._torques(H, C, J, base_acc, joint_acc, wrench)
@@ -709,9 +728,10 @@ class SpatialCapture:
                    quat: np.ndarray) -> Command:  # fmt: skip
         """``allocated``: the wanted accelerations (6 + N,) realized by the allocation (Eq. 10-14's actuated
         rows within the actuator limits and Eq. 26), the base's attitude ``quat`` placing its axes."""
-        assert self.allocation is not None
         a = slice(0, self.layout.joints_v.stop)
-        accelerations, u, level = self.allocation(H[a, a], C[a] - J[:, a].T @ wrench, wanted, quat)
+        accelerations, u, level = self.allocation(
+            H[a, a], C[a] - J[:, a].T @ wrench, wanted, quat, self.joints.accel_limit
+        )
         self.joint_acceleration = accelerations[6:]
         self.allocation_level = np.array([float(level)])
         return Command(np.ascontiguousarray(u[:6]), np.ascontiguousarray(u[6:]))
@@ -739,9 +759,9 @@ class SpatialCapture:
         it they are the paper's: no filter, the measured base, eps 1 cm/s), each with its rule."""
         implementation = "python" if self._law is None else "c"
         recorded: dict[str, Any] = {"controller_model": "engine", "implementation": implementation}
-        if self.allocation is not None:
+        if self.base_law == BaseLaw.ALLOCATED:
             counts = self.allocation
-            recorded["allocation"] = {"relaxed": counts.relaxed, "fallback": counts.fallback}
+            recorded["allocation"] = {"relaxed": int(counts.relaxed), "fallback": int(counts.fallback)}
         settings: dict[str, Any] = {}
         if self.hold is not None:
             settings = {"base_kp": list(self.hold[0]), "base_kd": list(self.hold[1])}

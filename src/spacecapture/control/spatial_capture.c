@@ -5,14 +5,13 @@
  * spring-sensed wrench (Eq. 1-2 in 3-D), the reference (Eq. 23, 25) and the admittance (Eq. 15) on the
  * face's position and its attitude as a rotation vector from R0, closed-loop inverse kinematics through
  * J_g or J_m with the damped solve and the limits of Eq. 26, the joint tracking loop, the base PD of Eq. 9
- * on the quaternion error and the torques of the strategy's base law and torque model (Eq. 10-14). The
- * strategies without the estimator (combined, independent, fixed_base); allocated and a sensed run keep
- * the Python reference.
+ * on the quaternion error and the torques of the strategy's base law and torque model (Eq. 10-14), or
+ * allocated's allocation. Without the estimator: a sensed run keeps the Python reference.
  *
  * Compiled after model/engine.c (its Engine, at(): the engine reached through the addresses the Python
  * bindings loaded), the header of the spatial law's buffers (SPATIAL_LAW, SPATIAL_OUT of
  * spacecapture/buffers.py: CP_<PART>_<FIELD>, MEM_<PART>_<FIELD>, OUT_<FIELD>, the choices' codes) and
- * allocation.c (its Cholesky solve). @nq@, @nv@ and @N@: the chaser's positions, rates and links.
+ * allocation.c (its Cholesky solve and allocate_rows). @nq@, @nv@ and @N@: the chaser's positions, rates and links.
  *
  * qpos, qvel: the scene's (the chaser's, then the target's free joint); rel: unused (the loop in C hands
  * the planar relative pose; the spatial law forms the target's relative twist from the scene's state).
@@ -260,6 +259,38 @@ static void torques(const double *cp, const double *H, const double *C, const do
         for (int i = 0; i < 6; ++i) out[OUT_BASE_WRENCH + i] = cp[CP_BASE_D0 + i] * wanted[i];
 }
 
+/* allocated (SpatialCapture._allocated): the wanted accelerations (6 + N) realized by the allocation
+ * (Eq. 10-14's actuated rows within the box of the base's axes at its attitude quat, the joints' bounds
+ * and Eq. 26: allocation.c's allocate_rows, the readable reference control/allocation.py's allocate) */
+static void allocated(const double *cp, double *mem, const double *H, const double *C, const double *J,
+                      const double *wanted, const double *wrench, const double *quat, double *out) {
+    enum { nv = @nv@, N = @N@, A = 6 + @N@ };
+    double M[A * A], h[A], weights[A], limits[6 + N], R[9], a[A], u[A];
+    for (int r = 0; r < A; ++r) {
+        for (int c = 0; c < A; ++c) M[r * A + c] = H[r * nv + c];
+        double jw = 0.0;
+        for (int i = 0; i < 6; ++i) jw += J[i * nv + r] * wrench[i];
+        h[r] = C[r] - jw;
+        weights[r] = r < 6 ? cp[CP_ALLOCATION_WEIGHTS + r] : 1.0;
+    }
+    for (int i = 0; i < 3; ++i) {
+        limits[i] = cp[CP_ALLOCATION_FORCE + i];
+        limits[3 + i] = cp[CP_ALLOCATION_TORQUE + i];
+    }
+    for (int k = 0; k < N; ++k) limits[6 + k] = cp[CP_ALLOCATION_JOINT_TORQUES + k];
+    quat_matrix(quat, R);
+    const int level = allocate_rows(A, M, h, wanted, weights, cp[CP_ALLOCATION_EFFORT], limits, R,
+                                    cp[CP_JOINTS_ACCEL_LIMIT], a, u);
+    out[OUT_ALLOCATION_LEVEL] = level;
+    mem[MEM_ALLOCATION_RELAXED] += level == ALLOC_RELAXED;
+    mem[MEM_ALLOCATION_FALLBACK] += level == ALLOC_FALLBACK;
+    for (int i = 0; i < 6; ++i) out[OUT_BASE_WRENCH + i] = u[i];
+    for (int k = 0; k < N; ++k) {
+        out[OUT_JOINT_TORQUES + k] = u[6 + k];
+        out[OUT_JOINT_ACCELERATION + k] = a[6 + k];
+    }
+}
+
 void spatial_capture(const double *restrict qpos, const double *restrict qvel, const double *rel,
                      const double *restrict p, const double *restrict cp, double *restrict mem,
                      double *restrict out) {
@@ -301,5 +332,8 @@ void spatial_capture(const double *restrict qpos, const double *restrict qvel, c
         out[OUT_JOINT_ACCELERATION + k] = wanted[6 + k];
     }
     base_acceleration(cp, mem, qpos, qvel, wanted);
-    torques(cp, H, C, J, wanted, wrench, out);
+    if (cp[CP_LAW_BASE_LAW] == BASE_LAW_ALLOCATED)
+        allocated(cp, mem, H, C, J, wanted, wrench, qpos + 3, out);
+    else
+        torques(cp, H, C, J, wanted, wrench, out);
 }

@@ -335,7 +335,7 @@ def _load_spatial(n_links: int, cc: str, include: str, folder: Path) -> ctypes.C
     target = folder / f"spatial{n_links}-{key}"
     nq, nv = str(n_links + 10), str(n_links + 9)
     law = (control / "spatial_capture.c").read_text()
-    # the spatial law uses allocation.c's Cholesky solve, not yet its allocation (allocated stays Python)
+    # the spatial law calls allocation.c's allocate_rows and Cholesky solve, not the plane's allocate()
     allocation = ('#pragma GCC diagnostic push\n#pragma GCC diagnostic ignored "-Wunused-function"\n'
                   + (control / "allocation.c").read_text() + "\n#pragma GCC diagnostic pop")  # fmt: skip
     law = law.replace("@nq@", nq).replace("@nv@", nv).replace("@N@", str(n_links))

@@ -96,9 +96,8 @@ __all__ = [
 #: What a spatial scenario cannot do yet, said by every command that would need it.
 NOT_BUILT = (
     "not built for spatial scenarios yet (issue 30): 'spacecapture run', 'compare' and 'campaign' run the "
-    "spatial capture law (strategies none, combined, independent, fixed_base, allocated; combined, "
-    "independent and fixed_base compiled where a compiler is found and the run is not sensed, allocated "
-    "in Python; with "
+    "spatial capture law (strategies none, combined, independent, fixed_base, allocated; compiled where a "
+    "compiler is found and the run is not sensed; with "
     "[chaser.actuators] and [sensing]), "
     "'animate' renders a saved spatial run, 'mjcf' and 'scenario show' take spatial scenarios (their chain "
     "[[chaser.links]] or a user's MJCF or URDF arm, chaser.arm; the bound in 3-D, feasibility, in "

@@ -147,36 +147,47 @@ def test_the_spatial_state_buffer_and_the_parts_round_trip_bit_for_bit():
     assert np.array_equal(SPATIAL_LAW.pack(controller, "state", n), buffer)
 
 
+#: The loop in C against the Python loop where the plant clips the base force in the base's axes: the
+#: turn into those axes and back is NumPy's product in Python and a sum in C, which round differently;
+#: measured 1.1e-15 of each channel's scale (the realistic combined, up to its divergence at 0.179 s).
+CLIPPED_TOLERANCE = 1e-13
+
+
 @pytest.mark.parametrize(
     ("path", "strategy"),
     [(EXAMPLES[0], "combined"), (EXAMPLES[1], "combined"), (EXAMPLES[1], "fixed_base"),
-     (EXAMPLES[0], "independent")],
+     (EXAMPLES[0], "independent"), ("realistic-7dof", "allocated"), ("realistic-7dof", "combined")],
 )  # fmt: skip
-def test_the_spatial_loop_in_c_is_the_python_loop_bit_for_bit(path, strategy, monkeypatch):
+def test_the_spatial_loop_in_c_is_the_python_loop(path, strategy, monkeypatch):
     """The loop in C (plant/stepper.c, the law called there) against the Python loop calling the same
     compiled law: every channel equal to the bit, the status and message the same; ``independent`` on
-    the paper's chaser diverges at 1.099 s (the energy monitor), inside the run."""
+    the paper's chaser diverges at 1.099 s (the energy monitor), inside the run; with the realistic
+    actuators (the box of the base's axes, the joints' bounds) ``allocated`` to the bit (its command
+    within the box: the base torque at its bound, no force clipped) and ``combined``, whose force the plant
+    clips until it diverges at 0.179 s, to ``CLIPPED_TOLERANCE``."""
     import spacecapture.spatial_simulate as spatial_simulate
 
-    scenario = load_any_scenario(path)
+    scenario = _scenario(path)
     in_c = simulate(scenario, strategy, duration=DURATION)
     monkeypatch.setattr(spatial_simulate, "_law_in_c", lambda run: None)
     in_python = simulate(scenario, strategy, duration=DURATION)
     assert (in_c.metadata["loop"], in_python.metadata["loop"]) == ("c", "python")
     assert in_c.metadata["implementation"] == in_python.metadata["implementation"] == "c"
     assert (in_c.status, in_c.message) == (in_python.status, in_python.message)
-    assert in_c.status.value == ("diverged" if strategy == "independent" else "completed")
+    diverges = strategy == "independent" or (path, strategy) == ("realistic-7dof", "combined")
+    assert in_c.status.value == ("diverged" if diverges else "completed")
+    clipped = (path, strategy) == ("realistic-7dof", "combined")
     for name in in_python.channels:
-        assert np.array_equal(in_c[name], in_python[name], equal_nan=True), name
-    assert np.array_equal(in_c.controller.admittance.pose, in_python.controller.admittance.pose)
+        x, y = in_python[name], in_c[name]
+        if clipped:
+            assert np.abs(x - y).max() <= CLIPPED_TOLERANCE * max(float(np.abs(x).max()), 1e-300), name
+        else:
+            assert np.array_equal(x, y, equal_nan=True), name
+    if not clipped:
+        assert np.array_equal(in_c.controller.admittance.pose, in_python.controller.admittance.pose)
 
 
-def test_limited_actuators_and_sensed_runs_keep_the_python_loop():
-    limited = load_any_scenario("examples/spatial-7dof.toml")
-    limited = limited.model_copy(update={"chaser": limited.chaser.model_copy(update={
-        "actuators": limited.chaser.actuators.model_copy(update={"joint_torque": 100.0})})})  # fmt: skip
-    result = simulate(limited, "combined", duration=0.01)
-    assert (result.metadata["implementation"], result.metadata["loop"]) == ("c", "python")
+def test_sensed_runs_keep_the_python_loop():
     sensed = load_any_scenario("examples/spatial-7dof-realistic.toml")
     assert simulate(sensed, "combined", duration=0.01).metadata["loop"] == "python"
 

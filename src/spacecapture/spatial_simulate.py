@@ -349,11 +349,10 @@ def _loop(run: _Run, log: _Log) -> tuple[int, Status, str]:
 
 def _law_in_c(run: _Run) -> LawInC | None:
     """The controller's law in C where the whole run can go to the loop in C (``plant/stepper.c``): a
-    compiled law (:class:`~spacecapture.control.compiled.SpatialCompiledLaw`), no sensing plan (the C law
-    takes no delivered navigation yet) and no actuator limits (stepper.c's clipping is the planar
-    actuators'); None: the Python loop :func:`_loop`."""
+    compiled law (:class:`~spacecapture.control.compiled.SpatialCompiledLaw`) and no sensing plan (the C law
+    takes no delivered navigation yet); None: the Python loop :func:`_loop`."""
     law = getattr(run.controller, "law_in_c", lambda: None)()
-    if law is None or run.sensor is not None or not run.limits.unlimited or not c_loop_available():
+    if law is None or run.sensor is not None or not c_loop_available():
         return None
     return law
 

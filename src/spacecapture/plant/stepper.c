@@ -44,7 +44,8 @@ typedef void (*error_fn)(const char *);
     X(double *, log, P)            /* (rows, width) */                                                    \
     X(double *, wanted, P)         /* (n_act,) the command as wanted */                                   \
     X(double *, extra, P)          /* (n_extra,) the declared channels of the held sample */              \
-    X(const double *, joint_limit, P) /* (n_act - 3,) or NULL */                                          \
+    X(const double *, joint_limit, P) /* (n_act - n_base,) or NULL */                                     \
+    X(const double *, base_box, P) /* (6,) the spatial base's bounds per its axes (F, T), or NULL */      \
     X(double *, ring, P)           /* (ring_len, 2 nq): the last states, for the delay */                 \
     X(const double *, noise, P)    /* (samples, 2 nq): the noise of each control sample */                \
     X(const long long *, source, P) /* (samples, 2 nq): the step each value was taken at, or NULL */      \
@@ -61,6 +62,7 @@ typedef void (*error_fn)(const char *);
     X(int, spec, I)                                                                                       \
     X(int, n, I)                                                                                          \
     X(int, n_act, I)                                                                                      \
+    X(int, n_base, I)              /* the base's actuated rows: 3 in the plane, 6 in 3-D */               \
     X(int, nq, I)                                                                                         \
     X(int, target, I)                                                                                     \
     X(int, k_ctrl, I)                                                                                     \
@@ -168,7 +170,34 @@ void sense(Loop *L) {
     measure(L);
 }
 
-/* The control law's command at this sample, within the actuator limits (ActuatorLimits.saturate). */
+/* The spatial base's wrench within the box of its axes (SpatialActuatorLimits.saturate): the force (world
+ * axes) turned into the base's axes by its attitude (mju_quat2Mat's arithmetic) and clipped there where a
+ * component is beyond its bound, the torque (the base's axes) clipped; a bound < 0: unlimited. */
+static void box_clip(const Loop *L, double *u) {
+    const double *q = L->d->qpos + 3, *F = L->base_box, *T = L->base_box + 3;
+    const double q00 = q[0] * q[0], q01 = q[0] * q[1], q02 = q[0] * q[2], q03 = q[0] * q[3];
+    const double q11 = q[1] * q[1], q12 = q[1] * q[2], q13 = q[1] * q[3], q22 = q[2] * q[2];
+    const double q23 = q[2] * q[3], q33 = q[3] * q[3];
+    const double R[9] = {q00 + q11 - q22 - q33, 2 * (q12 - q03), 2 * (q13 + q02),
+                         2 * (q12 + q03), q00 - q11 + q22 - q33, 2 * (q23 - q01),
+                         2 * (q13 - q02), 2 * (q23 + q01), q00 - q11 - q22 + q33};
+    double local[3];
+    int beyond = 0;
+    for (int i = 0; i < 3; ++i) {
+        local[i] = R[i] * u[0] + R[3 + i] * u[1] + R[6 + i] * u[2];
+        beyond |= F[i] >= 0 && fabs(local[i]) > F[i];
+    }
+    if (beyond) {
+        for (int i = 0; i < 3; ++i)
+            if (F[i] >= 0) local[i] = fmin(fmax(local[i], -F[i]), F[i]);
+        for (int r = 0; r < 3; ++r) u[r] = R[3 * r] * local[0] + R[3 * r + 1] * local[1] + R[3 * r + 2] * local[2];
+    }
+    for (int i = 0; i < 3; ++i)
+        if (T[i] >= 0) u[3 + i] = fmin(fmax(u[3 + i], -T[i]), T[i]);
+}
+
+/* The control law's command at this sample, within the actuator limits (ActuatorLimits.saturate; in 3-D
+ * box_clip). */
 static int sample(Loop *L) {
     const mjData *d = L->d;
     if (L->sensing) measure(L);
@@ -181,6 +210,7 @@ static int sample(Loop *L) {
     if (!finite_all(L->wanted, L->n_act)) return BAD_COMMAND;
     double *applied = L->d->qfrc_applied;
     memcpy(applied, L->wanted, sizeof(double) * L->n_act);
+    if (L->base_box) box_clip(L, applied);
     if (L->base_force >= 0) {
         const double magnitude = sqrt(applied[0] * applied[0] + applied[1] * applied[1]);
         if (magnitude > L->base_force) {
@@ -190,9 +220,10 @@ static int sample(Loop *L) {
         }
     }
     if (L->base_torque >= 0) applied[2] = fmin(fmax(applied[2], -L->base_torque), L->base_torque);
+    const int nb = L->n_base;
     if (L->joint_limit)
-        for (int k = 3; k < L->n_act; ++k)
-            applied[k] = fmin(fmax(applied[k], -L->joint_limit[k - 3]), L->joint_limit[k - 3]);
+        for (int k = nb; k < L->n_act; ++k)
+            applied[k] = fmin(fmax(applied[k], -L->joint_limit[k - nb]), L->joint_limit[k - nb]);
     return RUNNING;
 }
 

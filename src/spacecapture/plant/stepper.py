@@ -158,7 +158,7 @@ class CLoop:
         L = structure(
             m=plant.model._address, d=plant.data._address, do_step=step, do_forward=forward,
             do_get_state=get_state, error_hook=handler, log=_address(log), wanted=_address(plant.wanted),
-            joint_limit=joint_limit,
+            joint_limit=joint_limit, base_box=None, n_base=3,
             base_force=-1.0 if limits.base_force is None else limits.base_force,
             base_torque=-1.0 if limits.base_torque is None else limits.base_torque,
             max_penetration=monitor.max_penetration, energy_limit=monitor.energy_limit,
@@ -180,19 +180,25 @@ class CLoop:
     def spatial(cls, run: Any, log: Any, check_every: int, law: Any, energy_limit: float) -> CLoop:
         """The spatial scene's loop (:mod:`spacecapture.spatial_simulate`'s run and log, the same row
         layout), its law in C (``spatial_capture``, which forms the target's relative twist from the scene's
-        state itself: ``target`` 0 hands it zeros); without sensing and actuator limits (those runs stay in
-        Python); ``energy_limit``: the divergence monitor's, from the initial state's energy."""
+        state itself: ``target`` 0 hands it zeros), the actuator limits the box of the base's axes
+        (``base_box``) and the joints'; without sensing (those runs stay in Python); ``energy_limit``: the
+        divergence monitor's, from the initial state's energy."""
         compiled = _compiled()
         assert compiled is not None, "check c_loop_available() first"
         self = cls.__new__(cls)
         self._code, structure, (step, forward, get_state, handler) = compiled
         self._keep = [log.rows, run.wanted]
         self.measured = np.zeros(1)
-        model, sim, n_act = run.model, run.scenario.simulation, 6 + run.layout.n_links
+        model, sim, n_act, act = run.model, run.scenario.simulation, 6 + run.layout.n_links, run.limits
+        box = [np.full(3, -1.0) if bound is None else np.asarray(bound, dtype=float)
+               for bound in (act.force, act.torque)]  # fmt: skip
+        joints = None if act.joint_torque is None else self._buffer(
+            np.broadcast_to(act.joint_torque, (run.layout.n_links,)))  # fmt: skip
         L = structure(
             m=model._address, d=run.data._address, do_step=step, do_forward=forward, do_get_state=get_state,
-            error_hook=handler, log=_address(log.rows), wanted=_address(run.wanted), joint_limit=None,
-            base_force=-1.0, base_torque=-1.0, max_penetration=sim.max_penetration, energy_limit=energy_limit,
+            error_hook=handler, log=_address(log.rows), wanted=_address(run.wanted), joint_limit=joints,
+            base_box=self._buffer(np.concatenate(box)), n_base=6, base_force=-1.0, base_torque=-1.0,
+            max_penetration=sim.max_penetration, energy_limit=energy_limit,
             ring=self._buffer(np.zeros(1)), noise=self._buffer(np.zeros(1)),
             measured=self._buffer(self.measured, copy=False), n_steps=run.n_steps, step=0, row=0, bad=-1,
             spec=run.spec, n=model.nv, n_act=n_act, nq=model.nq, target=0, k_ctrl=run.k_ctrl,

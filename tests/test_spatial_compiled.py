@@ -62,6 +62,12 @@ def _pair(path: str, strategy: str, first: SpatialMeasurement):
     return python, compiled
 
 
+#: A user's arm of 4 joints (examples/spatial-arm.toml): its 6-row task is rank-deficient, the damped
+#: solve's J J^T + 1e-6 I conditioned up to 2.3e6, so each output agrees to what rounding allows there:
+#: this many times machine epsilon times that condition number (measured 3.3: 1.7e-9 of max(1, |x|)).
+ARM_TOLERANCE = 100.0
+
+
 def _scenario(path: str):
     """An example, or ``realistic-7dof``: examples/spatial-7dof.toml with the realistic actuators (22 N and
     1 N*m per base axis, 100 N*m joints), allocated's."""
@@ -265,3 +271,26 @@ def test_the_spatial_allocation_in_c_is_the_python_one_at_every_level(tmp_path):
             assert np.abs(x - y).max() <= 1e-9 * max(1.0, float(np.abs(x).max()))
         levels.append(level)
     assert {MET, RELAXED, FALLBACK} <= set(levels)
+
+
+def test_compiled_spatial_law_agrees_on_a_users_arm_to_what_rounding_allows():
+    """examples/spatial-arm.toml (chaser.arm, an MJCF arm attached to the base): sample by sample from the
+    reference's state along 1.2 s through the impact, each output within ARM_TOLERANCE times epsilon times
+    the condition number of the damped solve at that sample."""
+    scenario = load_any_scenario("examples/spatial-arm.toml")
+    result = simulate(scenario, "combined", duration=DURATION)
+    assert result.metadata["implementation"] == "c" and result["contact_force"].max() > 10.0
+    layout = SpatialLayout(scenario.chaser.n_links)
+    samples = [SpatialMeasurement(row, layout) for row in _states(result)[:-1:5]]
+    python, compiled = _pair("examples/spatial-arm.toml", "combined", samples[0])
+    n, worst = scenario.chaser.n_links, 0.0
+    for m in samples:
+        Jg = python.dyn.terms(m.qpos, m.qvel)[3]
+        allowed = np.finfo(float).eps * np.linalg.cond(Jg @ Jg.T + 1e-6 * np.eye(6))
+        compiled._law.state[:] = SPATIAL_LAW.pack(python, "state", n)
+        a, b = python(m.t, m), compiled(m.t, m)
+        pairs = [(a.base_wrench, b.base_wrench), (a.joint_torques, b.joint_torques)]
+        pairs += [(python.ee_ref, compiled.ee_ref), (python.joint_acceleration, compiled.joint_acceleration)]
+        for x, y in pairs:
+            worst = max(worst, float(np.abs(x - y).max()) / max(1.0, float(np.abs(x).max())) / allowed)
+    assert worst <= ARM_TOLERANCE, worst

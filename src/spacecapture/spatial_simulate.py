@@ -4,8 +4,8 @@ logged every log period; the readable Python loop, as :func:`spacecapture.simula
 the plane (the same order: the state logged before the sample, the command and the sensors after the
 step). :func:`spacecapture.simulate` calls it for a spatial scenario. The built-in laws run compiled where
 a compiler is found and the run is not sensed (one C call per sample,
-:class:`~spacecapture.control.compiled.SpatialCompiledLaw`), the Python law otherwise; without sensing and
-actuator limits, the whole loop runs in C (:func:`_c_loop`).
+:class:`~spacecapture.control.compiled.SpatialCompiledLaw`), the Python law otherwise; with a compiled law
+the whole loop runs in C (:func:`_c_loop`, the actuator limits clipped there too).
 
 The channels (:data:`STATE_CHANNELS`, then the command, the contact and the controller's own) name the
 spatial state: MuJoCo's free joints give a position and a unit quaternion ``[w, x, y, z]``, the linear

@@ -67,7 +67,8 @@ CASES: dict[str, Callable[[dict], None]] = {
 
 
 def cost(data: dict, duration: float) -> None:
-    """The loop's wall time without [sensing] and with a plan that changes nothing, alternated twice."""
+    """The loop's wall time without [sensing] and with a plan that changes nothing, alternated twice; both
+    the Python law and loop (a sensed run keeps them: without [sensing] the compiled ones would run)."""
     plain = {k: v for k, v in data.items() if k != "sensing"}
     timed = {field: {"rate": "1 kHz"} for field in data["sensing"] if field != "delay"}
     cases = {
@@ -76,7 +77,9 @@ def cost(data: dict, duration: float) -> None:
     }
     for _ in range(2):
         for name, scenario in cases.items():
-            result = simulate(scenario, "allocated", duration=duration, progress=False)
+            result = simulate(
+                scenario, "allocated", duration=duration, progress=False, implementation="python"
+            )
             print(f"{name}: {result.metadata['wall_time_s']:.2f} s", flush=True)
 
 

@@ -9,8 +9,9 @@ embedding prints the planar and spatial values and their relative difference. ``
 examples/spatial-7dof.toml with the actuators of examples/realistic-scenario.toml (its [chaser.actuators]:
 22 N and 1 N*m on each of the base's axes, 100 N*m each joint), allocated and combined (the plant clipping
 combined's command), with the actuators' peaks, allocated's levels and the bound's ``min_time``
-(``--base-force``: other thrusters, per base axis). A 40 s spatial run takes 25 to 35 s here (the Python
-law), allocated's longer (its program each sample).
+(``--base-force``: other thrusters, per base axis). A 40 s spatial run takes 2 to 4 s here with the
+compiled law and loop (allocated's realistic one 3.5 to 4.3 s), 18 to 60 s with the Python law
+(docs/spatial.md, "Speed"; ``SPACECAPTURE_IMPLEMENTATION=python`` runs it).
 """
 
 from __future__ import annotations

@@ -2,7 +2,10 @@
 (:mod:`spacecapture.control.spatial`) sampled every control period with its command held, every channel
 logged every log period; the readable Python loop, as :func:`spacecapture.simulate`'s Python loop does in
 the plane (the same order: the state logged before the sample, the command and the sensors after the
-step). :func:`spacecapture.simulate` calls it for a spatial scenario. Not compiled yet.
+step). :func:`spacecapture.simulate` calls it for a spatial scenario. The built-in laws run compiled where
+a compiler is found and the run is not sensed (one C call per sample,
+:class:`~spacecapture.control.compiled.SpatialCompiledLaw`), the Python law otherwise; with a compiled law
+the whole loop runs in C (:func:`_c_loop`, the actuator limits clipped there too).
 
 The channels (:data:`STATE_CHANNELS`, then the command, the contact and the controller's own) name the
 spatial state: MuJoCo's free joints give a position and a unit quaternion ``[w, x, y, z]``, the linear
@@ -23,10 +26,11 @@ import numpy as np
 
 from .control.spatial import SpatialMeasurement, make_spatial_controller, quat_rotation
 from .errors import CommandError, ScenarioError
-from .interface import Channel, Command
+from .interface import Channel, Command, LawInC
 from .plant.plant import SpatialActuatorLimits, compressive_force, engine_warnings
 from .plant.scene import SENSORS
 from .plant.spatial_scene import SpatialScene, build_spatial_scene
+from .plant.stepper import CLoop, Code, End, c_loop_available
 from .result import Result, Status
 from .runlog import MAX_LOG_BYTES, allocate_log
 from .scenario.schema import data_digest
@@ -37,6 +41,8 @@ from .watch import DivergenceMonitor, reset_controller, run_duration
 __all__ = ["STATE_CHANNELS", "check_spatial_run", "simulate_spatial", "spatial_state"]
 
 _CHECK_EVERY = 10
+#: Physics steps per call into the loop in C (as the planar loop's).
+_C_CHUNK = 2000
 
 
 def _state_table(n: int) -> tuple[tuple[str, str, int, tuple[str, ...], tuple[str, ...]], ...]:
@@ -79,13 +85,19 @@ def spatial_state(result: Result) -> tuple[np.ndarray, np.ndarray]:
     return out[0], out[1]
 
 
-def _chosen(implementation: str | None) -> None:
+def _chosen(implementation: str | None) -> str:
+    """The implementation asked for (the argument, else ``$SPACECAPTURE_IMPLEMENTATION``, else "auto"):
+    "python" the Python law; "auto" and "c" the compiled law where the strategy has one ("c" refused where
+    no compiler is found), the Python law otherwise (a sensed run)."""
+    from .native import find_compiler
+
     chosen = implementation or os.environ.get("SPACECAPTURE_IMPLEMENTATION") or "auto"
     if chosen not in ("auto", "c", "python"):
         raise ScenarioError(f"implementation = {chosen!r}: allowed are auto, c, python")
-    if chosen == "c":
-        raise ScenarioError("implementation = 'c': the spatial law and loop are not compiled yet (issue 30: "
-                            "the Python reference); give 'python' or 'auto'")  # fmt: skip
+    if chosen == "c" and find_compiler() is None:
+        raise ScenarioError("implementation = 'c': no C compiler was found here (the spatial law's compiled "
+                            "form needs one); give 'python' or 'auto'")  # fmt: skip
+    return chosen
 
 
 def _controller(strategy: Any) -> tuple[Any, str]:
@@ -204,8 +216,8 @@ def simulate_spatial(scenario: SpatialScenario, strategy: Any = "none", *, durat
         ``reset(scenario, first)`` and ``__call__(t, measurement) -> Command`` (a copy of it is driven).
     duration : float, optional
         Simulated time [s]; default ``simulation.duration``.
-    implementation : {"auto", "python"}, optional
-        "c" is refused: the spatial law is not compiled yet.
+    implementation : {"auto", "c", "python"}, optional
+        "python": the Python law; else the compiled law where the strategy has one (:func:`_chosen`).
     allow_large : bool
         Allow a log larger than ``MAX_LOG_BYTES`` (:func:`~spacecapture.runlog.allocate_log`).
 
@@ -225,11 +237,14 @@ def simulate_spatial(scenario: SpatialScenario, strategy: Any = "none", *, durat
     log = _Log(
         run.scene, run.n_steps // run.k_log + 1, channels, duration, allow_large, run.sensor is not None
     )
+    law = _law_in_c(run)
     wall0 = time.perf_counter()
     with np.errstate(all="ignore"), engine_warnings(run.warnings):
-        rows, status, message = _loop(run, log)
+        rows, status, message = _loop(run, log) if law is None else _c_loop(run, log, law)
     wall = time.perf_counter() - wall0
+    getattr(controller, "finish", lambda: None)()  # its parts as the last sample in C left them
     metadata = _metadata(scenario, name, duration, wall)
+    metadata["loop"] = "python" if law is None else "c"
     metadata.update(getattr(controller, "result_metadata", dict)())
     if run.fault is not None:
         metadata["traceback"] = "".join(traceback.format_exception(run.fault))
@@ -248,8 +263,10 @@ def _begin(
     """A run set up to its first step: the duration, the implementation and the strategy checked, the
     controller reset (one that raises: a ControllerError naming it, as in the plane); its channels."""
     duration = run_duration(duration, scenario.simulation.duration)
-    _chosen(implementation)
+    chosen = _chosen(implementation)
     controller, name = _controller(strategy)
+    if chosen == "python" and getattr(controller, "compiled", False) is None:
+        controller.compiled = False
     run = _Run(scenario, scene or build_spatial_scene(scenario), controller, name, duration)
     snap = run.snapshot()
     first = (
@@ -328,6 +345,59 @@ def _loop(run: _Run, log: _Log) -> tuple[int, Status, str]:
             if said is not None:
                 return row, Status.DIVERGED, said
     return row, Status.COMPLETED, f"completed {run.duration:g} s"
+
+
+def _law_in_c(run: _Run) -> LawInC | None:
+    """The controller's law in C where the whole run can go to the loop in C (``plant/stepper.c``): a
+    compiled law (:class:`~spacecapture.control.compiled.SpatialCompiledLaw`) and no sensing plan (the C law
+    takes no delivered navigation yet); None: the Python loop :func:`_loop`."""
+    law = getattr(run.controller, "law_in_c", lambda: None)()
+    if law is None or run.sensor is not None or not c_loop_available():
+        return None
+    return law
+
+
+def _initial_energy(run: _Run) -> float:
+    """The mechanical energy of the first logged row (the engine's sensors at the initial state), from a
+    copy of the data, which the run's own is left as it is."""
+    import mujoco
+
+    data = copy.copy(run.data)
+    mujoco.mj_forward(run.model, data)
+    sensors = data.sensordata
+    return float(sensors[SENSORS["kinetic_energy"].start] + sensors[SENSORS["potential_energy"].start])
+
+
+def _c_loop(run: _Run, log: _Log, law: LawInC) -> tuple[int, Status, str]:
+    """:func:`_loop` in C (``plant/stepper.c``, the law called there at each sample): the same steps, rows,
+    checks and messages, in chunks of ``_C_CHUNK`` steps (Ctrl-C is served between them)."""
+    monitor = DivergenceMonitor(run.scenario.simulation.max_penetration,
+                                run.scenario.simulation.max_energy_growth, _initial_energy(run))  # fmt: skip
+    loop = CLoop.spatial(run, log, _CHECK_EVERY, law, monitor.energy_limit)
+    code = Code.RUNNING
+    while code == Code.RUNNING:
+        code = Code(loop.advance(loop.step + _C_CHUNK))
+    return _c_ending(run, log, loop.end(code), monitor.initial_energy)
+
+
+def _c_ending(run: _Run, log: _Log, end: End, initial: float) -> tuple[int, Status, str]:
+    """The rows, status and message :func:`_loop` gives where the loop in C ended with ``end``."""
+    t, row = run.data.time, end.row
+    if end.code == Code.COMPLETED:
+        return row, Status.COMPLETED, f"completed {run.duration:g} s"
+    if end.code == Code.BAD_COMMAND:
+        return row, Status.ERROR, f"strategy {run.name!r} commanded a non-finite value at t = {t:.4f} s"
+    if end.code == Code.ENGINE_WARNING:
+        said = f"MuJoCo reset the state in the step to t = {t:.4f} s (strategy {run.name!r})"
+        return row, Status.DIVERGED, f"{said}; nothing after it is logged"
+    if end.code == Code.ENGINE_ERROR:
+        first = (end.detail.strip().splitlines() or ["(no message)"])[0]
+        return row, Status.ERROR, f"MuJoCo error at t = {t:.6g} s: {first}"
+    record = log.rows[row - 1]  # BAD_ROW, MONITOR: the checks of the newest rows, as _loop makes them
+    energy = record[log.sensor("kinetic_energy")] + record[log.sensor("potential_energy")]
+    recent = log.rows[max(row - _CHECK_EVERY, 0) : row]
+    found = _diverged(run, recent, energy, initial, record[log.sensor("distance")])
+    return row, Status.DIVERGED, found or f"the loop in C ended with {end.code.name}"
 
 
 def _sample(run: _Run, snap: np.ndarray, step: int) -> str | None:

@@ -158,7 +158,7 @@ CAMPAIGNS = {"realistic": "realistic", "realistic-heldout": "realistic-heldout",
              "realism-costs": "realism-costs", "strategies": "strategies",
              "realistic-grid": "realistic-grid", "realistic-grid2": "realistic-grid2",
              "realistic-grid3": "realistic-grid3", "realistic-grid4": "realistic-grid4",
-             "realistic-grid5": "realistic-grid5"}  # fmt: skip
+             "realistic-grid5": "realistic-grid5", "spatial-campaign": "spatial-campaign"}  # fmt: skip
 
 
 @pytest.mark.parametrize("folder", sorted(CAMPAIGNS))
@@ -170,6 +170,7 @@ def test_no_committed_run_captures_faster_than_its_min_time(folder):
 
     from spacecapture.campaign import load_campaign
     from spacecapture.campaign.summary import row_scenario
+    from spacecapture.scenario.files import any_scenario_from_dict  # planar or spatial
 
     campaign = load_campaign(ROOT / "examples" / f"{CAMPAIGNS[folder]}.toml")
     table = pd.read_parquet(ROOT / "docs" / folder / "campaign.parquet")
@@ -186,7 +187,7 @@ def test_no_committed_run_captures_faster_than_its_min_time(folder):
         data = row_scenario(campaign, rows.iloc[0].to_dict())
         key = json.dumps({k: v for k, v in data.items() if k not in ("control", "sensing")}, sort_keys=True)
         if key not in bounds:
-            bounds[key] = feasibility(scenario_from_dict(data), campaign.campaign.duration)["min_time"]
+            bounds[key] = feasibility(any_scenario_from_dict(data), campaign.campaign.duration)["min_time"]
         early = rows[rows["stable_since"] < bounds[key]]
         assert early.empty, (
             f"{folder}: runs {list(early['index'])} captured before min_time {bounds[key]:.3g} s"

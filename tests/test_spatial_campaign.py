@@ -195,7 +195,9 @@ def test_the_spatial_campaign_example_loads_with_its_200_scenarios():
     specs = run_specs(campaign)
     assert campaign.dimension == "spatial" and len(campaign.base["chaser"]["links"]) == 7
     assert len({s.scenario for s in specs}) >= 200
-    assert campaign.campaign.strategies == ["combined", "fixed_base"]
+    assert campaign.campaign.strategies == ["combined", "fixed_base", "allocated_real"]
+    real = campaign.campaign.variants["allocated_real"]  # allocated on the realistic actuators
+    assert real.strategy == "allocated" and real.scenario["chaser"]["actuators"]["base_force"] == "22 N"
     keys = {k.split("[")[0] for k in specs[0].values}
     drawn = ("spin", "approach_elevation", "vertical_offset", "lateral_offset", "approach_angle")
     target = {f"initial.target.{k}" for k in drawn}

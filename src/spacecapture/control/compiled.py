@@ -66,12 +66,7 @@ class CompiledLaw:
 
     def _channels(self, strategy: Any) -> None:
         """The strategy's declared channels as the last sample left them (copies)."""
-        strategy.ee_ref = self._out["ee_ref"].copy()
-        strategy.joint_acceleration = self._out["joint_acceleration"].copy()
-        strategy.allocation_level = self._out["allocation_level"].copy()
-        state = IMPEDANCE_LAW.state.views(self.state, self.n_links)
-        strategy.allocation.relaxed = float(state["allocation_relaxed"][0])
-        strategy.allocation.fallback = float(state["allocation_fallback"][0])
+        _channels(strategy, self._out, IMPEDANCE_LAW.state.views(self.state, self.n_links))
 
 
 class SpatialCompiledLaw:
@@ -114,9 +109,14 @@ class SpatialCompiledLaw:
         return Command(self._out["base_wrench"].copy(), self._out["joint_torques"].copy())
 
     def _channels(self, strategy: Any) -> None:
-        strategy.ee_ref = self._out["ee_ref"].copy()
-        strategy.joint_acceleration = self._out["joint_acceleration"].copy()
-        strategy.allocation_level = self._out["allocation_level"].copy()
-        state = SPATIAL_LAW.state.views(self.state, self.n_links)
-        strategy.allocation.relaxed = float(state["allocation_relaxed"][0])
-        strategy.allocation.fallback = float(state["allocation_fallback"][0])
+        _channels(strategy, self._out, SPATIAL_LAW.state.views(self.state, self.n_links))
+
+
+def _channels(strategy: Any, out: dict[str, np.ndarray], state: dict[str, np.ndarray]) -> None:
+    """A strategy's declared channels and its allocation's counts as the last sample in C left them
+    (copies), from the law's output views ``out`` and state views ``state`` (planar or spatial)."""
+    strategy.ee_ref = out["ee_ref"].copy()
+    strategy.joint_acceleration = out["joint_acceleration"].copy()
+    strategy.allocation_level = out["allocation_level"].copy()
+    strategy.allocation.relaxed = float(state["allocation_relaxed"][0])
+    strategy.allocation.fallback = float(state["allocation_fallback"][0])

@@ -142,7 +142,9 @@ def _quiet_dask() -> None:
 
     import distributed  # noqa: F401  (first: importing it sets its loggers' levels)
 
-    for name in ("distributed", "distributed.client", "tornado"):  # the client has a level of its own
+    # the client and tornado's application log have levels of their own (dask's logging config sets
+    # tornado.application to error: the traceback came through it again after tornado alone was silenced)
+    for name in ("distributed", "distributed.client", "tornado", "tornado.application"):
         logging.getLogger(name).setLevel(logging.CRITICAL)
 
 

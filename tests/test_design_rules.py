@@ -345,11 +345,14 @@ H_DIAGONAL = np.array([400.0, 400.0, 400.0, 50.0, 40.0, 30.0])
 CUBE = np.array([0.05] * 3 + [math.radians(1.0)] * 3) / math.sqrt(3)
 
 
-def _hold_3d(sensing=None):
+def _hold_3d(sensing=None, actuators=None):
     from spacecapture.control.design import spatial_hold
+    from spacecapture.control.spatial import SpatialSettings
 
     H = np.diag([*H_DIAGONAL, 7.0])  # the joint's entry is not the base's
-    gains = spatial_hold(_spatial(sensing=sensing), H)
+    scenario = _spatial(actuators, sensing=sensing) if actuators is not None else _spatial(sensing=sensing)
+    paper = SpatialSettings.from_scenario(scenario)
+    gains = spatial_hold(scenario, H, (paper.base_kp, paper.base_kd))
     assert gains is not None
     return np.array(gains[0]), np.array(gains[1])
 
@@ -388,7 +391,8 @@ def test_the_spatial_allocated_flies_rule_h_from_its_model_and_the_others_the_pa
     ee = scenario.chaser.end_effector
     total = scenario.chaser.base.mass + 10.0 + ee.housing.mass + ee.slider.mass + ee.plate.mass
     assert np.diag(H)[:3] == pytest.approx([total] * 3, rel=1e-12)  # the locked chaser's mass on each axis
-    kp, kd = spatial_hold(scenario, H)
+    paper = SpatialSettings.from_scenario(scenario)
+    kp, kd = spatial_hold(scenario, H, (paper.base_kp, paper.base_kd))
     assert (law.base.kp == kp).all() and (law.base.kd == kd).all()
     assert law.result_metadata()["design"]["settings"] == {"base_kp": list(kp), "base_kd": list(kd)}
     paper = SpatialSettings.from_scenario(scenario)
@@ -397,13 +401,52 @@ def test_the_spatial_allocated_flies_rule_h_from_its_model_and_the_others_the_pa
     assert (combined.base.kp == paper.base_kp).all() and "design" not in combined.result_metadata()
 
 
-@pytest.mark.parametrize("actuators", [{}, {"base_force": "22 N"}, {"base_torque": "1 N*m"}])
-def test_the_spatial_allocated_without_bounded_base_keeps_the_papers_gains(actuators):
+def test_the_spatial_allocated_without_a_bounded_base_keeps_the_papers_gains():
     from spacecapture.control.spatial import SPATIAL_STRATEGIES, SpatialSettings
 
-    scenario = _spatial(actuators)
+    scenario = _spatial({})
     law = SPATIAL_STRATEGIES["allocated"]()
     law.reset(scenario, _spatial_first(scenario))
     paper = SpatialSettings.from_scenario(scenario)
     assert (law.base.kp == paper.base_kp).all() and (law.base.kd == paper.base_kd).all()
     assert "design" not in law.result_metadata()
+
+
+@pytest.mark.parametrize("bounded", ["base_force", "base_torque"])
+def test_the_spatial_hold_takes_the_rule_on_the_bounded_axes_and_the_papers_on_the_others(bounded):
+    """Each axis on its own bound: a box of thrusters without a bound on the wheels (or the reverse) gets
+    rule H on its bounded axes and the paper's gains on the others (before, either bound missing left the
+    paper's gains on all six)."""
+    from spacecapture.control.spatial import SpatialSettings
+
+    actuators = {bounded: SPATIAL_BOX[bounded]}
+    kp, kd = _hold_3d(actuators=actuators)
+    box_kp, box_kd = _hold_3d()
+    paper = SpatialSettings.from_scenario(_spatial(actuators))
+    rule = slice(0, 3) if bounded == "base_force" else slice(3, 6)
+    other = slice(3, 6) if bounded == "base_force" else slice(0, 3)
+    assert (kp[rule] == box_kp[rule]).all() and (kd[rule] == box_kd[rule]).all()
+    assert (kp[other] == paper.base_kp[other]).all() and (kd[other] == paper.base_kd[other]).all()
+
+
+def test_an_unlimited_hold_is_still_slower_than_a_correlated_navigation_error():
+    """Rule H's correlation pole is the navigation's, not the actuators': on unlimited actuators the paper's
+    gains stand but kp <= kd / (2 tau) where the base pose's error is Gauss-Markov (5 mm over 10 s: the
+    paper's 5000 N/m against 1000 N*s/m is a pole at 5 1/s, a hundred times the error's 0.05 1/s), in
+    the plane and in 3-D; the axes without a correlated error keep the paper's kp."""
+    from spacecapture.control.spatial import SPATIAL_STRATEGIES, SpatialSettings
+
+    sensing = {"base_pose": {"markov": ["5 mm", "5 mm", 0.0], "markov_time": "10 s"}}
+    planar = scenario_from_dict({"sensing": sensing})
+    got = design(planar, _first(planar)).settings
+    paper_kp, paper_kd = planar.control.base_kp, planar.control.base_kd
+    assert got["base_kd"] == pytest.approx(paper_kd, rel=1e-12)
+    assert got["base_kp"][:2] == pytest.approx([paper_kd[0] / 20.0] * 2, rel=1e-12)
+    assert got["base_kp"][2] == paper_kp[2] and got["base_kp"][0] < paper_kp[0] / 50
+    correlated = {"markov": [0.005, 0.005, 0.005, 0, 0, 0], "markov_time": "10 s"}
+    spatial = _spatial({}, sensing={"base_pose": correlated})
+    law = SPATIAL_STRATEGIES["allocated"]()
+    law.reset(spatial, _spatial_first(spatial))
+    paper = SpatialSettings.from_scenario(spatial)
+    assert (law.base.kd == paper.base_kd).all() and (law.base.kp[3:] == paper.base_kp[3:]).all()
+    assert law.base.kp[:3] == pytest.approx(paper.base_kd[:3] / 20.0, rel=1e-12)

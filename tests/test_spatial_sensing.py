@@ -239,7 +239,7 @@ def _reference():
 def test_a_spatial_run_without_sensing_is_the_one_main_wrote_before(case, monkeypatch):
     monkeypatch.chdir(ROOT)
     # written before rule H in 3-D: its allocated case flew the paper's gains, as here without the rule
-    monkeypatch.setattr("spacecapture.control.spatial.spatial_hold", lambda scenario, H: None)
+    monkeypatch.setattr("spacecapture.control.spatial.spatial_hold", lambda scenario, H, paper: None)
     make, reference = _reference()
     name, scenario, strategy, duration = make.cases()[case]
     # the Python law, which wrote them (the compiled law is held to it in tests/test_spatial_compiled.py)

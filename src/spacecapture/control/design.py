@@ -21,7 +21,11 @@ H. **The base's hold** (Eq. 9). The allocation realizes the PD's acceleration th
      ``kp_i / kd_i`` at most half its rate, ``kp_i <= kd_i / (2 tau)``: a filter cannot remove an error
      correlated over seconds, and a hold that follows it moves the base, and the captured target with it
      relative to the plate; slower than the error, the hold averages it (the rate, accurate, still damps).
-   Without a bound on an axis the paper's gains stand (nothing limits them: the ideal ceiling). In 3-D
+   Without a bound on an axis the paper's gains stand for the authority and the navigation's tenth
+   (nothing limits them: the ideal ceiling's), and the correlation's pole still slows them: a hold that
+   follows a correlated error moves the base whatever its actuators (without it, allocated on unlimited
+   actuators under examples/realistic-scenario.toml's navigation met all five in none of the fifth grid's
+   first 257 scenarios: the base followed its 5 mm, 10 s position error, the target 8-15 mm/s off it). In 3-D
    the spatial ``allocated`` takes the same arithmetic (:func:`hold_gains`) on the base's six axes
    (:func:`spatial_hold`: the box's bound on each axis, ``b / sqrt 3`` and ``theta_b / sqrt 3`` per axis);
    the spatial law's other strategies keep the paper's gains.
@@ -171,39 +175,60 @@ def _sigma(sensing: Any, name: str, models: tuple[str, ...] = ("white", "markov"
     return np.sqrt(total)
 
 
-def hold_gains(bound: np.ndarray, threshold: np.ndarray, mass: np.ndarray, sensing: Any,
-               size: int) -> tuple[tuple[float, ...], tuple[float, ...]]:  # fmt: skip
+#: A hold's acceleration gains (kp, kd), one per axis each.
+Gains = tuple[tuple[float, ...], tuple[float, ...]]
+
+
+def hold_gains(bound: np.ndarray, threshold: np.ndarray, mass: np.ndarray, sensing: Any, size: int,
+               paper: tuple[np.ndarray, np.ndarray]) -> Gains:  # fmt: skip
     """Rule H's arithmetic per axis (module docstring), the plane's and space's one home: the base's
-    acceleration gains ``(kp, kd)`` of Eq. 9 from each axis's bound ``u_i``, requirement (c)'s threshold
-    ``e_i`` and ``M_i`` (arrays of ``size``), and ``sensing``'s ``base_pose`` and ``base_twist`` errors on
-    those ``size`` components: the authority, the navigation's tenth, the correlation's slow pole."""
+    acceleration gains ``(kp, kd)`` of Eq. 9 from each axis's bound ``u_i`` (inf: unlimited), requirement
+    (c)'s threshold ``e_i`` and ``M_i`` (arrays of ``size``), and ``sensing``'s ``base_pose`` and
+    ``base_twist`` errors on those ``size`` components: the authority, the navigation's tenth, the
+    correlation's slow pole. On an unlimited axis the ``paper``'s gains ``(kp, kd)`` stand for the first
+    two (nothing limits them) and the correlation's pole still slows them: it is not the actuators'."""
     pose, twist = _sigma(sensing, "base_pose", size=size), _sigma(sensing, "base_twist", size=size)
-    authority = 2 * bound / (mass * threshold)  # w^2: the whole bound at half the threshold
+    free = ~np.isfinite(bound)
     with np.errstate(divide="ignore", invalid="ignore"):
+        authority = 2 * bound / (mass * threshold)  # w^2: the whole bound at half the threshold
         kd = np.minimum(
             2 * np.sqrt(authority), np.where(twist > 0, NOISE_SHARE * bound / (mass * twist), np.inf)
         )
         kp = np.minimum(authority, np.where(pose > 0, NOISE_SHARE * bound / (mass * pose), np.inf))
+        kp, kd = np.where(free, paper[0], kp), np.where(free, paper[1], kd)
         correlated = np.broadcast_to(np.asarray(sensing.base_pose.markov, dtype=float), (size,)) > 0
         kp = np.where(correlated, np.minimum(kp, kd / (2 * sensing.base_pose.markov_time)), kp)
     return tuple(float(x) for x in kp), tuple(float(x) for x in kd)
 
 
-def _hold(scenario: Scenario, H: np.ndarray) -> tuple[tuple[float, ...], tuple[float, ...]] | None:
-    """Rule H: the base gains (acceleration gains), or None where an axis is unlimited."""
-    act, req = scenario.chaser.actuators, scenario.requirements
-    if act.base_force is None or act.base_torque is None:
-        return None
-    bound = np.array([act.base_force / math.sqrt(2)] * 2 + [act.base_torque])
+def _not_the_papers(gains: Gains, paper: tuple[np.ndarray, np.ndarray]) -> Gains | None:
+    """Rule H's gains, or None where they are the paper's on every axis (every axis unlimited and no
+    correlated error: the ideal ceiling's hold)."""
+    same = all(np.array_equal(np.asarray(g), p) for g, p in zip(gains, paper, strict=True))
+    return None if same else gains
+
+
+def _unlimited(value: Any, size: int) -> np.ndarray:
+    """An actuator's bound on ``size`` axes (None: unlimited, inf on each)."""
+    return np.full(size, np.inf) if value is None else np.broadcast_to(np.asarray(value, float), (size,))
+
+
+def _hold(scenario: Scenario, H: np.ndarray) -> Gains | None:
+    """Rule H: the base gains (acceleration gains), the paper's where an axis is unlimited (but for the
+    correlation's pole); None where they are the paper's on every axis."""
+    act, req, control = scenario.chaser.actuators, scenario.requirements, scenario.control
+    force = _unlimited(None if act.base_force is None else act.base_force / math.sqrt(2), 2)
+    bound = np.concatenate([force, _unlimited(act.base_torque, 1)])
     threshold = np.array([req.base_position / math.sqrt(2)] * 2 + [req.base_attitude])
-    return hold_gains(bound, threshold, np.diag(H)[:3], scenario.sensing, 3)
+    paper = (np.asarray(control.base_kp, float), np.asarray(control.base_kd, float))
+    return _not_the_papers(hold_gains(bound, threshold, np.diag(H)[:3], scenario.sensing, 3, paper), paper)
 
 
-def spatial_hold(scenario: SpatialScenario,
-                 H: np.ndarray) -> tuple[tuple[float, ...], tuple[float, ...]] | None:  # fmt: skip
+def spatial_hold(scenario: SpatialScenario, H: np.ndarray,
+                 paper: tuple[np.ndarray, np.ndarray]) -> Gains | None:  # fmt: skip
     """Rule H in 3-D, for the spatial ``allocated``: the base's six acceleration gains ``[x, y, z, about x,
-    about y, about z]`` (:func:`hold_gains`), or None (the paper's gains) where the force or the torque is
-    unlimited.
+    about y, about z]`` (:func:`hold_gains`), the ``paper``'s (the spatial law's own, six each) on an
+    unlimited axis but for the correlation's pole; None where they are the paper's on every axis.
 
     ``H`` is the spatial chaser's mass matrix at the first state (MuJoCo's coordinates), its base block's
     diagonal ``M_i``: the chaser's mass along each axis, its inertia about each of the base's axes. ``u_i``
@@ -216,12 +241,9 @@ def spatial_hold(scenario: SpatialScenario,
     the inscribed square). The sigmas are ``[sensing]``'s spatial fields', the base pose's six components
     (position, then attitude) and its twist's."""
     act, req = scenario.chaser.actuators, scenario.requirements
-    forces, torques = act.force_limits, act.torque_limits
-    if forces is None or torques is None:
-        return None
-    bound = np.array([*forces, *torques], dtype=float)
+    bound = np.concatenate([_unlimited(act.force_limits, 3), _unlimited(act.torque_limits, 3)])
     threshold = np.array([req.base_position / math.sqrt(3)] * 3 + [req.base_attitude / math.sqrt(3)] * 3)
-    return hold_gains(bound, threshold, np.diag(H)[:6], scenario.sensing, 6)
+    return _not_the_papers(hold_gains(bound, threshold, np.diag(H)[:6], scenario.sensing, 6, paper), paper)
 
 
 def spatial_estimator(scenario: SpatialScenario, control: Control) -> dict[str, Any]:
@@ -351,8 +373,10 @@ def _no_profile(momentum: float, contact: float, torque: float, room: float) -> 
 
 #: The rule behind each derived key (module docstring).
 RULES = {
-    "base_kp": "H: the whole bound at half of (c), the navigation's error a tenth, slower than its drift",
-    "base_kd": "H: critically damped at the authority, the navigation's rate error a tenth",
+    "base_kp": "H: the whole bound at half of (c) (unlimited: the paper's), the navigation's error a tenth, "
+    "slower than its drift",
+    "base_kd": "H: critically damped at the authority (unlimited: the paper's), the navigation's rate "
+    "error a tenth",
     "joint_filter": "J: a fifth of the joint loop's bandwidth, where the encoders have errors",
     "relative_twist_filter": "V: the admittance's natural period, at least two navigation updates",
     "held_base_kinematics": "B: where the base's navigation has errors",

@@ -660,7 +660,8 @@ class SpatialCapture:
         self.hold: tuple[tuple[float, ...], tuple[float, ...]] | None = None
         self.estimator_rules: dict[str, Any] = {}
         if self.base_law == BaseLaw.ALLOCATED:
-            self.hold = spatial_hold(scenario, self.dyn.terms(first.qpos, first.qvel)[0])
+            paper = (settings.base_kp, settings.base_kd)
+            self.hold = spatial_hold(scenario, self.dyn.terms(first.qpos, first.qvel)[0], paper)
             rules = spatial_estimator(scenario, settings.control)
             control = settings.control.model_copy(update=rules)
             settings = dataclasses.replace(settings, control=control)

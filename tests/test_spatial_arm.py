@@ -92,6 +92,8 @@ def test_the_arm_is_attached_with_a_prefix_and_mjcf_opens_at_the_initial_state(t
     assert names == ["base_free", "arm/j1", "arm/j2", "arm/j3", "axial", "torsional", "tilt", "target_free"]
     assert scene.initial.qpos == pytest.approx(build_spatial_scene(links).initial.qpos, abs=1e-12)
     viewer = mujoco.MjModel.from_xml_string(spatial_viewer_mjcf(scene))
+    # each hinge's ref the initial angle: the file's compiler reads degrees, the printed scene radians
+    assert np.abs(viewer.qpos0 - scene.initial.qpos).max() <= 1e-15
     opened, initial = mujoco.MjData(viewer), scene.new_data()
     mujoco.mj_forward(viewer, opened)
     mujoco.mj_forward(scene.model, initial)

@@ -345,7 +345,8 @@ def _viewer_spec(scene: SpatialScene):
     """The scene's spec opening at its initial state: each free body placed at its initial pose (a free
     joint's ``qpos0``), each link's body turned about its one hinge by the initial angle with that angle its
     ``ref`` (a turn about the hinge's own axis leaves the axis as it was, so each coordinate keeps its
-    meaning); the springs start at rest, at their bodies' own frames."""
+    meaning; a user's arm's ``ref`` in the unit its own file's compiler reads, degrees where it says so);
+    the springs start at rest, at their bodies' own frames."""
     spec = scene.spec.copy()
     qpos, layout = scene.initial.qpos, scene.layout
     base, target = spec.body("base"), spec.body("target")
@@ -353,8 +354,10 @@ def _viewer_spec(scene: SpatialScene):
     target.pos, target.quat = qpos[layout.target_q][:3].tolist(), qpos[layout.target_q][3:].tolist()
     if np.any(qpos[layout.springs_q] != 0.0):
         raise AssertionError("the springs start at rest")
+    arm = scene.scenario.chaser.arm_description
+    unit = math.degrees(1.0) if arm is not None and arm.degree else 1.0  # the ref's unit, per radian
     for name, angle in zip(chain_joints(scene.scenario), qpos[layout.joints_q], strict=True):
-        _turned(spec, scene.model, name, float(angle))
+        _turned(spec, scene.model, name, float(angle), unit)
     return spec
 
 
@@ -385,9 +388,10 @@ def _mount_shift(body) -> np.ndarray:
     return shift
 
 
-def _turned(spec, model, name: str, angle: float) -> None:
-    """The body of the hinge ``name`` turned about it by ``angle`` from the compiled ``model``'s frame
-    (its axis through its anchor ``p``: the body moves by ``R (p - R_hinge p)``), the angle its ``ref``."""
+def _turned(spec, model, name: str, angle: float, unit: float = 1.0) -> None:
+    """The body of the hinge ``name`` turned about it by ``angle`` [rad] from the compiled ``model``'s frame
+    (its axis through its anchor ``p``: the body moves by ``R (p - R_hinge p)``), the angle its ``ref``,
+    written as ``angle * unit`` (the joint's compiler's unit per radian)."""
     import mujoco
 
     joint, compiled = spec.joint(name), model.joint(name)
@@ -402,7 +406,7 @@ def _turned(spec, model, name: str, angle: float) -> None:
     pos = frame.pos + shift - _mount_shift(body)
     body.alt.type = mujoco.mjtOrientation.mjORIENTATION_QUAT
     body.pos, body.quat = pos.tolist(), quat.tolist()
-    joint.ref = angle
+    joint.ref = angle * unit
 
 
 def spatial_viewer_mjcf(scene: SpatialScene) -> str:

@@ -25,12 +25,15 @@ __all__ = ["ArmDescription", "arm_path", "arm_spec", "read_arm"]
 @dataclass(frozen=True)
 class ArmDescription:
     """What the schema needs of an arm file: its hinge joints from the root to the tool body (the names in
-    the file), and each one's range [rad] where the file limits it (None where it does not)."""
+    the file), each one's range [rad] where the file limits it (None where it does not), and whether its
+    compiler reads angles in degrees (``<compiler angle="degree"/>``, MJCF's default: a value written
+    into one of its joints, a ``ref``, is then read in degrees, attached or not)."""
 
     path: str
     tool: str
     joints: tuple[str, ...]
     ranges: tuple[tuple[float, float] | None, ...]
+    degree: bool
 
 
 def arm_path(value: Any) -> str:
@@ -105,7 +108,7 @@ def _described(path: str, tool: str, stamp: tuple[int, int]) -> ArmDescription:
         joint = model.joint(name)
         limited = bool(model.jnt_limited[joint.id])
         ranges.append((float(joint.range[0]), float(joint.range[1])) if limited else None)
-    return ArmDescription(path, tool, tuple(names), tuple(ranges))
+    return ArmDescription(path, tool, tuple(names), tuple(ranges), bool(spec.compiler.degree))
 
 
 def read_arm(path: Any, tool: Any) -> ArmDescription:

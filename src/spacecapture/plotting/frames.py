@@ -33,6 +33,13 @@ def _renderer(model: Any, width: int, height: int) -> Any:
         raise RenderingUnavailable(f"{type(exc).__name__}: {exc}") from None
 
 
+def _title(result: Any) -> str:
+    """A run's title on screen (the videos, the viewer's replay): its strategy, "(spatial)" for a spatial
+    run, and its message or status."""
+    spatial = " (spatial)" if result.metadata.get("dimension") == "spatial" else ""
+    return f"{result.metadata.get('strategy', '')}{spatial}: {result.message or result.status.value}"
+
+
 def _font(frame: np.ndarray, scale: float = 1.0) -> Any:
     """Pillow's own font at a size for ``frame``'s height, loaded once per size."""
     return _font_of_size(max(14, int(scale * frame.shape[0] / 36)))

@@ -23,7 +23,7 @@ from ..result import Result
 from ..scenario import Scenario
 from ..writing import write_via
 from .frames import LONGEST_ARROW as _LONGEST_ARROW
-from .frames import RenderingUnavailable, _Bar, _overlay, _renderer, _verdict, _write_gif, _writer
+from .frames import RenderingUnavailable, _Bar, _overlay, _renderer, _title, _verdict, _write_gif, _writer
 
 __all__ = ["RenderingUnavailable", "render_video"]
 
@@ -179,7 +179,7 @@ class _Frames:
         self.t, self.qpos = result.t, np.column_stack([result["q"], result["target_pose"]])
         self.force, self.face = result["contact_force_vector"], result["ee_pose"][:, :2]
         self.base_force, self.base = result["base_wrench"][:, :2], result["q"][:, :2]
-        self.title = f"{result.metadata.get('strategy', '')}: {result.message or result.status.value}"
+        self.title = _title(result)
         peaks = [max(float(np.hypot(v[:, 0], v[:, 1]).max()), 1e-9) for v in (self.force, self.base_force)]
         self.scales = [_LONGEST_ARROW / peak for peak in peaks]  # each run's largest force drawn 1 m long
         self.legend = (f"arrows: contact force on the target (red, 1 m = {peaks[0]:.3g} N), base force "

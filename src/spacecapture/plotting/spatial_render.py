@@ -17,14 +17,21 @@ import numpy as np
 from ..result import Result
 from ..writing import write_via
 from .frames import LONGEST_ARROW as _LONGEST_ARROW
-from .frames import _Bar, _overlay, _renderer, _verdict, _write_gif, _writer
+from .frames import _Bar, _overlay, _renderer, _title, _verdict, _write_gif, _writer
 
-__all__ = ["render_spatial_video"]
+__all__ = ["capture_points", "framing_camera", "render_spatial_video"]
 
 
-def _camera(points: np.ndarray, aspect: float) -> Any:
+def capture_points(result: Result) -> np.ndarray:
+    """The points a spatial run's camera frames (T * 3, 3) [m]: the base's centre, the target's and the
+    contact face's over the whole run."""
+    return np.vstack([result["base_position"], result["target_position"], result["face_position"]])
+
+
+def framing_camera(points: np.ndarray, aspect: float) -> Any:
     """A free camera looking at the middle of ``points`` (N, 3) from above and beside the approach (the
-    world's -y side, 30 degrees up, 35 degrees round from +x), far enough to frame them all."""
+    world's -y side, 30 degrees up, 35 degrees round from +x), far enough to frame them all in a view of
+    ``aspect`` (width / height); ``animate``'s video and ``view``'s replay open with it."""
     import mujoco
 
     camera = mujoco.MjvCamera()
@@ -65,9 +72,7 @@ class _Frames:
         self.t, (self.qpos, _) = result.t, spatial_state(result)
         self.force, self.face = result["contact_force_vector"], result["face_position"]
         self.base_force, self.base = result["base_wrench"][:, :3], result["base_position"]
-        self.title = (
-            f"{result.metadata.get('strategy', '')} (spatial): {result.message or result.status.value}"
-        )
+        self.title = _title(result)
         peaks = [max(float(np.linalg.norm(v, axis=1).max()), 1e-9) for v in (self.force, self.base_force)]
         self.scales = [_LONGEST_ARROW / peak for peak in peaks]
         self.legend = (f"arrows: contact force on the target (red, 1 m = {peaks[0]:.3g} N), base force "
@@ -112,8 +117,7 @@ def render_spatial_video(result: Result, path: str | Path, *, fps: int = 30, spe
         renderer = _renderer(scene.model, width, height)
         for flag in (mujoco.mjtRndFlag.mjRND_REFLECTION, mujoco.mjtRndFlag.mjRND_SHADOW):
             renderer.scene.flags[flag] = False
-        points = np.vstack([result["base_position"], result["target_position"], result["face_position"]])
-        frames = _Frames(result, scene, renderer, _camera(points, width / height))
+        frames = _Frames(result, scene, renderer, framing_camera(capture_points(result), width / height))
         timeline = story(result.t, result["contact_force"], fps, speed)
         images: list[np.ndarray] = []
         bar, writer = (

@@ -422,21 +422,6 @@ def test_a_saved_spatial_run_is_rendered_in_3d(tmp_path):
     assert drawn.std() > 10  # the scene is drawn, not a blank frame
 
 
-@pytest.mark.parametrize("command", ["view"])
-def test_a_saved_spatial_run_is_refused_by_the_commands_not_built_for_it(command, tmp_path, monkeypatch):
-    from typer.testing import CliRunner
-
-    from spacecapture.cli import app
-
-    simulate(_paper_3d(), "none", duration=0.01).save(tmp_path / "run")
-    monkeypatch.setenv("DISPLAY", ":99")  # view's own display check comes after
-    result = CliRunner().invoke(app, [command, str(tmp_path / "run")])
-    assert result.exit_code == 2, result.output
-    (line,) = result.output.strip().splitlines()
-    assert line.startswith("error: ") and f"a spatial run; '{command}' is not built for spatial" in line
-    assert sorted(p.name for p in (tmp_path / "run").iterdir()) == ["channels.parquet", "metadata.json"]
-
-
 # --- momentum -------------------------------------------------------------------------------------------
 
 

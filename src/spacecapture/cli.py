@@ -826,11 +826,9 @@ def view(
     path: Annotated[Path, typer.Argument(help="A folder written by 'spacecapture run', or a scenario file.")],
 ) -> None:
     """Replay a saved run in MuJoCo's interactive viewer (space: play/pause, left/right: scrub, up/down:
-    speed, Home: restart), or open a scenario's scene at its initial state."""
+    speed, Home: restart), or open a scenario's scene at its initial state; planar or spatial."""
     import os
     import sys
-
-    from .scenario import load_scenario
 
     if sys.platform.startswith("linux") and not (
         os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")
@@ -839,31 +837,19 @@ def view(
                             "RESULT_DIR' renders a video without one")  # fmt: skip
     if path.is_dir() and not (path / "channels.parquet").exists():
         raise ScenarioError(f"PATH = {str(path)!r}: no saved result there (channels.parquet missing)")
+    from .plotting.replay import Replay, opening, view_result, view_scenario
+    from .result import Result
+    from .scenario.files import load_any_scenario
+
+    # the scene and its rows are built before the display opens: what cannot be shown is refused in one line
     if path.is_dir():
-        _refuse_a_spatial_result(path, "PATH", "view")
-    scn = None if path.is_dir() else load_scenario(path)
-    _display_opens()
-    if scn is not None:
-        from .plotting.replay import view_scenario
-
-        view_scenario(scn)
-    else:
-        from .plotting.replay import view_result
-
-        view_result(path)
-
-
-def _refuse_a_spatial_result(folder: Path, name: str, command: str) -> None:
-    """A spatial run's saved result (its metadata's ``dimension``) refused in one line by a command not built
-    for it; a folder whose metadata cannot be read is left to the command's own reading."""
-    from .scenario.spatial import NOT_BUILT
-
-    try:
-        dimension = json.loads((folder / "metadata.json").read_text())["metadata"].get("dimension")
-    except (OSError, ValueError, KeyError, TypeError, AttributeError):
+        replay = Replay(Result.load(path))
+        _display_opens()
+        view_result(replay)
         return
-    if dimension == "spatial":
-        raise ScenarioError(f"{name} = {str(folder)!r}: a spatial run; '{command}' is {NOT_BUILT}")
+    model, data = opening(load_any_scenario(path))
+    _display_opens()
+    view_scenario(model, data)
 
 
 def _display_opens() -> None:

@@ -48,6 +48,7 @@ __all__ = [
     "spatial_chaser_spec",
     "spatial_scene_spec",
     "spatial_viewer_mjcf",
+    "spatial_viewer_model",
 ]
 
 
@@ -382,8 +383,8 @@ def _mount_shift(body) -> np.ndarray:
             shift += np.asarray(frame.pos)
         elif np.any(frame.pos != 0) or np.any(frame.quat != [1, 0, 0, 0]) or frame.alt.type != quat:
             raise ScenarioError(f"chaser.arm: body {body.name!r} lies in a <frame> of the arm's file; the "
-                                "scene opening at the initial state (spacecapture mjcf) is not built for "
-                                "such an arm: give the body its pose without a frame")  # fmt: skip
+                                "scene opening at the initial state (spacecapture mjcf, view) is not built "
+                                "for such an arm: give the body its pose without a frame")  # fmt: skip
         frame = frame.frame
     return shift
 
@@ -407,6 +408,12 @@ def _turned(spec, model, name: str, angle: float, unit: float = 1.0) -> None:
     body.alt.type = mujoco.mjtOrientation.mjORIENTATION_QUAT
     body.pos, body.quat = pos.tolist(), quat.tolist()
     joint.ref = angle * unit
+
+
+def spatial_viewer_model(scene: SpatialScene):
+    """The spatial scene opening at its initial state, compiled (``spacecapture view`` on a spatial
+    scenario): its ``qpos0`` the initial positions, its keyframe ``initial`` the initial state."""
+    return compile_spec(_viewer_spec(scene))
 
 
 def spatial_viewer_mjcf(scene: SpatialScene) -> str:

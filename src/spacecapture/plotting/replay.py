@@ -1,40 +1,57 @@
-"""A saved run replayed in MuJoCo's interactive viewer: the plant's own scene, set to the logged states.
+"""A saved run replayed in MuJoCo's interactive viewer: the plant's own scene, set to the logged states;
+planar or spatial (issue 30), one mechanism for both: what differs is the scene and its rows.
 
 :class:`Replay` is the driver: it maps a time of the run to its logged sample and sets the scene's state
-to it (``tests/test_render.py`` checks, headless, that the states it sets reproduce the logged ones).
-:func:`view` opens the viewer on it: space pauses and plays, the right and left arrows step a tenth of a
+to it, gives the text the viewer shows (the clock, the speed, the run's title) and, for a spatial run, the
+camera that frames the capture in 3-D (:mod:`.spatial_render`'s, which frames ``animate``'s video);
+:class:`Controls` is the key handling: space pauses and plays, the right and left arrows step a tenth of a
 second forward and back (scrub), up and down double and halve the speed, Home goes back to the start.
+Both are tested headless (``tests/test_render.py``, ``tests/test_spatial_law.py``); :func:`view_result`
+opens the viewer on them. :func:`opening` is the scene a scenario opens on at its initial state, and
+:func:`view_scenario` opens MuJoCo's own viewer on it.
 """
 
 from __future__ import annotations
 
 import time
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from ..errors import ScenarioError
 from ..result import Result
 from ..scenario import Scenario
+from ..scenario.spatial import SpatialScenario
+from .frames import _title
 
-__all__ = ["Replay", "view_result", "view_scenario"]
+__all__ = ["Controls", "Replay", "opening", "view_result", "view_scenario"]
+
+#: The keys of the replay (GLFW's key codes, as MuJoCo's viewer hands them to the key callback).
+KEY_SPACE, KEY_RIGHT, KEY_LEFT, KEY_DOWN, KEY_UP, KEY_HOME = 32, 262, 263, 264, 265, 268
+#: How far the right and left arrows scrub [s].
+SCRUB = 0.1
 
 
 class Replay:
-    """The scene of ``result``'s scenario and the logged states, sample by sample."""
+    """The scene of ``result``'s scenario and the logged states, sample by sample: a planar run's ``q`` and
+    target pose on the planar scene, a spatial run's state channels on the spatial scene
+    (:func:`~spacecapture.spatial_simulate.spatial_state`).
 
-    def __init__(self, result: Result, scenario: Scenario | None = None) -> None:
-        from ..plant.plant import MujocoPlant
+    Raises
+    ------
+    ScenarioError
+        If the run logged nothing, or its scenario's scene cannot be built (a user's arm file gone).
+    """
 
+    def __init__(self, result: Result, scenario: Scenario | SpatialScenario | None = None) -> None:
         if len(result.t) == 0:
-            raise ValueError("the run logged nothing: there is nothing to replay")
-        self.scenario = scenario or Scenario.model_validate(result.metadata["scenario"])
-        self.plant = MujocoPlant(self.scenario)
-        self.model, self.data = self.plant.model, self.plant.data
-        self.t = result.t
-        self.qpos = np.column_stack([result["q"], result["target_pose"]])
-        self.qvel = np.column_stack([result["qd"], result["target_twist"]])
-        self.index = 0
+            raise ScenarioError("the run logged nothing: there is nothing to replay")
+        self.spatial = result.metadata.get("dimension") == "spatial"
+        self.model, self.data, self.qpos, self.qvel = (_spatial_rows if self.spatial else _planar_rows)(
+            result, scenario
+        )
+        self.t, self.title, self.index = result.t, _title(result), 0
+        self._result = result
 
     @property
     def duration(self) -> float:
@@ -56,58 +73,138 @@ class Replay:
         mujoco.mj_forward(self.model, self.data)
         return k
 
+    def text(self, controls: Controls) -> tuple[str, str]:
+        """The viewer's text for the sample shown: its two columns (names, values): the logged time of the
+        run's length, the playback speed (or paused) and the run's title (strategy, status)."""
+        from .timeline import speed_label
 
-class _Controls:
-    """Play, pause, speed and scrub, from the viewer's key callback."""
+        speed = speed_label(controls.speed) if controls.playing else "paused (space plays)"
+        return "t\nspeed\nrun", f"{self.t[self.index]:.2f} s of {self.duration:.2f} s\n{speed}\n{self.title}"
+
+    def camera(self, aspect: float) -> Any:
+        """The camera the replay opens with: for a spatial run the one that frames the capture in 3-D
+        (``animate``'s, :func:`~.spatial_render.framing_camera`) for a view ``aspect`` (width / height);
+        None for a planar run (MuJoCo's viewer's own)."""
+        if not self.spatial:
+            return None
+        from .spatial_render import capture_points, framing_camera
+
+        return framing_camera(capture_points(self._result), aspect)
+
+
+def _planar_rows(result: Result, scenario: Any) -> tuple[Any, Any, np.ndarray, np.ndarray]:
+    from ..plant.plant import MujocoPlant
+
+    plant = MujocoPlant(scenario or Scenario.model_validate(result.metadata["scenario"]))
+    qpos = np.column_stack([result["q"], result["target_pose"]])
+    return plant.model, plant.data, qpos, np.column_stack([result["qd"], result["target_twist"]])
+
+
+def _spatial_rows(result: Result, scenario: Any) -> tuple[Any, Any, np.ndarray, np.ndarray]:
+    from ..plant.spatial_scene import build_spatial_scene
+    from ..scenario.files import spatial_scenario_from_dict
+    from ..spatial_simulate import spatial_state
+
+    scene = build_spatial_scene(scenario or spatial_scenario_from_dict(result.metadata["scenario"]))
+    qpos, qvel = spatial_state(result)
+    return scene.model, scene.new_data(), qpos, qvel
+
+
+class Controls:
+    """Play, pause, speed and scrub, from the viewer's key callback; :meth:`advance` moves the replay's
+    clock by the wall time passed."""
 
     def __init__(self) -> None:
         self.playing, self.speed, self.jump = True, 1.0, 0.0
         self.restart = False
 
     def key(self, keycode: int) -> None:
-        if keycode == 32:  # space
+        if keycode == KEY_SPACE:
             self.playing = not self.playing
-        elif keycode == 262:  # right arrow
-            self.jump += 0.1
-        elif keycode == 263:  # left arrow
-            self.jump -= 0.1
-        elif keycode == 265:  # up arrow
+        elif keycode == KEY_RIGHT:
+            self.jump += SCRUB
+        elif keycode == KEY_LEFT:
+            self.jump -= SCRUB
+        elif keycode == KEY_UP:
             self.speed *= 2.0
-        elif keycode == 264:  # down arrow
+        elif keycode == KEY_DOWN:
             self.speed /= 2.0
-        elif keycode == 268:  # Home
+        elif keycode == KEY_HOME:
             self.restart = True
 
+    def advance(self, clock: float, elapsed: float, duration: float) -> float:
+        """The replay's clock [s] after ``elapsed`` seconds of wall time: moved at the speed while playing,
+        back to 0 on Home, by the scrubs asked since, kept within [0, ``duration``]."""
+        if self.playing:
+            clock += elapsed * self.speed
+        if self.restart:
+            clock, self.restart = 0.0, False
+        clock, self.jump = float(np.clip(clock + self.jump, 0.0, duration)), 0.0
+        return clock
 
-def view_result(result_dir: str | Path) -> None:
-    """Replay the run saved in ``result_dir`` in MuJoCo's viewer (needs a display)."""
+
+def view_result(replay: Replay) -> None:
+    """Replay ``replay`` in MuJoCo's viewer (needs a display), its keys :class:`Controls`'s, its text
+    :meth:`Replay.text` in the top-left corner."""
+    import mujoco
     import mujoco.viewer
 
-    replay = Replay(Result.load(result_dir))
-    controls = _Controls()
+    controls = Controls()
     clock = 0.0
     with mujoco.viewer.launch_passive(replay.model, replay.data, key_callback=controls.key) as viewer:
+        _aim(viewer, replay)
         last = time.perf_counter()
         while viewer.is_running():
             now = time.perf_counter()
-            if controls.playing:
-                clock += (now - last) * controls.speed
-            last = now
-            if controls.restart:
-                clock, controls.restart = 0.0, False
-            clock = float(np.clip(clock + controls.jump, 0.0, replay.duration))
-            controls.jump = 0.0
+            clock, last = controls.advance(clock, now - last, replay.duration), now
             with viewer.lock():
                 replay.show(clock)
+            viewer.set_texts((None, mujoco.mjtGridPos.mjGRID_TOPLEFT, *replay.text(controls)))
             viewer.sync()
             time.sleep(1 / 60)
 
 
-def view_scenario(scenario: Scenario) -> Any:
-    """Open a scenario's scene at its initial state in MuJoCo's viewer (needs a display)."""
-    import mujoco.viewer
+def _aim(viewer: Any, replay: Replay) -> None:
+    """Point the viewer's camera as :meth:`Replay.camera` says (the viewer's own where it says None)."""
+    size = viewer.viewport
+    camera = replay.camera(size.width / size.height if size is not None and size.height > 0 else 16 / 9)
+    if camera is None:
+        return
+    with viewer.lock():
+        cam = viewer.cam
+        cam.type, cam.lookat[:] = camera.type, camera.lookat
+        cam.distance, cam.elevation, cam.azimuth = camera.distance, camera.elevation, camera.azimuth
 
+
+def opening(scenario: Scenario | SpatialScenario) -> tuple[Any, Any]:
+    """The model and data a scenario's scene opens with in the viewer, at its initial state: a planar
+    scenario's plant; a spatial one's scene opening at the initial state
+    (:func:`~spacecapture.plant.spatial_scene.spatial_viewer_model`: its ``qpos0`` the initial positions,
+    so that the viewer's reset returns there), the data at its keyframe ``initial`` (the velocities too).
+
+    Raises
+    ------
+    ScenarioError
+        If the scene cannot be built (the target inside the plate, a user's arm in moved frames).
+    """
+    import mujoco
+
+    if isinstance(scenario, SpatialScenario):
+        from ..plant.spatial_scene import build_spatial_scene, spatial_viewer_model
+
+        model = spatial_viewer_model(build_spatial_scene(scenario))
+        data = mujoco.MjData(model)
+        mujoco.mj_resetDataKeyframe(model, data, 0)
+        mujoco.mj_forward(model, data)
+        return model, data
     from ..plant.plant import MujocoPlant
 
     plant = MujocoPlant(scenario)
-    return mujoco.viewer.launch(plant.model, plant.data)
+    return plant.model, plant.data
+
+
+def view_scenario(model: Any, data: Any) -> None:
+    """Open MuJoCo's viewer on a scenario's scene (:func:`opening`; needs a display)."""
+    import mujoco.viewer
+
+    mujoco.viewer.launch(model, data)

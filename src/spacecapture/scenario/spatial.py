@@ -103,8 +103,8 @@ NOT_BUILT = (
     "'animate' renders a saved spatial run, 'mjcf' and 'scenario show' take spatial scenarios (their chain "
     "[[chaser.links]] or a user's MJCF or URDF arm, chaser.arm; the bound in 3-D, feasibility, in "
     "'scenario show --json' and campaign rows), 'validate' checks the spatial law's model against the "
-    "spatial scene, 'converge' runs its ladder through the spatial loop; view takes planar scenarios "
-    "only"
+    "spatial scene, 'converge' runs its ladder through the spatial loop, 'view' replays a saved spatial "
+    "run or opens a spatial scenario in MuJoCo's viewer"
 )
 
 _BOTH = (

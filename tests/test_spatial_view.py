@@ -178,3 +178,72 @@ def test_a_spatial_run_whose_arm_file_is_gone_is_refused_in_one_line(tmp_path, m
     monkeypatch.setenv("DISPLAY", ":97")
     line = _one_line(CliRunner().invoke(app, ["view", str(tmp_path / "run")]))
     assert "chaser.arm" in line and "arm.xml" in line
+
+
+class _FakeViewer:
+    """MuJoCo's passive viewer's handle as :func:`view_result` uses it, with no window: it runs a few
+    frames, pressing a key at the second, and records the camera, the text and the state shown."""
+
+    def __init__(self, model, data, key_callback, frames: int = 4) -> None:
+        self.model, self.data, self.key = model, data, key_callback
+        self.cam, self.viewport = mujoco.MjvCamera(), mujoco.MjrRect(0, 0, 1280, 720)
+        self.frames, self.texts, self.times = frames, [], []
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc) -> None:
+        pass
+
+    def lock(self):
+        import contextlib
+
+        return contextlib.nullcontext()
+
+    def is_running(self) -> bool:
+        self.frames -= 1
+        if self.frames == 1:
+            self.key(32)  # space: paused from the third frame on
+        return self.frames >= 0
+
+    def set_texts(self, texts) -> None:
+        self.texts.append(texts)
+
+    def sync(self) -> None:
+        self.times.append(self.data.time)
+
+
+@pytest.mark.parametrize("dimension", ["planar", "spatial"])
+def test_the_viewer_loop_opens_on_the_camera_shows_the_text_and_takes_the_keys(
+    dimension, saved, tmp_path, monkeypatch
+):
+    import mujoco.viewer
+
+    from spacecapture import load_scenario
+    from spacecapture.plotting.replay import view_result
+
+    if dimension == "planar":
+        simulate(load_scenario(), "combined", duration=0.3, progress=False).save(tmp_path / "run")
+    replay = Replay(Result.load(saved if dimension == "spatial" else tmp_path / "run"))
+    opened: list[_FakeViewer] = []
+
+    def launch_passive(model, data, *, key_callback):
+        opened.append(_FakeViewer(model, data, key_callback))
+        return opened[0]
+
+    monkeypatch.setattr(mujoco.viewer, "launch_passive", launch_passive)
+    view_result(replay)
+    (viewer,) = opened
+    framing = replay.camera(1280 / 720)
+    if dimension == "spatial":  # animate's camera, for the window's shape
+        assert np.array_equal(viewer.cam.lookat, framing.lookat) and viewer.cam.distance == framing.distance
+        assert (viewer.cam.azimuth, viewer.cam.elevation) == (framing.azimuth, framing.elevation)
+    else:  # MuJoCo's own
+        assert framing is None and viewer.cam.distance == mujoco.MjvCamera().distance
+    # four frames: the first at t = 0, the second a sixtieth of a second on, then paused (space) there
+    assert len(viewer.texts) == len(viewer.times) == 4
+    assert viewer.times[0] == 0.0 and viewer.times[1] > 0.0 and viewer.times[1:] == [viewer.times[1]] * 3
+    (_, where, names, values), (*_, playing) = viewer.texts[-1], viewer.texts[1]
+    assert where == mujoco.mjtGridPos.mjGRID_TOPLEFT and names == "t\nspeed\nrun"
+    assert values.splitlines()[1].startswith("paused") and playing.splitlines()[1] == "real time (1x)"
+    assert ("(spatial)" in values) == (dimension == "spatial")

@@ -1,8 +1,8 @@
 """The compiled spatial law (``control/spatial_capture.c``) agrees with its readable Python reference
 (``SpatialCapture.reference_sample``), as tests/test_compiled.py holds the planar one: sample by sample from
 the reference's own state along a capture through the impact, and whole runs of either path channel by
-channel; its buffers are the declarations' (``SPATIAL_LAW``, ``SPATIAL_OUT``) and the strategies or runs
-it does not take yet (``allocated``, a sensed run) keep the Python law.
+channel; sensed runs too (the relative twist as delivered, allocated's estimator of rules J, V, B and S);
+its buffers are the declarations' (``SPATIAL_LAW``, ``SPATIAL_OUT``).
 
 The reference is written with NumPy's products and solves (LU), the compiled law with loops in index order
 and Cholesky solves, so they round differently: from the same state, each output of a sample agrees to
@@ -25,7 +25,7 @@ from spacecapture.buffers import SPATIAL_BUFFERS, SPATIAL_LAW, SPATIAL_OUT, c_he
 from spacecapture.control.spatial import SpatialMeasurement, make_spatial_controller
 from spacecapture.native import find_compiler
 from spacecapture.plant.spatial_scene import SpatialLayout
-from spacecapture.scenario.files import load_any_scenario
+from spacecapture.scenario.files import load_any_scenario, spatial_scenario_from_dict
 from spacecapture.spatial_simulate import spatial_state
 
 pytestmark = pytest.mark.skipif(find_compiler() is None, reason="no C compiler: only the Python law exists")
@@ -123,12 +123,102 @@ def test_compiled_and_python_spatial_runs_agree_channel_by_channel(path, strateg
                                rtol=0, atol=1e-12)  # fmt: skip
 
 
-def test_sensed_and_python_runs_keep_the_python_law():
+def test_sensed_runs_run_the_compiled_law_and_python_still_selects_the_reference():
     scenario = load_any_scenario("examples/spatial-paper.toml")
     sensed = load_any_scenario("examples/spatial-7dof-realistic.toml")
-    assert simulate(sensed, "combined", duration=0.01).metadata["implementation"] == "python"
+    assert simulate(sensed, "allocated", duration=0.01).metadata["implementation"] == "c"
+    assert simulate(sensed, "allocated", duration=0.01, implementation="python").metadata[
+        "implementation"] == "python"  # fmt: skip
     assert simulate(scenario, "combined", duration=0.01, implementation="python").metadata[
         "implementation"] == "python"  # fmt: skip
+
+
+SENSED = "examples/spatial-7dof-realistic.toml"
+
+
+def _sensed_combined():
+    """examples/spatial-7dof.toml (unlimited actuators) with examples/spatial-7dof-realistic.toml's
+    [sensing]: combined on the whole navigation, its relative twist as delivered (no estimator: combined
+    has no design rules)."""
+    import tomllib
+
+    data = tomllib.loads(Path("examples/spatial-7dof.toml").read_text())
+    data["sensing"] = tomllib.loads(Path(SENSED).read_text())["sensing"]
+    return spatial_scenario_from_dict(data, "spatial-7dof.toml with the realistic sensing")
+
+
+def _delivered(scenario, strategy, monkeypatch) -> list[SpatialMeasurement]:
+    """What a sensed run of the Python law was given at each of its samples (the sensor's deliveries)."""
+    from spacecapture.spatial_sensing import SpatialSensor
+
+    seen, deliver = [], SpatialSensor.deliver
+    monkeypatch.setattr(SpatialSensor, "deliver", lambda self, *args: seen.append(deliver(self, *args)) or
+                        seen[-1])  # fmt: skip
+    result = simulate(scenario, strategy, duration=DURATION, implementation="python")
+    monkeypatch.undo()
+    assert result.status.value == "completed" and result["contact_force"].max() > 10.0  # through the impact
+    return seen
+
+
+@pytest.mark.parametrize("case", ["allocated", "combined"])
+def test_the_compiled_law_agrees_sample_by_sample_along_a_sensed_capture(case, monkeypatch):
+    """From the reference's own state (the estimator's filters included) at every fifth sample of a sensed
+    capture through the impact, each output within SAMPLE_TOLERANCE of its scale: the relative twist as
+    delivered, allocated's rules J, V, B and S on (filters, the held base, the plate's normal velocity in
+    contact; the axial spring pushed in at 180 of the 240 samples). Measured at most 6.0e-14 (allocated)
+    and 6.3e-14 (combined), the estimator's state included."""
+    scenario = load_any_scenario(SENSED) if case == "allocated" else _sensed_combined()
+    samples = _delivered(scenario, case, monkeypatch)[1::5]
+    assert all(m.delivered for m in samples)
+    python, compiled = make_spatial_controller(case), make_spatial_controller(case)
+    python.compiled = False
+    python.reset(scenario, samples[0])
+    compiled.reset(scenario, samples[0])
+    assert python._law is None and compiled._law is not None
+    est = compiled.estimator
+    if case == "allocated":  # the rules the sensing asks for, all on
+        assert est.twist_filter > 0 and est.joint_filter > 0 and est.held_base and est.contact_twist
+    n, worst, touching = scenario.chaser.n_links, 0.0, 0
+    for m in samples:
+        compiled._law.state[:] = SPATIAL_LAW.pack(python, "state", n)
+        a, b = python(m.t, m), compiled(m.t, m)
+        pairs = [(a.base_wrench, b.base_wrench), (a.joint_torques, b.joint_torques)]
+        pairs += [(python.ee_ref, compiled.ee_ref), (python.joint_acceleration, compiled.joint_acceleration)]
+        pairs.append((SPATIAL_LAW.pack(python, "state", n), compiled._law.state))  # the filters' state too
+        for x, y in pairs:
+            worst = max(worst, float(np.abs(x - y).max()) / max(1.0, float(np.abs(x).max())))
+        touching += m.qpos[SpatialLayout(n).springs_q][0] < -1e-3  # the axial spring pushed in: rule S on
+    assert touching > 10
+    assert worst <= SAMPLE_TOLERANCE, worst
+
+
+@pytest.mark.parametrize("case", ["allocated", "combined"])
+def test_compiled_and_python_sensed_runs_agree_channel_by_channel(case):
+    """Whole sensed runs of 1.2 s through the impact, the compiled law (called by the Python loop at each
+    sample) against the Python law, each channel (what the law was given included) within RUN_TOLERANCE of
+    its scale: the same tolerance as the unsensed runs, the estimator's filters and the delivered twist
+    adding no amplification of their own. Measured at most 2.8e-12 (allocated) and 2.3e-12 (combined),
+    both the contact force's; the penetration 2e-15 m."""
+    scenario = load_any_scenario(SENSED) if case == "allocated" else _sensed_combined()
+    python = simulate(scenario, case, duration=DURATION, implementation="python")
+    compiled = simulate(scenario, case, duration=DURATION)
+    assert (python.metadata["implementation"], compiled.metadata["implementation"]) == ("python", "c")
+    assert compiled.metadata["loop"] == "python"  # the sensing stays in Python, one C call a sample
+    assert python.status == compiled.status and len(python.t) == len(compiled.t)
+    assert "measured_target_twist" in python.channels and python["contact_force"].max() > 10.0
+    worst = {}
+    for name in python.channels:
+        x, y = python[name], compiled[name]
+        if name == "penetration":  # MuJoCo's distance sensor: see PENETRATION_TOLERANCE
+            assert float(np.abs(x - y).max()) <= PENETRATION_TOLERANCE, name
+            continue
+        worst[name] = float(np.abs(x - y).max()) / max(float(np.abs(x).max()), 1e-300)
+    assert max(worst.values()) <= RUN_TOLERANCE, max(worst.items(), key=lambda item: item[1])
+    assert python.metadata.get("design") == compiled.metadata.get("design")
+    assert python.metadata.get("allocation") == compiled.metadata.get("allocation")
+    # the estimator's state after the run is the last sample's in C (finish)
+    np.testing.assert_allclose(compiled.controller.estimator.twist, python.controller.estimator.twist,
+                               rtol=0, atol=1e-12)  # fmt: skip
 
 
 def test_every_declared_field_is_read_by_the_spatial_law_and_it_reads_no_other():

@@ -92,12 +92,17 @@ def test_rule_e_clears_three_sigma_of_the_filtered_error_on_the_largest_of_six_c
     assert _rules({"target_twist": {"markov": 0.001}})["eps"] == 0.01
 
 
+def _estimator(*args, **kwargs) -> SpatialEstimator:
+    """An estimator of a 3-joint chain (its joints' filter states sized), its settings as given."""
+    return SpatialEstimator(*args, **kwargs, joint_angles=np.zeros(3), joint_rates=np.zeros(3))
+
+
 def test_rule_s_takes_the_plates_velocity_along_the_normal_in_contact():
     # any error, a rate or a latency on the target's twist
     assert _rules({"target_twist": {"bias": [0, 0, 0, 0, 0, 1e-4]}})["contact_twist"] is True
     assert _rules({"target_twist": {"rate": "5 Hz"}})["contact_twist"] is True
     assert _rules({"target_pose": {"white": 0.01}})["contact_twist"] is False
-    est = SpatialEstimator(0.0, 0.0, False, contact_twist=True)
+    est = _estimator(0.0, 0.0, False, contact_twist=True)
     twist = np.array([0.03, -0.02, 0.01, 0.1, 0.2, 0.3])
     tool = np.array([0.6, 0.8, 0.0])  # the normal
     plate = np.array([-0.05, 0.02, 0.04])  # along the normal: -0.03 + 0.016 = -0.014
@@ -106,7 +111,7 @@ def test_rule_s_takes_the_plates_velocity_along_the_normal_in_contact():
     assert got[:3] == pytest.approx(twist[:3] + tool * (-0.014 - 0.002), abs=1e-15)
     assert float(tool @ got[:3]) == pytest.approx(-0.014, abs=1e-15) and (got[3:] == twist[3:]).all()
     assert est.in_contact(twist, plate, tool, force=0.5, floor=0.5) is twist  # not above the floor
-    assert SpatialEstimator(0.0, 0.0, False).in_contact(twist, plate, tool, 2.0, 0.5) is twist  # no rule S
+    assert _estimator(0.0, 0.0, False).in_contact(twist, plate, tool, 2.0, 0.5) is twist  # no rule S
 
 
 def test_the_filter_answers_a_step_as_a_first_order_lag():
@@ -114,13 +119,13 @@ def test_the_filter_answers_a_step_as_a_first_order_lag():
     backward-Euler first-order filter: ``1 - (T / (T + dt))^k`` after k samples, within ``dt / T`` of
     ``1 - exp(-t / T)``."""
     dt, T = 1e-3, 0.4
-    est = SpatialEstimator(twist_filter=T, joint_filter=0.0, held_base=False)
+    est = _estimator(twist_filter=T, joint_filter=0.0, held_base=False)
     step = np.array([1.0, -2.0, 3.0, 0.1, -0.2, 0.3])
     for _ in range(800):
         out = est.filtered(dt, step)
     assert out == pytest.approx(step * (1 - (T / (T + dt)) ** 800), rel=1e-12)
     assert out == pytest.approx(step * (1 - math.exp(-2.0)), rel=dt / T)  # two time constants
-    assert SpatialEstimator(0.0, 0.0, False).filtered(dt, step) is step  # no filter: as measured
+    assert _estimator(0.0, 0.0, False).filtered(dt, step) is step  # no filter: as measured
 
 
 def test_the_law_flies_the_rules_the_held_base_in_its_model_and_records_them(monkeypatch):
@@ -130,11 +135,12 @@ def test_the_law_flies_the_rules_the_held_base_in_its_model_and_records_them(mon
     scenario = _spatial(sensing)
     rules = spatial_estimator(scenario, Control())
     law = SPATIAL_STRATEGIES["allocated"]()
+    law.compiled = False  # the Python reference (the compiled law is held to it: test_spatial_compiled)
     first = _first(scenario)
     law.reset(scenario, first)
     est = law.estimator
     assert (est.twist_filter, est.joint_filter, est.held_base, est.contact_twist) == (0.4, JOINT, True, True)
-    assert law.floor == pytest.approx(0.5)  # the tenth of the first impact's 5 N
+    assert est.floor == pytest.approx(0.5)  # the tenth of the first impact's 5 N
     assert law.reference.eps == rules["eps"] == pytest.approx(3 * 0.005 * math.sqrt(2 / 2.4), rel=1e-12)
     recorded = law.result_metadata()["design"]
     assert {k: recorded["settings"][k] for k in rules} == rules
@@ -180,6 +186,7 @@ def test_in_contact_the_law_keys_eq25_on_the_plates_normal_velocity(monkeypatch)
 
     def given(qpos, qvel):
         law = SPATIAL_STRATEGIES["allocated"]()
+        law.compiled = False  # the Python reference's reference part, watched
         law.reset(scenario, first)
         update = law.reference.update
         monkeypatch.setattr(

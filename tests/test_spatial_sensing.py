@@ -177,11 +177,12 @@ def _seven(sensing: dict | None = None):
 
 def test_perfect_sensing_is_no_sensing_bit_for_bit():
     # every field timed at the control rate: a plan with every value taken now, its errors 0
-    # through the impact at 0.29 s; the Python law, which a sensed run keeps (the compiled law takes no
-    # delivered navigation yet: tests/test_spatial_compiled.py)
+    # through the impact at 0.29 s; both the Python law (the compiled law forms the relative twist of an
+    # unsensed run in C and takes a sensed run's as delivered, which round apart: it is held to the Python
+    # law in tests/test_spatial_compiled.py)
     truth = simulate(_seven(), "combined", duration=0.4, progress=False, implementation="python")
     perfect = simulate(_seven({f: {"rate": "1 kHz"} for f in FIELDS}), "combined", duration=0.4,
-                       progress=False)  # fmt: skip
+                       progress=False, implementation="python")  # fmt: skip
     assert truth["contact_force"].max() > 1.0
     for name in truth.channels:
         assert np.array_equal(truth[name], perfect[name], equal_nan=True), name

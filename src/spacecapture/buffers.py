@@ -60,6 +60,7 @@ __all__ = [
     "SpatialAdmittanceFields",
     "SpatialAllocationFields",
     "SpatialBasePDFields",
+    "SpatialEstimatorFields",
     "SpatialReferenceFields",
     "SpatialSensorFields",
     "SpatialSettingsFields",
@@ -626,12 +627,34 @@ class SpatialAllocationFields(Part):
     fallback: float = state(1, "the samples so far commanded by the fallback (level 2)")
 
 
+@dataclass(eq=False)
+class SpatialEstimatorFields(Part):
+    """What the spatial law makes of the measurements (``allocated``'s rules J, V, B and S in 3-D): the
+    low-pass filters of the target's relative twist (six components) and of the joints, the base at the
+    pose its PD holds, in contact the plate's velocity along the normal; and where the relative twist comes
+    from (a sensing plan's delivery, or the scene's state)."""
+
+    twist_filter: float = param(1, "time constant of the relative twist's low-pass filter [s]; 0: none")
+    joint_filter: float = param(1, "time constant of the joints' low-pass filter [s]; 0: none")
+    held_base: bool = param(1, "the kinematics and model at the base pose the PD holds, not the measured",
+                            type=bool)  # fmt: skip
+    contact_twist: bool = param(1, "in contact, the relative velocity along the tool axis the plate's "
+                                "(rule S)", type=bool, default=False)  # fmt: skip
+    floor: float = param(1, "the spring-sensed force above which the plate touches the target (rule S) [N]",
+                         default=0.0)  # fmt: skip
+    delivered: bool = param(1, "the relative twist as a sensing plan delivered it (the law's rel); 0: formed "
+                            "from the scene's state", type=bool, default=False)  # fmt: skip
+    twist: np.ndarray = state(6, "the target's relative twist as filtered (world axes)")
+    joint_angles: np.ndarray = state("N", "the joint angles as filtered")
+    joint_rates: np.ndarray = state("N", "the joint rates as filtered")
+
+
 #: The spatial capture's compiled law (``control/spatial_capture.c``): its parts, each the spatial
 #: strategy's attribute of that name (``law``: its own settings), in the order of their buffers.
 SPATIAL_LAW = Law((
     ("law", SpatialSettingsFields), ("sensor", SpatialSensorFields), ("reference", SpatialReferenceFields),
     ("admittance", SpatialAdmittanceFields), ("joints", JointCommandFields), ("base", SpatialBasePDFields),
-    ("allocation", SpatialAllocationFields),
+    ("allocation", SpatialAllocationFields), ("estimator", SpatialEstimatorFields),
 ))  # fmt: skip
 
 #: The outputs of the spatial compiled law: the command, then the declared channels.

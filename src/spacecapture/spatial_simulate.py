@@ -3,9 +3,10 @@
 logged every log period; the readable Python loop, as :func:`spacecapture.simulate`'s Python loop does in
 the plane (the same order: the state logged before the sample, the command and the sensors after the
 step). :func:`spacecapture.simulate` calls it for a spatial scenario. The built-in laws run compiled where
-a compiler is found and the run is not sensed (one C call per sample,
-:class:`~spacecapture.control.compiled.SpatialCompiledLaw`), the Python law otherwise; with a compiled law
-the whole loop runs in C (:func:`_c_loop`, the actuator limits clipped there too).
+a compiler is found (one C call per sample, :class:`~spacecapture.control.compiled.SpatialCompiledLaw`),
+the Python law otherwise; with a compiled law and no sensing the whole loop runs in C (:func:`_c_loop`,
+the actuator limits clipped there too); a sensed run keeps this loop, its sensing in Python
+(:class:`~spacecapture.spatial_sensing.SpatialSensor`), and calls the compiled law at each sample.
 
 The channels (:data:`STATE_CHANNELS`, then the command, the contact and the controller's own) name the
 spatial state: MuJoCo's free joints give a position and a unit quaternion ``[w, x, y, z]``, the linear
@@ -88,7 +89,7 @@ def spatial_state(result: Result) -> tuple[np.ndarray, np.ndarray]:
 def _chosen(implementation: str | None) -> str:
     """The implementation asked for (the argument, else ``$SPACECAPTURE_IMPLEMENTATION``, else "auto"):
     "python" the Python law; "auto" and "c" the compiled law where the strategy has one ("c" refused where
-    no compiler is found), the Python law otherwise (a sensed run)."""
+    no compiler is found), the Python law otherwise."""
     from .native import find_compiler
 
     chosen = implementation or os.environ.get("SPACECAPTURE_IMPLEMENTATION") or "auto"

@@ -70,11 +70,13 @@ class CompiledLaw:
 
 
 class SpatialCompiledLaw:
-    """The spatial capture law of one strategy (a ``SpatialCapture`` without the estimator) in C
+    """The spatial capture law of one strategy (a ``SpatialCapture``, its estimator included) in C
     (``spatial_capture.c``), its parameters and state packed from the strategy's parts after ``reset``
     (``SPATIAL_LAW``, ``SPATIAL_OUT`` of :mod:`spacecapture.buffers`), its model engine.c's Engine on the
     strategy's chaser-only model (:class:`~spacecapture.model.engine.SpatialEngine`). Called with the
-    scene's state: the chaser's and the target's positions and rates."""
+    scene's state (the chaser's and the target's positions and rates) as measured and, where a sensing
+    plan delivered it, the target's relative twist as delivered (``rel``; the law forms it from the state
+    otherwise)."""
 
     def __init__(self, strategy: Any, engine: Any) -> None:
         lay = strategy.layout
@@ -84,7 +86,7 @@ class SpatialCompiledLaw:
         self.qpos, self.qvel = np.zeros(lay.nq_chaser + 7), np.zeros(lay.nv_chaser + 6)
         self.out = np.zeros(SPATIAL_OUT.size(N))
         self._out = SPATIAL_OUT.views(self.out, N)
-        self._engine, self._rel = engine, np.zeros(6)  # rel: unused by the spatial law (spatial_capture.c)
+        self._engine, self._rel = engine, np.zeros(6)  # the delivered relative twist (a sensed run's)
         self._run = engine.bind("spatial_capture", (self.qpos, self.qvel, self._rel),
                                 (self.params, self.state, self.out))  # fmt: skip
 
@@ -104,6 +106,8 @@ class SpatialCompiledLaw:
         nq, nv = len(m.qpos), len(m.qvel)
         self.qpos[:nq], self.qpos[nq:] = m.qpos, m.target_qpos
         self.qvel[:nv], self.qvel[nv:] = m.qvel, m.target_qvel
+        if m.delivered:
+            self._rel[:] = m.relative_twist()
         self._run()
         self._channels(strategy)
         return Command(self._out["base_wrench"].copy(), self._out["joint_torques"].copy())

@@ -1,8 +1,8 @@
 """The spatial capture law (issue 30, item 2), the readable Python reference: the planar law of
 :mod:`.strategies` with every part in three dimensions (docs/spatial.md). ``combined``, ``independent``,
-``fixed_base`` and ``allocated`` run compiled where a compiler is found and the run is not sensed
-(``spatial_capture.c``, :class:`~.compiled.SpatialCompiledLaw`), this reference otherwise and with
-``implementation="python"``.
+``fixed_base`` and ``allocated`` run compiled where a compiler is found (``spatial_capture.c``,
+:class:`~.compiled.SpatialCompiledLaw`; a sensed run's too, its estimator included), this reference
+otherwise and with ``implementation="python"``.
 
 The parts, each the planar one's reading in 3-D:
 
@@ -37,7 +37,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -49,6 +49,7 @@ from ..buffers import (
     SpatialAdmittanceFields,
     SpatialAllocationFields,
     SpatialBasePDFields,
+    SpatialEstimatorFields,
     SpatialReferenceFields,
     SpatialSensorFields,
     SpatialSettingsFields,
@@ -402,32 +403,27 @@ class SpatialBasePD(SpatialBasePDFields):
         return self.d0 * acceleration
 
 
-@dataclass
-class SpatialEstimator:
+class SpatialEstimator(SpatialEstimatorFields):
     """The planar :class:`~.estimate.Estimator` in 3-D (``allocated``; design rules J, V, B and S,
     :func:`~.design.spatial_estimator`): the target's relative twist (6) low-passed with ``twist_filter``,
     the joints' angles and rates with ``joint_filter`` (first order at the control period,
     :func:`~.estimate.low_pass`; 0: as measured), and with ``held_base`` the base at the pose its PD holds
     in the coordinates the law's kinematics and model read. The base PD reads the measured base. With
-    ``contact_twist`` (rule S in 3-D), in contact the relative twist's component along the tool axis is
-    the plate's (:meth:`in_contact`)."""
-
-    twist_filter: float
-    joint_filter: float
-    held_base: bool
-    contact_twist: bool = False
-    twist: np.ndarray = field(default_factory=lambda: np.zeros(6))
-    joint_angles: np.ndarray = field(default_factory=lambda: np.zeros(0))
-    joint_rates: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    ``contact_twist`` (rule S in 3-D), in contact (the spring-sensed force above ``floor``) the relative
+    twist's component along the tool axis is the plate's (:meth:`in_contact`). Its fields are declared in
+    :class:`~spacecapture.buffers.SpatialEstimatorFields` (the compiled law's layout; ``estimator_*`` in
+    ``spatial_capture.c``)."""
 
     @classmethod
-    def from_control(cls, control: Control) -> SpatialEstimator:
+    def from_control(cls, control: Control, n_links: int, floor: float) -> SpatialEstimator:
         return cls(control.relative_twist_filter or 0.0, control.joint_filter or 0.0,
-                   bool(control.held_base_kinematics), bool(control.contact_twist))  # fmt: skip
+                   bool(control.held_base_kinematics), bool(control.contact_twist), floor,
+                   joint_angles=np.zeros(n_links), joint_rates=np.zeros(n_links))  # fmt: skip
 
     def reset(self, first: SpatialMeasurement) -> None:
         """From the first measurement: the filters start at the measured values."""
         lay = first.layout
+        self.delivered = first.delivered
         self.twist = first.relative_twist()
         self.joint_angles, self.joint_rates = first.qpos[lay.joints_q].copy(), first.qvel[lay.joints_v].copy()
 
@@ -586,10 +582,9 @@ class SpatialCapture:
         self.sensor = SpatialSpringSensor(s.spring_k, s.spring_c)
         self.base = SpatialBasePD(s.base_kp, s.base_kd, s.d0)
         self.reference = SpatialReference(c.xi, c.lam, c.eps)
-        self.estimator = SpatialEstimator.from_control(c)
-        #: The spring-sensed force above which the plate touches the target (rule S; the tenth of the
-        #: first impact's threshold, as the planar law without rule L's floor).
-        self.floor = CONTACT_LEFT * c.contact_threshold
+        # rule S's floor: the tenth of the first impact's threshold, as the planar law without rule L's
+        self.estimator = SpatialEstimator.from_control(c, scenario.chaser.n_links,
+                                                       CONTACT_LEFT * c.contact_threshold)  # fmt: skip
         self.admittance = SpatialAdmittance(s.impedance_m, s.impedance_b, s.impedance_k)
         lo, hi = (np.array(side) for side in zip(*s.joint_limits, strict=True))
         self.joints = JointCommand(lo=lo, hi=hi, rate_limit=s.rate_limit, accel_limit=s.accel_limit,
@@ -624,19 +619,14 @@ class SpatialCapture:
             joint_kp=c.joint_kp, joint_kd=c.joint_kd, origin=self._R0.reshape(-1),
             slider=float(self.dyn.slider), hinges=np.array(self.dyn.hinges, dtype=float),
         )  # fmt: skip
-        self._law = self._compiled_law(first)
+        self._law = self._compiled_law()
 
-    def _compiled_law(self, first: SpatialMeasurement) -> SpatialCompiledLaw | None:
-        """The law in C (:class:`~.compiled.SpatialCompiledLaw`), its own settings the part ``law``, unless
-        the Python reference is asked for, the estimator is on (``allocated``'s rules J, V, B, S where
-        ``[sensing]`` gives them: not compiled yet), the run is sensed (a sensing plan delivers the
-        navigation's relative pose and twist, ``first.delivered``, which the C law does not take yet) or
-        no compiler is found: None, the Python reference runs."""
-        est = self.estimator
-        plain = (
-            est.twist_filter <= 0 and est.joint_filter <= 0 and not est.held_base and not est.contact_twist
-        )
-        if self.compiled is False or first.delivered or not plain:
+    def _compiled_law(self) -> SpatialCompiledLaw | None:
+        """The law in C (:class:`~.compiled.SpatialCompiledLaw`), its own settings the part ``law``, its
+        estimator the part ``estimator`` (a sensed run's: the relative twist as delivered, rules J, V, B
+        and S), unless the Python reference is asked for or no compiler is found: None, the Python
+        reference runs."""
+        if self.compiled is False:
             return None
         engine = SpatialEngine(self.dyn.model, self.layout.n_links)
         return SpatialCompiledLaw(self, engine) if engine.available else None
@@ -698,7 +688,8 @@ class SpatialCapture:
         # contact, along the normal, the plate's: rule S), then the admittance (Eq. 15) under the wrench
         relative = self.estimator.filtered(dt, m.relative_twist())
         force = math.sqrt(float(wrench[:3] @ wrench[:3]))
-        relative = self.estimator.in_contact(relative, J[:3] @ qd - qd[:3], axes[0], force, self.floor)
+        est = self.estimator
+        relative = est.in_contact(relative, J[:3] @ qd - qd[:3], axes[0], force, est.floor)
         self.ee_ref = self.reference.update(pose, relative).copy()
         self.admittance.step(dt, self.ee_ref, wrench)
 

@@ -6,15 +6,18 @@
  * face's position and its attitude as a rotation vector from R0, closed-loop inverse kinematics through
  * J_g or J_m with the damped solve and the limits of Eq. 26, the joint tracking loop, the base PD of Eq. 9
  * on the quaternion error and the torques of the strategy's base law and torque model (Eq. 10-14), or
- * allocated's allocation. Without the estimator: a sensed run keeps the Python reference.
+ * allocated's allocation; the estimator of a sensed run (SpatialEstimator: rules J, V, B and S in 3-D) on
+ * what the sensing plan delivered.
  *
  * Compiled after model/engine.c (its Engine, at(): the engine reached through the addresses the Python
  * bindings loaded), the header of the spatial law's buffers (SPATIAL_LAW, SPATIAL_OUT of
  * spacecapture/buffers.py: CP_<PART>_<FIELD>, MEM_<PART>_<FIELD>, OUT_<FIELD>, the choices' codes) and
  * allocation.c (its Cholesky solve and allocate_rows). @nq@, @nv@ and @N@: the chaser's positions, rates and links.
  *
- * qpos, qvel: the scene's (the chaser's, then the target's free joint); rel: unused (the loop in C hands
- * the planar relative pose; the spatial law forms the target's relative twist from the scene's state).
+ * qpos, qvel: the scene's (the chaser's, then the target's free joint), as measured; rel: the target's
+ * twist relative to the base as a sensing plan delivered it (6, world axes), read where the estimator's
+ * `delivered` is set (a sensed run's samples, from SpatialCompiledLaw); otherwise the law forms it from the
+ * scene's state (the loop in C hands the planar relative pose there, unread).
  */
 
 /* q <- a b (unit quaternions [w, x, y, z]) */
@@ -171,6 +174,68 @@ static void relative_twist(const double *qpos, const double *qvel, double *twist
     }
 }
 
+/* y <- y + dt / (T + dt) (u - y), n values: the first-order low-pass filter of time constant T at the
+ * control period (estimate.py's low_pass) */
+static void low_pass(double *y, const double *u, int n, double dt, double T) {
+    const double alpha = dt / (T + dt);
+    for (int i = 0; i < n; ++i) y[i] = y[i] + alpha * (u[i] - y[i]);
+}
+
+/* the chaser's coordinates and rates the law works with (SpatialEstimator.estimated; rules J and B): the
+ * joints low-passed, the base at the pose its PD holds; the measured ones otherwise. q, qd: (nq), (nv) of
+ * the scene, the target's copied as measured. */
+static void estimated(const double *cp, double *mem, const double *qpos, const double *qvel, double *q,
+                      double *qd) {
+    enum { nq = @nq@, nv = @nv@, N = @N@ };
+    memcpy(q, qpos, sizeof(double) * nq);
+    memcpy(qd, qvel, sizeof(double) * nv);
+    const double dt = cp[CP_LAW_DT], T = cp[CP_ESTIMATOR_JOINT_FILTER];
+    if (T > 0) {
+        double *angles = mem + MEM_ESTIMATOR_JOINT_ANGLES, *rates = mem + MEM_ESTIMATOR_JOINT_RATES;
+        low_pass(angles, qpos + 7, N, dt, T);
+        low_pass(rates, qvel + 6, N, dt, T);
+        memcpy(q + 7, angles, sizeof(double) * N);
+        memcpy(qd + 6, rates, sizeof(double) * N);
+    }
+    if (cp[CP_ESTIMATOR_HELD_BASE] != 0.0) {
+        memcpy(q, mem + MEM_BASE_POSITION_D, sizeof(double) * 3);
+        memcpy(q + 3, mem + MEM_BASE_QUAT_D, sizeof(double) * 4);
+    }
+}
+
+/* the target's relative twist (6) the reference is keyed on (SpatialEstimator.filtered and in_contact;
+ * rules V and S): as delivered (rel) or formed from the measured state, low-passed where twist_filter > 0,
+ * and while the spring-sensed force is above the floor (rule S) its velocity along the tool axis the
+ * plate's, the face's velocity relative to the base from the estimated rates qd (J's linear rows) */
+static void relative_for_reference(const double *cp, double *mem, const double *qpos, const double *qvel,
+                                   const double *rel, const double *qd, const double *J, const double *p,
+                                   const double *wrench, double *out) {
+    enum { nv = @nv@ };
+    if (cp[CP_ESTIMATOR_DELIVERED] != 0.0)
+        memcpy(out, rel, sizeof(double) * 6);
+    else
+        relative_twist(qpos, qvel, out);
+    const double T = cp[CP_ESTIMATOR_TWIST_FILTER];
+    if (T > 0) {
+        low_pass(mem + MEM_ESTIMATOR_TWIST, out, 6, cp[CP_LAW_DT], T);
+        memcpy(out, mem + MEM_ESTIMATOR_TWIST, sizeof(double) * 6);
+    }
+    const double force = sqrt(wrench[0] * wrench[0] + wrench[1] * wrench[1] + wrench[2] * wrench[2]);
+    if (cp[CP_ESTIMATOR_CONTACT_TWIST] == 0.0 || force <= cp[CP_ESTIMATOR_FLOOR]) return;
+    Engine e;
+    memcpy(&e, p, sizeof e);
+    const mjtNum *x = e.d->xmat + 9 * (long long)cp[CP_LAW_SLIDER];
+    const double tool[3] = {x[0], x[3], x[6]};
+    double plate = 0.0, given = 0.0;
+    for (int i = 0; i < 3; ++i) {
+        double v = 0.0;
+        for (int c = 0; c < nv; ++c) v += J[i * nv + c] * qd[c];
+        plate += tool[i] * (v - qd[i]);
+        given += tool[i] * out[i];
+    }
+    for (int i = 0; i < 3; ++i) out[i] += tool[i] * (plate - given);
+}
+
 /* the reference (Eq. 23, 25: SpatialReference.update), then the admittance (Eq. 15: SpatialAdmittance.step) */
 static void reference_and_admittance(const double *cp, double *mem, const double *pose, const double *relative,
                                      const double *wrench) {
@@ -295,12 +360,13 @@ void spatial_capture(const double *restrict qpos, const double *restrict qvel, c
                      const double *restrict p, const double *restrict cp, double *restrict mem,
                      double *restrict out) {
     enum { nq = @nq@, nv = @nv@, N = @N@ };
-    double H[nv * nv], C[nv], J[6 * nv], Jg[6 * N], pose[6], R[9], wrench[6], relative[6];
+    double H[nv * nv], C[nv], J[6 * nv], Jg[6 * N], pose[6], R[9], wrench[6], relative[6], q[nq], qd[nv];
     const double *R0 = cp + CP_LAW_ORIGIN;
-    spatial_terms(qpos, qvel, p, H, C, J, Jg);
+    estimated(cp, mem, qpos, qvel, q, qd);
+    spatial_terms(q, qd, p, H, C, J, Jg);
     face(p, R0, pose, R);
-    sensed_wrench(qpos, qvel, p, cp, wrench);
-    relative_twist(qpos, qvel, relative);
+    sensed_wrench(q, qd, p, cp, wrench);
+    relative_for_reference(cp, mem, qpos, qvel, rel, qd, J, p, wrench, relative);
     reference_and_admittance(cp, mem, pose, relative, wrench);
     for (int i = 0; i < 6; ++i) out[OUT_EE_REF + i] = mem[MEM_REFERENCE_VALUE + i];
 
@@ -308,7 +374,7 @@ void spatial_capture(const double *restrict qpos, const double *restrict qvel, c
      * Jacobian of the current state */
     double qc[nq], wanted_R[9], error[6], v[6], Jt[6 * N];
     const double *xc = mem + MEM_ADMITTANCE_POSE, *xcd = mem + MEM_ADMITTANCE_RATE;
-    memcpy(qc, qpos, sizeof qc);
+    memcpy(qc, q, sizeof qc);
     for (int k = 0; k < N; ++k) qc[7 + k] = mem[MEM_JOINTS_ANGLES + k];
     for (int i = 0; i < 3; ++i) qc[7 + N + i] = 0.0;
     at(qc, p, 0);
@@ -326,12 +392,12 @@ void spatial_capture(const double *restrict qpos, const double *restrict qvel, c
     double wanted[6 + N];
     const double a_max = cp[CP_JOINTS_ACCEL_LIMIT], kp = cp[CP_LAW_JOINT_KP], kd = cp[CP_LAW_JOINT_KD];
     for (int k = 0; k < N; ++k) {
-        const double a = mem[MEM_JOINTS_ACCELS + k] + kd * (mem[MEM_JOINTS_RATES + k] - qvel[6 + k]) +
-                         kp * (mem[MEM_JOINTS_ANGLES + k] - qpos[7 + k]);
+        const double a = mem[MEM_JOINTS_ACCELS + k] + kd * (mem[MEM_JOINTS_RATES + k] - qd[6 + k]) +
+                         kp * (mem[MEM_JOINTS_ANGLES + k] - q[7 + k]);
         wanted[6 + k] = fmin(fmax(a, -a_max), a_max);
         out[OUT_JOINT_ACCELERATION + k] = wanted[6 + k];
     }
-    base_acceleration(cp, mem, qpos, qvel, wanted);
+    base_acceleration(cp, mem, qpos, qvel, wanted); /* the measured base (the estimator's for the arm) */
     if (cp[CP_LAW_BASE_LAW] == BASE_LAW_ALLOCATED)
         allocated(cp, mem, H, C, J, wanted, wrench, qpos + 3, out);
     else

@@ -86,6 +86,7 @@ class SpatialCompiledLaw:
         self.qpos, self.qvel = np.zeros(lay.nq_chaser + 7), np.zeros(lay.nv_chaser + 6)
         self.out = np.zeros(SPATIAL_OUT.size(N))
         self._out = SPATIAL_OUT.views(self.out, N)
+        self._state = SPATIAL_LAW.state.views(self.state, N)  # once: a sensed run reads them every sample
         self._engine, self._rel = engine, np.zeros(6)  # the delivered relative twist (a sensed run's)
         self._run = engine.bind("spatial_capture", (self.qpos, self.qvel, self._rel),
                                 (self.params, self.state, self.out))  # fmt: skip
@@ -113,7 +114,7 @@ class SpatialCompiledLaw:
         return Command(self._out["base_wrench"].copy(), self._out["joint_torques"].copy())
 
     def _channels(self, strategy: Any) -> None:
-        _channels(strategy, self._out, SPATIAL_LAW.state.views(self.state, self.n_links))
+        _channels(strategy, self._out, self._state)
 
 
 def _channels(strategy: Any, out: dict[str, np.ndarray], state: dict[str, np.ndarray]) -> None:

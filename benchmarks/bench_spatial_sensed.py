@@ -6,10 +6,10 @@ seconds of each 40 s run and the five requirements of each, side by side (issue 
     python benchmarks/bench_spatial_sensed.py --profile [--duration 5] [--implementation python]
 
 The runs are interleaved (Python, then compiled, ``--repeat`` times) so that the load of a shared machine
-moves both alike; each prints its wall time (``simulate``, the whole call) and its loop's
-(``metadata.wall_time_s``), the best of each is compared, then the requirements of the last run of each
-with their verdicts. ``--profile`` runs one ``simulate`` under cProfile and prints the 30 entries of most
-cumulative time.
+moves both alike; each prints its wall and CPU time (``simulate``, the whole call; the process's CPU time,
+which other processes on a shared machine move less) and its loop's (``metadata.wall_time_s``), the best of
+each is compared, then the requirements of the last run of each with their verdicts. ``--profile`` runs
+one ``simulate`` under cProfile and prints the 30 entries of most cumulative time.
 """
 
 from __future__ import annotations
@@ -24,13 +24,13 @@ from spacecapture.scenario.files import load_any_scenario
 
 
 def _run(scenario, strategy: str, duration: float, implementation: str):
-    started = time.perf_counter()
+    started, cpu = time.perf_counter(), time.process_time()
     result = simulate(scenario, strategy, duration=duration, implementation=implementation)
-    wall = time.perf_counter() - started
+    wall, cpu = time.perf_counter() - started, time.process_time() - cpu
     meta = result.metadata
-    print(f"  {implementation}: {wall:.2f} s (loop {meta['wall_time_s']:.2f} s; law "
+    print(f"  {implementation}: {wall:.2f} s, cpu {cpu:.2f} s (loop {meta['wall_time_s']:.2f} s; law "
           f"{meta['implementation']}, loop {meta['loop']}), {result.message}", flush=True)  # fmt: skip
-    return result, wall
+    return result, wall, cpu
 
 
 def _show(label: str, result) -> bool:
@@ -62,14 +62,18 @@ def main() -> None:
         return
     duration = 40.0 if args.duration is None else args.duration
     walls: dict[str, list[float]] = {"python": [], "c": []}
+    cpus: dict[str, list[float]] = {"python": [], "c": []}
     results = {}
     for _ in range(args.repeat):
         for implementation in walls:
-            results[implementation], wall = _run(scenario, args.strategy, duration, implementation)
+            results[implementation], wall, cpu = _run(scenario, args.strategy, duration, implementation)
             walls[implementation].append(wall)
+            cpus[implementation].append(cpu)
     best = {key: min(values) for key, values in walls.items()}
-    print(f"{args.strategy}, {duration:g} s of {args.scenario}: Python law {best['python']:.2f} s, compiled "
-          f"{best['c']:.2f} s (best of {args.repeat}): {best['python'] / best['c']:.2f}x")  # fmt: skip
+    cpu = {key: min(values) for key, values in cpus.items()}
+    print(f"{args.strategy}, {duration:g} s of {args.scenario} (best of {args.repeat}): Python law "
+          f"{best['python']:.2f} s, compiled {best['c']:.2f} s: {best['python'] / best['c']:.2f}x; in CPU "
+          f"time {cpu['python']:.2f} s and {cpu['c']:.2f} s: {cpu['python'] / cpu['c']:.2f}x")  # fmt: skip
     verdicts = [_show(f"{key} law", results[key]) for key in walls]
     print(f"the same verdict: {verdicts[0] == verdicts[1]}")
 

@@ -194,8 +194,9 @@ def test_the_compiled_law_agrees_sample_by_sample_along_a_sensed_capture(case, m
 
 @pytest.mark.parametrize("case", ["allocated", "combined"])
 def test_compiled_and_python_sensed_runs_agree_channel_by_channel(case):
-    """Whole sensed runs of 1.2 s through the impact, the compiled law (called by the Python loop at each
-    sample) against the Python law, each channel (what the law was given included) within RUN_TOLERANCE of
+    """Whole sensed runs of 1.2 s through the impact, the compiled law and loop (the sensing delivered in
+    C: the loop is the Python one to the bit, test_a_sensed_spatial_loop_in_c_is_the_python_loop) against
+    the Python law and loop, each channel (what the law was given included) within RUN_TOLERANCE of
     its scale: the same tolerance as the unsensed runs, the estimator's filters and the delivered twist
     adding no amplification of their own. Measured at most 2.8e-12 (allocated) and 2.3e-12 (combined),
     both the contact force's; the penetration 2e-15 m."""
@@ -203,7 +204,7 @@ def test_compiled_and_python_sensed_runs_agree_channel_by_channel(case):
     python = simulate(scenario, case, duration=DURATION, implementation="python")
     compiled = simulate(scenario, case, duration=DURATION)
     assert (python.metadata["implementation"], compiled.metadata["implementation"]) == ("python", "c")
-    assert compiled.metadata["loop"] == "python"  # the sensing stays in Python, one C call a sample
+    assert (python.metadata["loop"], compiled.metadata["loop"]) == ("python", "c")  # the sensing in C too
     assert python.status == compiled.status and len(python.t) == len(compiled.t)
     assert "measured_target_twist" in python.channels and python["contact_force"].max() > 10.0
     worst = {}
@@ -283,9 +284,29 @@ def test_the_spatial_loop_in_c_is_the_python_loop(path, strategy, monkeypatch):
         assert np.array_equal(in_c.controller.admittance.pose, in_python.controller.admittance.pose)
 
 
-def test_sensed_runs_keep_the_python_loop():
-    sensed = load_any_scenario("examples/spatial-7dof-realistic.toml")
-    assert simulate(sensed, "combined", duration=0.01).metadata["loop"] == "python"
+@pytest.mark.parametrize("case", ["allocated", "combined"])
+def test_a_sensed_spatial_loop_in_c_is_the_python_loop(case, monkeypatch):
+    """The loop in C delivering the spatial fields itself (stepper.c's spatial_measure: each field taken at
+    its own step from its ring of past states, its error from the plan's tables, the attitudes turned and
+    the relative pose and twist formed by MuJoCo's own quaternion functions, as SpatialSensor) against the
+    Python loop (SpatialSensor) calling the same compiled law: every channel, what the law was given
+    included, equal to the bit through the impact (1.2 s of examples/spatial-7dof-realistic.toml with
+    allocated: rates, latencies, the delay, every error model; a sensed combined); the status and message
+    the same."""
+    import spacecapture.spatial_simulate as spatial_simulate
+
+    scenario = load_any_scenario(SENSED) if case == "allocated" else _sensed_combined()
+    in_c = simulate(scenario, case, duration=DURATION)
+    monkeypatch.setattr(spatial_simulate, "_law_in_c", lambda run: None)
+    in_python = simulate(scenario, case, duration=DURATION)
+    assert (in_c.metadata["loop"], in_python.metadata["loop"]) == ("c", "python")
+    assert in_c.metadata["implementation"] == in_python.metadata["implementation"] == "c"
+    assert (in_c.status, in_c.message) == (in_python.status, in_python.message)
+    assert in_c.status.value == "completed" and in_c["contact_force"].max() > 10.0
+    assert "measured_target_twist" in in_c.channels
+    for name in in_python.channels:
+        assert np.array_equal(in_python[name], in_c[name], equal_nan=True), name
+    assert np.array_equal(in_c.controller.estimator.twist, in_python.controller.estimator.twist)
 
 
 def _spatial_allocate_in_c(folder: Path):

@@ -22,7 +22,9 @@ Each field's value is taken at its own physics step (the plan's ``source``, else
 the target's relative values from the base and the target at that one step, as a relative navigation
 sensor measures them. The law is given a :class:`~.control.spatial.SpatialMeasurement` of the chaser's
 measured coordinates, the target's placed by the measured base and the measured relative pose and twist,
-and those relative values as delivered.
+and those relative values as delivered. The loop in C delivers the same fields (``plant/stepper.c``'s
+``spatial_measure``, equal to the bit: tests/test_spatial_compiled.py), the law there taking the delivered
+relative twist (the target's coordinates it does not read are not placed).
 """
 
 from __future__ import annotations

@@ -4,9 +4,9 @@ logged every log period; the readable Python loop, as :func:`spacecapture.simula
 the plane (the same order: the state logged before the sample, the command and the sensors after the
 step). :func:`spacecapture.simulate` calls it for a spatial scenario. The built-in laws run compiled where
 a compiler is found (one C call per sample, :class:`~spacecapture.control.compiled.SpatialCompiledLaw`),
-the Python law otherwise; with a compiled law and no sensing the whole loop runs in C (:func:`_c_loop`,
-the actuator limits clipped there too); a sensed run keeps this loop, its sensing in Python
-(:class:`~spacecapture.spatial_sensing.SpatialSensor`), and calls the compiled law at each sample.
+the Python law otherwise; with a compiled law the whole loop runs in C (:func:`_c_loop`, the actuator
+limits clipped there too, a sensed run's fields delivered there as
+:class:`~spacecapture.spatial_sensing.SpatialSensor` delivers them here, equal to the bit).
 
 The channels (:data:`STATE_CHANNELS`, then the command, the contact and the controller's own) name the
 spatial state: MuJoCo's free joints give a position and a unit quaternion ``[w, x, y, z]``, the linear
@@ -350,10 +350,11 @@ def _loop(run: _Run, log: _Log) -> tuple[int, Status, str]:
 
 def _law_in_c(run: _Run) -> LawInC | None:
     """The controller's law in C where the whole run can go to the loop in C (``plant/stepper.c``): a
-    compiled law (:class:`~spacecapture.control.compiled.SpatialCompiledLaw`) and no sensing plan (the C law
-    takes no delivered navigation yet); None: the Python loop :func:`_loop`."""
+    compiled law (:class:`~spacecapture.control.compiled.SpatialCompiledLaw`; with a sensing plan the loop
+    in C delivers the spatial fields itself, as :class:`~spacecapture.spatial_sensing.SpatialSensor`);
+    None: the Python loop :func:`_loop`."""
     law = getattr(run.controller, "law_in_c", lambda: None)()
-    if law is None or run.sensor is not None or not c_loop_available():
+    if law is None or not c_loop_available():
         return None
     return law
 

@@ -11,7 +11,10 @@
  * coordinates and rates and the target's pose and twist relative to the base (rel, 6 values), as the
  * controller is given them:
  *     law(q, qd, rel, p, cp, mem, out), out = [command (n_act), declared channels (n_extra)].
- * Without one the command in qfrc_applied (and its wanted copy) is held as Python set it.
+ * Without one the command in qfrc_applied (and its wanted copy) is held as Python set it. A spatial
+ * run's sensing (spatial set) delivers the spatial fields instead (spatial_measure, as
+ * spatial_sensing.py's SpatialSensor): the law is called with the chaser's coordinates as delivered and
+ * the delivered relative twist as rel.
  *
  * The structure Loop, its field offsets and the return codes are exported (loop_fields, loop_offsets,
  * loop_codes) and checked by stepper.py when it loads this library: nothing is mirrored by hand.
@@ -28,6 +31,9 @@ typedef void (*law_fn)(const double *, const double *, const double *, const dou
 typedef void (*engine_fn)(const mjModel *, mjData *);
 typedef void (*state_fn)(const mjModel *, const mjData *, mjtNum *, int);
 typedef void (*error_fn)(const char *);
+typedef void (*quat2_fn)(mjtNum *, const mjtNum *, const mjtNum *); /* mju_mulQuat, mju_rotVecQuat */
+typedef void (*quat1_fn)(mjtNum *, const mjtNum *);                 /* mju_negQuat */
+typedef void (*axis_fn)(mjtNum *, const mjtNum *, mjtNum);          /* mju_axisAngle2Quat */
 
 /* X(type, name, kind): kind P a pointer, D a double, L a long long, I an int (for stepper.py). */
 #define LOOP_FIELDS(X)                                                                                   \
@@ -80,7 +86,16 @@ typedef void (*error_fn)(const char *);
     X(int, i_dist, I)                                                                                     \
     X(int, sensing, I)             /* 1: the controller is given `measured`, not the state */             \
     X(int, delay, I)               /* physics steps of age of the measurement (source NULL) */            \
-    X(int, ring_len, I)            /* states kept in ring: step s in ring[s % ring_len] */
+    X(int, ring_len, I)            /* states kept in ring: step s in ring[s % ring_len] */              \
+    X(int, nv, I)                  /* the state's rates (a ring row: nq + nv; nq in the plane) */       \
+    X(int, n_meas, I)              /* the values of measured logged (2 nq in the plane) */              \
+    X(int, spatial, I)             /* 1: the spatial fields delivered (spatial_measure) */               \
+    X(int, n_cols, I)              /* the columns of noise and source (the spatial plan's 2 (15 + N)) */ \
+    X(double *, given, P)          /* (nq + nv,) the spatial law's qpos, qvel as delivered */           \
+    X(quat2_fn, mul_quat, P)       /* MuJoCo's own quaternion functions (the Python sensor's) */        \
+    X(quat2_fn, rot_vec_quat, P)                                                                          \
+    X(quat1_fn, neg_quat, P)                                                                              \
+    X(axis_fn, axis_angle_quat, P)
 
 #define DECLARE(type, name, kind) type name;
 typedef struct {
@@ -129,9 +144,9 @@ static int stores(const Loop *L) { return L->source != NULL || L->delay > 0; }
 
 /* The state of this step into the ring of past states. */
 static void store(Loop *L) {
-    double *slot = L->ring + (L->step % L->ring_len) * 2 * L->nq;
+    double *slot = L->ring + (L->step % L->ring_len) * (L->nq + L->nv);
     memcpy(slot, L->d->qpos, sizeof(double) * L->nq);
-    memcpy(slot + L->nq, L->d->qvel, sizeof(double) * L->nq);
+    memcpy(slot + L->nq, L->d->qvel, sizeof(double) * L->nv);
 }
 
 /* With a source table: each coordinate's value taken at its own step, plus its error; the target's
@@ -162,6 +177,80 @@ static void measure(Loop *L) {
         for (int i = 0; i < L->nq; ++i) L->measured[i] = L->d->qpos[i] + noise[i];
         for (int i = 0; i < L->nq; ++i) L->measured[L->nq + i] = L->d->qvel[i] + noise[L->nq + i];
     }
+}
+
+/* The spatial state a field was taken at for this sample (SpatialSensor._taken): its source step's, else
+ * the state delay steps old, else this step's (stored by spatial_measure). */
+static const double *spatial_taken(const Loop *L, int column) {
+    const long long s = L->step, sample = s / L->k_ctrl;
+    const long long at = L->source ? L->source[sample * L->n_cols + column] : s > L->delay ? s - L->delay : 0;
+    return L->ring + (at % L->ring_len) * (L->nq + L->nv);
+}
+
+/* A pose's attitude turned by the rotation vector v in its own axes (control/spatial.py's quat_turned) */
+static void spatial_turned(const Loop *L, const double *quat, const double *v, double *out) {
+    const double angle = sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
+    if (angle == 0) {
+        memcpy(out, quat, sizeof(double) * 4);
+        return;
+    }
+    const double axis[3] = {v[0] / angle, v[1] / angle, v[2] / angle};
+    double turn[4];
+    L->axis_angle_quat(turn, axis, angle);
+    L->mul_quat(out, quat, turn);
+}
+
+/* What the spatial law is given at this sample (spatial_sensing.py's SpatialSensor.fields and deliver):
+ * measured, the fields as delivered (the base's pose (7) and twist (6), the joints' angles and rates, the
+ * springs' offsets and rates (3 each), the target's pose (7) and twist (6) relative to the base), each
+ * taken at its own step with its error; given, the chaser's coordinates as delivered (the target's left as
+ * they are: the law takes the delivered relative twist, the last six of measured). */
+static void spatial_measure(Loop *L) {
+    const int nq = L->nq, N = L->n_act - 6, half = L->n_cols / 2, tq = 10 + N, tv = nq + 9 + N;
+    const double *noise = L->noise + (L->step / L->k_ctrl) * L->n_cols;
+    double *out = L->measured;
+    if (!stores(L)) store(L); /* every value taken now: this step's state, ring_len 1 */
+    /* the chaser's fields, in order: (first error column, where in [qpos, qvel], count) */
+    const int fields[6][3] = {{0, 0, 7},           {half, nq, 6},         {6, 7, N},
+                              {half + 6, nq + 6, N}, {6 + N, 7 + N, 3},   {half + 6 + N, nq + 6 + N, 3}};
+    int at = 0;
+    for (int f = 0; f < 6; ++f) {
+        const double *taken = spatial_taken(L, fields[f][0]) + fields[f][1], *e = noise + fields[f][0];
+        if (f == 0) { /* the base's pose: its position plus the error, its attitude turned by it */
+            for (int i = 0; i < 3; ++i) out[i] = taken[i] + e[i];
+            spatial_turned(L, taken + 3, e + 3, out + 3);
+        } else {
+            for (int i = 0; i < fields[f][2]; ++i) out[at + i] = taken[i] + e[i];
+        }
+        at += fields[f][2];
+    }
+    { /* the target's pose relative to the base (relative_pose), then its error */
+        const double *taken = spatial_taken(L, 9 + N), *e = noise + 9 + N;
+        double conjugate[4], attitude[4];
+        L->neg_quat(conjugate, taken + 3);
+        L->mul_quat(attitude, conjugate, taken + tq + 3);
+        for (int i = 0; i < 3; ++i) out[at + i] = taken[tq + i] - taken[i] + e[i];
+        spatial_turned(L, attitude, e + 3, out + at + 3);
+        at += 7;
+    }
+    { /* the target's twist relative to the base, world axes (relative_twist), plus its error */
+        const double *taken = spatial_taken(L, half + 9 + N), *e = noise + half + 9 + N;
+        double target[3], base[3];
+        L->rot_vec_quat(target, taken + tv + 3, taken + tq + 3);
+        L->rot_vec_quat(base, taken + nq + 3, taken + 3);
+        for (int i = 0; i < 3; ++i) {
+            out[at + i] = taken[tv + i] - taken[nq + i] + e[i];
+            out[at + 3 + i] = target[i] - base[i] + e[3 + i];
+        }
+    }
+    /* the chaser's coordinates as delivered, in the law's qpos and qvel */
+    double *qpos = L->given, *qvel = L->given + nq;
+    memcpy(qpos, out, sizeof(double) * 7);
+    memcpy(qvel, out + 7, sizeof(double) * 6);
+    memcpy(qpos + 7, out + 13, sizeof(double) * N);
+    memcpy(qvel + 6, out + 13 + N, sizeof(double) * N);
+    memcpy(qpos + 7 + N, out + 13 + 2 * N, sizeof(double) * 3);
+    memcpy(qvel + 6 + N, out + 16 + 2 * N, sizeof(double) * 3);
 }
 
 /* For a controller in Python: what it is given at the current step (a sample). */
@@ -200,12 +289,19 @@ static void box_clip(const Loop *L, double *u) {
  * box_clip). */
 static int sample(Loop *L) {
     const mjData *d = L->d;
-    if (L->sensing) measure(L);
-    const double *pos = L->sensing ? L->measured : d->qpos, *vel = L->sensing ? L->measured + L->nq : d->qvel;
-    double rel[6]; /* the target's pose and twist relative to the base */
-    for (int i = 0; i < 3; ++i) rel[i] = pos[L->target + i] - pos[i];
-    for (int i = 0; i < 3; ++i) rel[3 + i] = vel[L->target + i] - vel[i];
-    L->law(pos, vel, rel, L->law_p, L->law_cp, L->law_mem, L->law_out);
+    if (L->spatial) {
+        spatial_measure(L); /* the spatial law takes the delivered relative twist */
+        L->law(L->given, L->given + L->nq, L->measured + L->n_meas - 6, L->law_p, L->law_cp, L->law_mem,
+               L->law_out);
+    } else {
+        if (L->sensing) measure(L);
+        const double *pos = L->sensing ? L->measured : d->qpos;
+        const double *vel = L->sensing ? L->measured + L->nq : d->qvel;
+        double rel[6]; /* the target's pose and twist relative to the base */
+        for (int i = 0; i < 3; ++i) rel[i] = pos[L->target + i] - pos[i];
+        for (int i = 0; i < 3; ++i) rel[3 + i] = vel[L->target + i] - vel[i];
+        L->law(pos, vel, rel, L->law_p, L->law_cp, L->law_mem, L->law_out);
+    }
     memcpy(L->wanted, L->law_out, sizeof(double) * L->n_act);
     if (!finite_all(L->wanted, L->n_act)) return BAD_COMMAND;
     double *applied = L->d->qfrc_applied;
@@ -250,7 +346,7 @@ static void finish_row(Loop *L, double *rec) {
     memcpy(rec + L->c_cmd, L->d->qfrc_applied, sizeof(double) * L->n_act);
     memcpy(rec + L->c_want, L->wanted, sizeof(double) * L->n_act);
     memcpy(rec + L->c_sens, L->d->sensordata, sizeof(double) * L->m->nsensordata);
-    if (L->sensing) memcpy(rec + L->c_meas, L->measured, sizeof(double) * 2 * L->nq);
+    if (L->sensing) memcpy(rec + L->c_meas, L->measured, sizeof(double) * L->n_meas);
     memcpy(rec + L->c_extra, L->extra, sizeof(double) * L->n_extra);
 }
 

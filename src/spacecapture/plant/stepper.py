@@ -117,6 +117,19 @@ def _compiled() -> tuple[ctypes.CDLL, type[ctypes.Structure], tuple[int, int, in
                         symbol_address(engine, "mj_getState"), handler)  # fmt: skip
 
 
+@functools.cache
+def _quaternion_functions() -> dict[str, int]:
+    """The addresses of MuJoCo's quaternion functions the spatial sensor calls (the library the bindings
+    loaded: the loop in C delivers what the Python sensor does), as ``Loop``'s fields."""
+    import mujoco
+
+    engine = _mujoco_library(mujoco)
+    assert engine is not None, "check c_loop_available() first"
+    names = {"mul_quat": "mju_mulQuat", "rot_vec_quat": "mju_rotVecQuat", "neg_quat": "mju_negQuat",
+             "axis_angle_quat": "mju_axisAngle2Quat"}  # fmt: skip
+    return {field: symbol_address(engine, name) for field, name in names.items()}
+
+
 def c_loop_available() -> bool:
     """Whether the loop in C can run here (a compiler, MuJoCo's headers and its library)."""
     return _compiled() is not None
@@ -172,7 +185,7 @@ class CLoop:
             i_kin=layout.sensor["kinetic_energy"].start, i_pot=layout.sensor["potential_energy"].start,
             i_dist=layout.sensor["distance"].start, sensing=int(sensing is not None),
             delay=sensing.delay if sensing is not None else 0, ring_len=sensing.ring if sensing else 1,
-            source=source,
+            source=source, nv=nq, n_meas=2 * nq,
         )  # fmt: skip
         self._attach(L, law, lay.n_actuated, run.held)
 
@@ -180,16 +193,18 @@ class CLoop:
     def spatial(cls, run: Any, log: Any, check_every: int, law: Any, energy_limit: float) -> CLoop:
         """The spatial scene's loop (:mod:`spacecapture.spatial_simulate`'s run and log, the same row
         layout), its law in C (``spatial_capture``, which forms the target's relative twist from the scene's
-        state itself: ``target`` 0 hands it zeros), the actuator limits the box of the base's axes
-        (``base_box``) and the joints'; without sensing (those runs stay in Python); ``energy_limit``: the
-        divergence monitor's, from the initial state's energy."""
+        state itself without sensing: ``target`` 0 hands it zeros), the actuator limits the box of the
+        base's axes (``base_box``) and the joints'; ``energy_limit``: the divergence monitor's, from the
+        initial state's energy. With a sensing plan (``run.sensor``) the loop delivers the spatial fields
+        as :class:`~spacecapture.spatial_sensing.SpatialSensor` does (``spatial_measure``, from the plan's
+        tables and a ring of past states of its own) and the law takes the delivered relative twist."""
         compiled = _compiled()
         assert compiled is not None, "check c_loop_available() first"
         self = cls.__new__(cls)
         self._code, structure, (step, forward, get_state, handler) = compiled
         self._keep = [log.rows, run.wanted]
-        self.measured = np.zeros(1)
         model, sim, n_act, act = run.model, run.scenario.simulation, 6 + run.layout.n_links, run.limits
+        sensed = self._spatial_sensing(run, model)
         box = [np.full(3, -1.0) if bound is None else np.asarray(bound, dtype=float)
                for bound in (act.force, act.torque)]  # fmt: skip
         joints = None if act.joint_torque is None else self._buffer(
@@ -199,17 +214,36 @@ class CLoop:
             error_hook=handler, log=_address(log.rows), wanted=_address(run.wanted), joint_limit=joints,
             base_box=self._buffer(np.concatenate(box)), n_base=6, base_force=-1.0, base_torque=-1.0,
             max_penetration=sim.max_penetration, energy_limit=energy_limit,
-            ring=self._buffer(np.zeros(1)), noise=self._buffer(np.zeros(1)),
-            measured=self._buffer(self.measured, copy=False), n_steps=run.n_steps, step=0, row=0, bad=-1,
-            spec=run.spec, n=model.nv, n_act=n_act, nq=model.nq, target=0, k_ctrl=run.k_ctrl,
+            n_steps=run.n_steps, step=0, row=0, bad=-1,
+            spec=run.spec, n=model.nv, n_act=n_act, nq=model.nq, nv=model.nv, target=0, k_ctrl=run.k_ctrl,
             k_log=run.k_log, check_every=check_every, c_cmd=log.command.start, c_want=log.wanted.start,
             c_sens=log.sensors.start, c_meas=log.measured.start, c_extra=log.measured.stop,
             width=log.rows.shape[1], n_extra=log.rows.shape[1] - log.measured.stop,
             i_kin=log.sensor("kinetic_energy"), i_pot=log.sensor("potential_energy"),
-            i_dist=log.sensor("distance"), sensing=0, delay=0, ring_len=1, source=None,
+            i_dist=log.sensor("distance"), **sensed,
         )  # fmt: skip
         self._attach(L, law, n_act, np.zeros(0))
         return self
+
+    def _spatial_sensing(self, run: Any, model: Any) -> dict[str, Any]:
+        """The spatial loop's sensing fields of ``Loop``: the plan's tables (``run.sensor.plan``), a ring of
+        past states ``[qpos, qvel]``, the buffers of what is delivered and MuJoCo's quaternion functions the
+        Python sensor calls; none without a sensing plan."""
+        sensor, width = run.sensor, model.nq + model.nv
+        self.measured = np.zeros(1 if sensor is None else len(sensor.measured))
+        common = {"measured": self._buffer(self.measured, copy=False)}
+        if sensor is None:
+            return {**common, "ring": self._buffer(np.zeros(1)), "noise": self._buffer(np.zeros(1)),
+                    "sensing": 0, "delay": 0, "ring_len": 1, "source": None, "n_meas": 0}  # fmt: skip
+        plan = sensor.plan
+        source = None if plan.source is None else self._buffer(
+            np.ascontiguousarray(plan.source, dtype=np.int64), copy=False)  # fmt: skip
+        functions = _quaternion_functions()
+        return {**common, "ring": self._buffer(np.zeros((plan.ring, width)), copy=False),
+                "noise": self._buffer(plan.noise), "source": source, "sensing": 1, "spatial": 1,
+                "delay": plan.delay, "ring_len": plan.ring, "n_meas": len(self.measured),
+                "n_cols": plan.noise.shape[1], "given": self._buffer(np.zeros(width), copy=False),
+                **functions}  # fmt: skip
 
     def _attach(self, L: Any, law: Any, n_act: int, held: np.ndarray) -> None:
         """The law in C (or the held channels of a controller in Python) into the structure ``L``."""

@@ -86,7 +86,7 @@ class SpatialCompiledLaw:
         self.qpos, self.qvel = np.zeros(lay.nq_chaser + 7), np.zeros(lay.nv_chaser + 6)
         self.out = np.zeros(SPATIAL_OUT.size(N))
         self._out = SPATIAL_OUT.views(self.out, N)
-        self._state = SPATIAL_LAW.state.views(self.state, N)  # once: a sensed run reads them every sample
+        self._state = SPATIAL_LAW.state.views(self.state, N)  # once: the Python loop reads them every sample
         self._engine, self._rel = engine, np.zeros(6)  # the delivered relative twist (a sensed run's)
         self._run = engine.bind("spatial_capture", (self.qpos, self.qvel, self._rel),
                                 (self.params, self.state, self.out))  # fmt: skip

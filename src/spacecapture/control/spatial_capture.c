@@ -16,8 +16,9 @@
  *
  * qpos, qvel: the scene's (the chaser's, then the target's free joint), as measured; rel: the target's
  * twist relative to the base as a sensing plan delivered it (6, world axes), read where the estimator's
- * `delivered` is set (a sensed run's samples, from SpatialCompiledLaw); otherwise the law forms it from the
- * scene's state (the loop in C hands the planar relative pose there, unread).
+ * `delivered` is set (a sensed run's samples: from SpatialCompiledLaw in the Python loop, from stepper.c's
+ * spatial_measure in the loop in C); otherwise the law forms it from the scene's state (the loop in C
+ * hands the planar relative pose there, unread).
  */
 
 /* q <- a b (unit quaternions [w, x, y, z]) */

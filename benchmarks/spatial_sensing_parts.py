@@ -68,7 +68,8 @@ CASES: dict[str, Callable[[dict], None]] = {
 
 def cost(data: dict, duration: float) -> None:
     """The loop's wall time without [sensing] and with a plan that changes nothing, alternated twice; both
-    the Python law and loop (a sensed run keeps them: without [sensing] the compiled ones would run)."""
+    the Python law and loop (the sensing's cost in the Python reference; compiled, a sensed run's law and
+    sensing run in C: benchmarks/bench_spatial_sensed.py)."""
     plain = {k: v for k, v in data.items() if k != "sensing"}
     timed = {field: {"rate": "1 kHz"} for field in data["sensing"] if field != "delay"}
     cases = {

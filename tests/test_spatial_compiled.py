@@ -26,6 +26,7 @@ from spacecapture.control.spatial import SpatialMeasurement, make_spatial_contro
 from spacecapture.native import find_compiler
 from spacecapture.plant.spatial_scene import SpatialLayout
 from spacecapture.scenario.files import load_any_scenario, spatial_scenario_from_dict
+from spacecapture.spatial_sensing import spatial_sensing_plan
 from spacecapture.spatial_simulate import spatial_state
 
 pytestmark = pytest.mark.skipif(find_compiler() is None, reason="no C compiler: only the Python law exists")
@@ -284,21 +285,48 @@ def test_the_spatial_loop_in_c_is_the_python_loop(path, strategy, monkeypatch):
         assert np.array_equal(in_c.controller.admittance.pose, in_python.controller.admittance.pose)
 
 
-@pytest.mark.parametrize("case", ["allocated", "combined"])
-def test_a_sensed_spatial_loop_in_c_is_the_python_loop(case, monkeypatch):
+#: White errors on the base's and the target's poses, the joints and the target's twist (no timing of their
+#: own: every value taken at the sample, or ``delay`` old).
+_WHITE = {"base_pose": {"white": [0.002, 0.002, 0.002, 0.001, 0.001, 0.001]},
+          "joint_angles": {"white": "0.01 deg"}, "target_pose": {"white": 0.002},
+          "target_twist": {"white": 0.002}}  # fmt: skip
+
+
+def _untimed(delay: bool):
+    """examples/spatial-7dof.toml sampled every 2 ms with _WHITE's errors: a plan with no source table, its
+    values taken at the sample (``delay`` False) or 3 ms old with a Gauss-Markov on the base's twist too,
+    logged every 4 ms (True)."""
+    import tomllib
+
+    data = tomllib.loads(Path("examples/spatial-7dof.toml").read_text())
+    markov = {"delay": "3 ms", "base_twist": {"markov": 0.001, "markov_time": "1 s"}}
+    sensing = {**_WHITE, **markov} if delay else _WHITE
+    simulation = {"control_period": "2 ms", **({"log_period": "4 ms"} if delay else {})}
+    return spatial_scenario_from_dict({**data, "sensing": sensing, "simulation": simulation})
+
+
+@pytest.mark.parametrize(("case", "duration"), [("allocated", DURATION), ("combined", DURATION),
+                                                ("untimed", 0.4), ("delayed", 0.4)])  # fmt: skip
+def test_a_sensed_spatial_loop_in_c_is_the_python_loop(case, duration, monkeypatch):
     """The loop in C delivering the spatial fields itself (stepper.c's spatial_measure: each field taken at
     its own step from its ring of past states, its error from the plan's tables, the attitudes turned and
     the relative pose and twist formed by MuJoCo's own quaternion functions, as SpatialSensor) against the
     Python loop (SpatialSensor) calling the same compiled law: every channel, what the law was given
     included, equal to the bit through the impact (1.2 s of examples/spatial-7dof-realistic.toml with
-    allocated: rates, latencies, the delay, every error model; a sensed combined); the status and message
-    the same."""
+    allocated: rates, latencies, the delay, every error model; a sensed combined; allocated on plans
+    without a source table, sampled every 2 ms, its values taken now or 3 ms old, logged every 4 ms); the
+    status and message the same."""
     import spacecapture.spatial_simulate as spatial_simulate
 
-    scenario = load_any_scenario(SENSED) if case == "allocated" else _sensed_combined()
-    in_c = simulate(scenario, case, duration=DURATION)
+    scenarios = {"allocated": lambda: load_any_scenario(SENSED), "combined": _sensed_combined,
+                 "untimed": lambda: _untimed(False), "delayed": lambda: _untimed(True)}  # fmt: skip
+    scenario, strategy = scenarios[case](), "combined" if case == "combined" else "allocated"
+    plan = spatial_sensing_plan(scenario, 2, 1)
+    assert plan is not None and (plan.source is None) == (case in ("untimed", "delayed"))
+    assert plan.delay == (3 if case == "delayed" else 2 if case in ("allocated", "combined") else 0)
+    in_c = simulate(scenario, strategy, duration=duration)
     monkeypatch.setattr(spatial_simulate, "_law_in_c", lambda run: None)
-    in_python = simulate(scenario, case, duration=DURATION)
+    in_python = simulate(scenario, strategy, duration=duration)
     assert (in_c.metadata["loop"], in_python.metadata["loop"]) == ("c", "python")
     assert in_c.metadata["implementation"] == in_python.metadata["implementation"] == "c"
     assert (in_c.status, in_c.message) == (in_python.status, in_python.message)

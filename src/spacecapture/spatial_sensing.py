@@ -113,6 +113,12 @@ class SpatialSensor:
         )  # fmt: skip
         self._target = (layout.target_q, _shifted(layout.target_v, v))
 
+    @property
+    def ring(self) -> np.ndarray:
+        """(plan.ring, size) the past states ``[qpos, qvel]``, ``step`` at ``ring[step % plan.ring]`` (the
+        loop in C keeps its own in this buffer: one ring a run)."""
+        return self._states.ring
+
     def store(self, step: int, state: np.ndarray) -> None:
         """The state ``[qpos, qvel]`` of ``step`` into the ring (at every step where the plan ``stores``)."""
         self._states.store(step, state)

@@ -226,9 +226,9 @@ class CLoop:
         return self
 
     def _spatial_sensing(self, run: Any, model: Any) -> dict[str, Any]:
-        """The spatial loop's sensing fields of ``Loop``: the plan's tables (``run.sensor.plan``), a ring of
-        past states ``[qpos, qvel]``, the buffers of what is delivered and MuJoCo's quaternion functions the
-        Python sensor calls; none without a sensing plan."""
+        """The spatial loop's sensing fields of ``Loop``: the plan's tables (``run.sensor.plan``), the
+        sensor's ring of past states ``[qpos, qvel]`` (C writes into it), the buffers of what is delivered
+        and MuJoCo's quaternion functions the Python sensor calls; none without a sensing plan."""
         sensor, width = run.sensor, model.nq + model.nv
         self.measured = np.zeros(1 if sensor is None else len(sensor.measured))
         common = {"measured": self._buffer(self.measured, copy=False)}
@@ -239,7 +239,10 @@ class CLoop:
         source = None if plan.source is None else self._buffer(
             np.ascontiguousarray(plan.source, dtype=np.int64), copy=False)  # fmt: skip
         functions = _quaternion_functions()
-        return {**common, "ring": self._buffer(np.zeros((plan.ring, width)), copy=False),
+        if sensor.ring.shape != (plan.ring, width):
+            raise ValueError(f"the sensor's ring has shape {sensor.ring.shape}; expected "
+                             f"({plan.ring}, {width})")  # fmt: skip
+        return {**common, "ring": self._buffer(sensor.ring, copy=False),
                 "noise": self._buffer(plan.noise), "source": source, "sensing": 1, "spatial": 1,
                 "delay": plan.delay, "ring_len": plan.ring, "n_meas": len(self.measured),
                 "n_cols": plan.noise.shape[1], "given": self._buffer(np.zeros(width), copy=False),

@@ -6,11 +6,18 @@ the approach's slope to the friction, and by what the plan did.
 
     spacecapture campaign examples/realistic-grid5-attribution.toml --out out/attr5 --workers 2
     python benchmarks/grid_attribution.py docs/realistic-grid5/campaign.parquet out/attr5/campaign.parquet
+
+The same joins a spatial campaign's rows and another campaign's on its scenarios (the planar classes
+left out):
+
+    python benchmarks/grid_attribution.py docs/spatial-campaign/campaign.parquet \
+        docs/spatial-campaign/allocated-nav.parquet --ceiling combined --reference allocated_real \
+        --keep combined,fixed_base,allocated_real --no-classes
 """
 
 from __future__ import annotations
 
-import sys
+import argparse
 
 import numpy as np
 import pandas as pd
@@ -28,10 +35,12 @@ def passed(rows: pd.DataFrame) -> pd.DataFrame:
     return met.dropna().astype(bool)
 
 
-def compare(met: pd.DataFrame, ceiling: str, reference: str) -> None:
-    """Each strategy's captures, of the ceiling's, and paired against ``reference``."""
-    reach = met[ceiling]
-    print(f"scenarios {len(met)}; {ceiling} meets all five in {int(reach.sum())}")
+def compare(met: pd.DataFrame, ceiling: str, reference: str, allowed: pd.Series) -> None:
+    """Each strategy's captures, of the ceiling's where the bound allows (``allowed``), and paired against
+    ``reference``."""
+    reach = met[ceiling] & allowed
+    print(f"scenarios {len(met)}, {int(allowed.sum())} possible by the bound; {ceiling} meets all five in "
+          f"{int(met[ceiling].sum())}, {int(reach.sum())} of them possible")  # fmt: skip
     for name in met.columns:
         got = met[name]
         line = f"  {name}: {int(got.sum())} ({got.mean():.1%}); of {ceiling}'s {int((got & reach).sum())}"
@@ -70,12 +79,23 @@ def by_plan(rows: pd.DataFrame, met: pd.DataFrame, strategy: str, ceiling: str) 
 
 
 def main() -> None:
-    grid, attribution = (pd.read_parquet(path) for path in sys.argv[1:3])
-    rows = pd.concat([grid[grid.strategy.isin(["allocated", "ideal"])], attribution], ignore_index=True)
+    parser = argparse.ArgumentParser()
+    parser.add_argument("grid")
+    parser.add_argument("attribution")
+    parser.add_argument("--ceiling", default="ideal")
+    parser.add_argument("--reference", default="allocated")
+    parser.add_argument("--keep", default="allocated,ideal", help="the grid's strategies kept")
+    parser.add_argument("--no-classes", dest="classes", action="store_false")
+    args = parser.parse_args()
+    grid, attribution = pd.read_parquet(args.grid), pd.read_parquet(args.attribution)
+    kept = grid[grid.strategy.isin(args.keep.split(","))]
+    rows = pd.concat([kept, attribution], ignore_index=True)
     met = passed(rows)
-    compare(met, "ideal", "allocated")
-    by_slope(rows, met, "ideal")
-    by_plan(rows, met, "allocated", "ideal")
+    own = rows[rows.strategy == args.reference].set_index("scenario").reindex(met.index)
+    compare(met, args.ceiling, args.reference, own["feasible"].astype(bool))
+    if args.classes:
+        by_slope(rows, met, args.ceiling)
+        by_plan(rows, met, args.reference, args.ceiling)
 
 
 if __name__ == "__main__":

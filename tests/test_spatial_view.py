@@ -247,3 +247,44 @@ def test_the_viewer_loop_opens_on_the_camera_shows_the_text_and_takes_the_keys(
     assert where == mujoco.mjtGridPos.mjGRID_TOPLEFT and names == "t\nspeed\nrun"
     assert values.splitlines()[1].startswith("paused") and playing.splitlines()[1] == "real time (1x)"
     assert ("(spatial)" in values) == (dimension == "spatial")
+
+
+def _edited(saved: Path, folder: Path, edit) -> Path:
+    """A copy of the saved run at ``folder``, its metadata.json changed by ``edit`` (a hand-edited or
+    half-written result)."""
+    import json
+    import shutil
+
+    shutil.copytree(saved, folder)
+    meta = json.loads((folder / "metadata.json").read_text())
+    edit(meta)
+    (folder / "metadata.json").write_text(json.dumps(meta))
+    return folder
+
+
+#: What a saved run's metadata may lack or hold wrong, and the words the refusal says of it.
+EDITS = {
+    "no scenario": (lambda meta: meta["metadata"].pop("scenario"), "records no scenario"),
+    "a channel gone": (lambda meta: meta["channels"].pop("joint_angles"), "no channel 'joint_angles'"),
+    "a bad scenario": (lambda meta: meta["metadata"]["scenario"]["chaser"].update(links="x"), "chaser.links"),
+}
+
+
+@pytest.mark.parametrize("dimension", ["planar", "spatial"])
+@pytest.mark.parametrize("edit", EDITS)
+def test_view_of_a_saved_run_it_cannot_replay_is_one_line(dimension, edit, saved, tmp_path, monkeypatch):
+    """A saved run whose metadata lacks its scenario or a channel the replay reads, or whose scenario no
+    longer validates, refused in one line before the display (before, a traceback: KeyError, pydantic's
+    ValidationError)."""
+    from spacecapture import load_scenario
+
+    if dimension == "planar":
+        simulate(load_scenario(), "none", duration=0.01, progress=False).save(tmp_path / "planar")
+    source = saved if dimension == "spatial" else tmp_path / "planar"
+    change, said = EDITS[edit]
+    if dimension == "planar" and edit == "a channel gone":
+        change, said = (lambda meta: meta["channels"].pop("target_pose")), "no channel 'target_pose'"
+    folder = _edited(source, tmp_path / "run", change)
+    monkeypatch.setenv("DISPLAY", ":97")
+    line = _one_line(CliRunner().invoke(app, ["view", str(folder)]))
+    assert said in line and "cannot open the display" not in line

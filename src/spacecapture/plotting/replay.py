@@ -40,16 +40,25 @@ class Replay:
     Raises
     ------
     ScenarioError
-        If the run logged nothing, or its scenario's scene cannot be built (a user's arm file gone).
+        If the run logged nothing, its scenario's scene cannot be built (a user's arm file gone, a
+        scenario that no longer validates), or its metadata lacks its scenario or a channel the replay reads.
     """
 
     def __init__(self, result: Result, scenario: Scenario | SpatialScenario | None = None) -> None:
         if len(result.t) == 0:
             raise ScenarioError("the run logged nothing: there is nothing to replay")
+        if scenario is None and "scenario" not in result.metadata:
+            raise ScenarioError(
+                "the saved run's metadata records no scenario: there is no scene to replay it on"
+            )
         self.spatial = result.metadata.get("dimension") == "spatial"
-        self.model, self.data, self.qpos, self.qvel = (_spatial_rows if self.spatial else _planar_rows)(
-            result, scenario
-        )
+        try:
+            rows = (_spatial_rows if self.spatial else _planar_rows)(result, scenario)
+        except KeyError as exc:  # Result's own ("no channel 'x'; channels: ..."), or its labels' ('x')
+            said = str(exc.args[0]) if exc.args else ""
+            said = (said if said.startswith("no channel") else f"no channel {said!r}").split(";")[0]
+            raise ScenarioError(f"the saved run cannot be replayed: {said}, which the replay reads") from None
+        self.model, self.data, self.qpos, self.qvel = rows
         self.t, self.title, self.index = result.t, _title(result), 0
         self._result = result
 
@@ -94,8 +103,9 @@ class Replay:
 
 def _planar_rows(result: Result, scenario: Any) -> tuple[Any, Any, np.ndarray, np.ndarray]:
     from ..plant.plant import MujocoPlant
+    from ..scenario.files import scenario_from_dict
 
-    plant = MujocoPlant(scenario or Scenario.model_validate(result.metadata["scenario"]))
+    plant = MujocoPlant(scenario or scenario_from_dict(result.metadata["scenario"], "the run's scenario"))
     qpos = np.column_stack([result["q"], result["target_pose"]])
     return plant.model, plant.data, qpos, np.column_stack([result["qd"], result["target_twist"]])
 
@@ -105,7 +115,9 @@ def _spatial_rows(result: Result, scenario: Any) -> tuple[Any, Any, np.ndarray, 
     from ..scenario.files import spatial_scenario_from_dict
     from ..spatial_simulate import spatial_state
 
-    scene = build_spatial_scene(scenario or spatial_scenario_from_dict(result.metadata["scenario"]))
+    scene = build_spatial_scene(
+        scenario or spatial_scenario_from_dict(result.metadata["scenario"], "the run's scenario")
+    )
     qpos, qvel = spatial_state(result)
     return scene.model, scene.new_data(), qpos, qvel
 

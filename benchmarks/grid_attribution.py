@@ -11,7 +11,7 @@ The same joins a spatial campaign's rows and another campaign's on its scenarios
 left out):
 
     python benchmarks/grid_attribution.py docs/spatial-campaign/campaign.parquet \
-        docs/spatial-campaign/allocated-nav.parquet --ceiling combined --reference allocated_real \
+        docs/spatial-campaign-nav/campaign.parquet --ceiling combined --reference allocated \
         --keep combined,fixed_base,allocated_real --no-classes
 """
 

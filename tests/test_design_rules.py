@@ -68,6 +68,24 @@ def test_the_hold_is_slower_than_a_correlated_navigation_error():
     assert got["base_kp"][2] == pytest.approx(got["base_kd"][2] ** 2 / 4, rel=1e-9)  # no error on the angle
 
 
+@pytest.mark.parametrize("actuators", [ACTUATORS, {}])
+def test_the_hold_is_slower_than_a_correlated_error_with_the_damping_the_scenario_sets(actuators):
+    """Rule H's correlation pole ``kp <= kd / (2 tau)`` on the kd the law flies: a scenario that sets
+    ``control.base_kd`` keeps it, and the kp the rule derives is slowed by it, bounded axes or not (before,
+    on bounded axes the pole took the rule's own kd, 2.9 1/s, where the law flew the set 0.55 1/s: a pole at
+    0.26 1/s, five times the error's 0.05)."""
+    sensing = {"base_pose": {"markov": ["5 mm", "5 mm", 0.0], "markov_time": "10 s"}}
+    kd = ["200 N*s/m", "200 N*s/m", "100 N*m*s/rad"]
+    scenario = scenario_from_dict({"chaser": {"actuators": actuators}, "sensing": sensing,
+                                   "control": {"base_kd": kd}})  # fmt: skip
+    designed, made = designed_scenario(scenario, _first(scenario))
+    assert made is not None and "base_kd" not in made.settings and "base_kp" in made.settings
+    flown_kp, flown_kd = np.array(designed.control.base_kp), np.array(designed.control.base_kd)
+    assert (flown_kd == scenario.control.base_kd).all()  # the set damping, kept
+    assert flown_kp[:2] == pytest.approx(flown_kd[:2] / (2 * 10.0), rel=1e-12)  # x, y: the pole binds
+    assert flown_kp[2] == made.settings["base_kp"][2]  # no correlated error on the attitude
+
+
 def test_the_estimators_follow_the_sensors():
     scenario = _scenario(sensing={"joint_angles": {"white": "0.005 deg"},
                                   "target_twist": {"white": ["5 mm/s", "5 mm/s", 0.001]}})  # fmt: skip

@@ -18,7 +18,8 @@ H. **The base's hold** (Eq. 9). The allocation realizes the PD's acceleration th
      quadrature) asks at most a tenth of the bound, ``M_i kp_i s_i <= u_i / 10``, and its twist's error
      through the damping the same, ``M_i kd_i s'_i <= u_i / 10``;
    - correlation: where the base pose's error is Gauss-Markov with time ``tau``, the loop's slow pole
-     ``kp_i / kd_i`` at most half its rate, ``kp_i <= kd_i / (2 tau)``: a filter cannot remove an error
+     ``kp_i / kd_i`` at most half its rate, ``kp_i <= kd_i / (2 tau)`` (``kd_i`` the one flown: the
+     scenario's where it sets ``control.base_kd``): a filter cannot remove an error
      correlated over seconds, and a hold that follows it moves the base, and the captured target with it
      relative to the plate; slower than the error, the hold averages it (the rate, accurate, still damps).
    Without a bound on an axis the paper's gains stand for the authority and the navigation's tenth
@@ -180,13 +181,15 @@ Gains = tuple[tuple[float, ...], tuple[float, ...]]
 
 
 def hold_gains(bound: np.ndarray, threshold: np.ndarray, mass: np.ndarray, sensing: Any, size: int,
-               paper: tuple[np.ndarray, np.ndarray]) -> Gains:  # fmt: skip
+               paper: tuple[np.ndarray, np.ndarray], flown_kd: Any = None) -> Gains:  # fmt: skip
     """Rule H's arithmetic per axis (module docstring), the plane's and space's one home: the base's
     acceleration gains ``(kp, kd)`` of Eq. 9 from each axis's bound ``u_i`` (inf: unlimited), requirement
     (c)'s threshold ``e_i`` and ``M_i`` (arrays of ``size``), and ``sensing``'s ``base_pose`` and
     ``base_twist`` errors on those ``size`` components: the authority, the navigation's tenth, the
     correlation's slow pole. On an unlimited axis the ``paper``'s gains ``(kp, kd)`` stand for the first
-    two (nothing limits them) and the correlation's pole still slows them: it is not the actuators'."""
+    two (nothing limits them) and the correlation's pole still slows them: it is not the actuators'.
+    ``flown_kd``: the damping the law flies where it is not the rule's (a scenario's own
+    ``control.base_kd``), which the pole then takes."""
     pose, twist = _sigma(sensing, "base_pose", size=size), _sigma(sensing, "base_twist", size=size)
     free = ~np.isfinite(bound)
     with np.errstate(divide="ignore", invalid="ignore"):
@@ -196,8 +199,9 @@ def hold_gains(bound: np.ndarray, threshold: np.ndarray, mass: np.ndarray, sensi
         )
         kp = np.minimum(authority, np.where(pose > 0, NOISE_SHARE * bound / (mass * pose), np.inf))
         kp, kd = np.where(free, paper[0], kp), np.where(free, paper[1], kd)
+        damping = kd if flown_kd is None else np.asarray(flown_kd, dtype=float)
         correlated = np.broadcast_to(np.asarray(sensing.base_pose.markov, dtype=float), (size,)) > 0
-        kp = np.where(correlated, np.minimum(kp, kd / (2 * sensing.base_pose.markov_time)), kp)
+        kp = np.where(correlated, np.minimum(kp, damping / (2 * sensing.base_pose.markov_time)), kp)
     return tuple(float(x) for x in kp), tuple(float(x) for x in kd)
 
 
@@ -213,15 +217,17 @@ def _unlimited(value: Any, size: int) -> np.ndarray:
     return np.full(size, np.inf) if value is None else np.broadcast_to(np.asarray(value, float), (size,))
 
 
-def _hold(scenario: Scenario, H: np.ndarray) -> Gains | None:
+def _hold(scenario: Scenario, H: np.ndarray, flown_kd: Any = None) -> Gains | None:
     """Rule H: the base gains (acceleration gains), the paper's where an axis is unlimited (but for the
-    correlation's pole); None where they are the paper's on every axis."""
+    correlation's pole, on ``flown_kd`` where the scenario sets the damping); None where they are the
+    paper's on every axis."""
     act, req, control = scenario.chaser.actuators, scenario.requirements, scenario.control
     force = _unlimited(None if act.base_force is None else act.base_force / math.sqrt(2), 2)
     bound = np.concatenate([force, _unlimited(act.base_torque, 1)])
     threshold = np.array([req.base_position / math.sqrt(2)] * 2 + [req.base_attitude])
     paper = (np.asarray(control.base_kp, float), np.asarray(control.base_kd, float))
-    return _not_the_papers(hold_gains(bound, threshold, np.diag(H)[:3], scenario.sensing, 3, paper), paper)
+    gains = hold_gains(bound, threshold, np.diag(H)[:3], scenario.sensing, 3, paper, flown_kd)
+    return _not_the_papers(gains, paper)
 
 
 def spatial_hold(scenario: SpatialScenario, H: np.ndarray,
@@ -454,12 +460,14 @@ def _floor(scenario: Scenario, first: Measurement, plan: Plan, dyn: ChainModel) 
     return float(min(tenth, max(push / 2, 3 * noise)))
 
 
-def design(scenario: Scenario, first: Measurement, dyn: ChainModel | None = None) -> Design:
+def design(scenario: Scenario, first: Measurement, dyn: ChainModel | None = None, *,
+           flown_kd: Any = None) -> Design:  # fmt: skip
     """The settings of the design rules for ``scenario`` (module docstring), from the first measurement
-    (``dyn``: the controller's model of the chaser, built here if not given)."""
+    (``dyn``: the controller's model of the chaser, built here if not given; ``flown_kd``: the base's
+    damping the scenario sets, which rule H's correlation pole then takes)."""
     dyn = dyn or controller_model(scenario)
     settings: dict[str, Any] = {}
-    gains = _hold(scenario, dyn.mass_matrix(first.q))
+    gains = _hold(scenario, dyn.mass_matrix(first.q), flown_kd)
     if gains is not None:
         settings["base_kp"], settings["base_kd"] = gains
     settings.update(_estimator(scenario))
@@ -491,10 +499,11 @@ def designed_scenario(scenario: Scenario, first: Measurement,
     the controller believes in (with an error in the base's believed mass, the paper's gains read as set)."""
     if not scenario.control.design_rules:
         return scenario, None
-    result = design(scenario, first, dyn)
     from ..scenario import scenario_from_dict
 
     paper = scenario_from_dict({"chaser": scenario.chaser.model_dump()}).control  # the defaults, this chaser
+    kept_kd = None if _unset(scenario.control, "base_kd", paper) else scenario.control.base_kd
+    result = design(scenario, first, dyn, flown_kd=kept_kd)
     update = {k: v for k, v in result.settings.items() if _unset(scenario.control, k, paper)}
     control = scenario.control.model_copy(update=update)
     return scenario.model_copy(update={"control": control}), Design(update, result.plan, {

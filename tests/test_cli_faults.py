@@ -912,3 +912,17 @@ def test_compare_takes_the_allow_large_its_refusal_names(tmp_path, monkeypatch):
     monkeypatch.setattr(sys.modules["spacecapture.simulate"], "simulate", recorded)
     CliRunner().invoke(app, ["compare", "--duration", "100000", "--allow-large", "--out", str(out)])
     assert calls and calls[0]["allow_large"] is True
+
+
+@pytest.mark.parametrize("command", [["run", "--scenario"], ["compare", "--scenario"], ["scenario", "show"],
+                                     ["mjcf", "--scenario"]])  # fmt: skip
+def test_a_campaign_file_given_for_a_scenario_is_one_line_that_says_so(command, tmp_path):
+    """A campaign file where a scenario file is wanted: one line naming it a campaign file and the command
+    that runs it (it was one line per top-level key the scenario does not have, 'campaign' and 'vary')."""
+    path = tmp_path / "grid.toml"
+    path.write_text('[campaign]\nscenario = "x.toml"\nstrategies = ["none"]\n\n'
+                    '[[vary]]\nkey = "contact.friction"\nvalues = [0.2]\n')  # fmt: skip
+    result = _invoke([*command, str(path)])
+    assert result.exit_code == 2, result.output
+    (line,) = result.output.strip().splitlines()
+    assert "a campaign file" in line and f"spacecapture campaign {path}" in line and "Traceback" not in line

@@ -183,6 +183,9 @@ def _toml_of(path: Path) -> dict[str, Any]:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ScenarioError(f"{path}: not valid TOML: {exc}") from None
+    if isinstance(data.get("campaign"), dict) or "vary" in data:
+        raise ScenarioError(f"{path}: a campaign file ([campaign], [[vary]]), not a scenario: 'spacecapture "
+                            f"campaign {path}' runs it")  # fmt: skip
     chaser = data.get("chaser")
     if isinstance(chaser, dict) and isinstance(chaser.get("arm"), str):
         chaser["arm"] = str(path.parent / Path(chaser["arm"]).expanduser())

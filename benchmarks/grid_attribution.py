@@ -93,8 +93,8 @@ def main() -> None:
     met = passed(rows)
     for name in (args.ceiling, args.reference):
         if name not in met.columns:
-            parser.error(f"strategy {name!r} not in the rows kept: {', '.join(met.columns)} (--keep names the "
-                         "grid's strategies kept)")  # fmt: skip
+            kept = ", ".join(met.columns)
+            parser.error(f"strategy {name!r} not in the rows kept: {kept} (see --keep)")
     own = rows[rows.strategy == args.reference].set_index("scenario").reindex(met.index)
     compare(met, args.ceiling, args.reference, own["feasible"].astype(bool))
     if args.classes:

@@ -505,9 +505,12 @@ QUIET_WORKERS = {
     # a run whose worker dies is tried once more by the scheduler (and resubmitted once, _execute),
     # then it is a row with status "crashed"
     "distributed.scheduler.allowed-failures": 1,
-    # the workers' own log (a run cancelled on Ctrl-C is a warning there) is Dask's, not the campaign's:
-    # read by each worker process as Dask starts in it, before the nanny hands it any run
-    "distributed.nanny.pre-spawn-environ.DASK_LOGGING__DISTRIBUTED": "error",
+    # the workers' own log (a run cancelled on Ctrl-C is a warning there; a heartbeat that meets the
+    # scheduler already closed at the end is an error with its traceback, which a fresh-clone CI printed
+    # under a campaign's one line) is Dask's, not the campaign's: a run's own failure comes back through
+    # its future as a row. Read by each worker process as Dask starts in it, before the nanny hands it any
+    # run
+    "distributed.nanny.pre-spawn-environ.DASK_LOGGING__DISTRIBUTED": "critical",
 }
 
 

@@ -26,7 +26,7 @@ H. **The base's hold** (Eq. 9). The allocation realizes the PD's acceleration th
    (nothing limits them: the ideal ceiling's), and the correlation's pole still slows them: a hold that
    follows a correlated error moves the base whatever its actuators (without it, allocated on unlimited
    actuators under examples/realistic-scenario.toml's navigation met all five in none of the fifth grid's
-   first 257 scenarios: the base followed its 5 mm, 10 s position error, the target 8-15 mm/s off it). In 3-D
+   504 scenarios: the base followed its 5 mm, 10 s position error, the target 8.5-72 mm/s off it). In 3-D
    the spatial ``allocated`` takes the same arithmetic (:func:`hold_gains`) on the base's six axes
    (:func:`spatial_hold`: the box's bound on each axis, ``b / sqrt 3`` and ``theta_b / sqrt 3`` per axis);
    the spatial law's other strategies keep the paper's gains.

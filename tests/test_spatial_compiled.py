@@ -251,6 +251,20 @@ def test_the_spatial_state_buffer_and_the_parts_round_trip_bit_for_bit():
 CLIPPED_TOLERANCE = 1e-13
 
 
+def _both_loops(scenario, strategy: str, duration: float, monkeypatch):
+    """The run of ``strategy`` in the loop in C and in the Python loop calling the same compiled law (the
+    loop in C refused), after checking that each ran where it should and both ended alike."""
+    import spacecapture.spatial_simulate as spatial_simulate
+
+    in_c = simulate(scenario, strategy, duration=duration)
+    monkeypatch.setattr(spatial_simulate, "_law_in_c", lambda run: None)
+    in_python = simulate(scenario, strategy, duration=duration)
+    assert (in_c.metadata["loop"], in_python.metadata["loop"]) == ("c", "python")
+    assert in_c.metadata["implementation"] == in_python.metadata["implementation"] == "c"
+    assert (in_c.status, in_c.message) == (in_python.status, in_python.message)
+    return in_c, in_python
+
+
 @pytest.mark.parametrize(
     ("path", "strategy"),
     [(EXAMPLES[0], "combined"), (EXAMPLES[1], "combined"), (EXAMPLES[1], "fixed_base"),
@@ -263,15 +277,7 @@ def test_the_spatial_loop_in_c_is_the_python_loop(path, strategy, monkeypatch):
     actuators (the box of the base's axes, the joints' bounds) ``allocated`` to the bit (its command
     within the box: the base torque at its bound, no force clipped) and ``combined``, whose force the plant
     clips until it diverges at 0.179 s, to ``CLIPPED_TOLERANCE``."""
-    import spacecapture.spatial_simulate as spatial_simulate
-
-    scenario = _scenario(path)
-    in_c = simulate(scenario, strategy, duration=DURATION)
-    monkeypatch.setattr(spatial_simulate, "_law_in_c", lambda run: None)
-    in_python = simulate(scenario, strategy, duration=DURATION)
-    assert (in_c.metadata["loop"], in_python.metadata["loop"]) == ("c", "python")
-    assert in_c.metadata["implementation"] == in_python.metadata["implementation"] == "c"
-    assert (in_c.status, in_c.message) == (in_python.status, in_python.message)
+    in_c, in_python = _both_loops(_scenario(path), strategy, DURATION, monkeypatch)
     diverges = strategy == "independent" or (path, strategy) == ("realistic-7dof", "combined")
     assert in_c.status.value == ("diverged" if diverges else "completed")
     clipped = (path, strategy) == ("realistic-7dof", "combined")
@@ -316,20 +322,13 @@ def test_a_sensed_spatial_loop_in_c_is_the_python_loop(case, duration, monkeypat
     allocated: rates, latencies, the delay, every error model; a sensed combined; allocated on plans
     without a source table, sampled every 2 ms, its values taken now or 3 ms old, logged every 4 ms); the
     status and message the same."""
-    import spacecapture.spatial_simulate as spatial_simulate
-
     scenarios = {"allocated": lambda: load_any_scenario(SENSED), "combined": _sensed_combined,
                  "untimed": lambda: _untimed(False), "delayed": lambda: _untimed(True)}  # fmt: skip
     scenario, strategy = scenarios[case](), "combined" if case == "combined" else "allocated"
     plan = spatial_sensing_plan(scenario, 2, 1)
     assert plan is not None and (plan.source is None) == (case in ("untimed", "delayed"))
     assert plan.delay == (3 if case == "delayed" else 2 if case in ("allocated", "combined") else 0)
-    in_c = simulate(scenario, strategy, duration=duration)
-    monkeypatch.setattr(spatial_simulate, "_law_in_c", lambda run: None)
-    in_python = simulate(scenario, strategy, duration=duration)
-    assert (in_c.metadata["loop"], in_python.metadata["loop"]) == ("c", "python")
-    assert in_c.metadata["implementation"] == in_python.metadata["implementation"] == "c"
-    assert (in_c.status, in_c.message) == (in_python.status, in_python.message)
+    in_c, in_python = _both_loops(scenario, strategy, duration, monkeypatch)
     assert in_c.status.value == "completed" and in_c["contact_force"].max() > 10.0
     assert "measured_target_twist" in in_c.channels
     for name in in_python.channels:

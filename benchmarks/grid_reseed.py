@@ -5,6 +5,12 @@ captures counted over the realizations (a diagnosis on seen scenarios, not a ver
 
     python benchmarks/grid_reseed.py run examples/realistic-grid5.toml --shifts 1,2 --out out/reseed5
     python benchmarks/grid_reseed.py report docs/realistic-grid5/campaign.parquet out/reseed5
+
+A campaign whose ceiling another campaign ran on the same scenarios (the spatial one with the navigation):
+
+    python benchmarks/grid_reseed.py report docs/spatial-campaign-nav/campaign.parquet \
+        docs/spatial-campaign-nav-reseed --ceiling combined \
+        --ceiling-rows docs/spatial-campaign/campaign.parquet
 """
 
 from __future__ import annotations
@@ -44,8 +50,10 @@ def run(path: str, strategy: str, shifts: list[int], out: Path, workers: int) ->
         print(f"shift {shift}: {int(frame.all_passed.sum())} of {len(frame)} met all five")
 
 
-def report(grid: str, folder: Path, strategy: str, ceiling: str) -> None:
+def report(grid: str, folder: Path, strategy: str, ceiling: str, ceiling_rows: str | None = None) -> None:
     rows = pd.read_parquet(grid)
+    if ceiling_rows is not None:  # the ceiling run by another campaign on the same scenarios
+        rows = pd.concat([rows, pd.read_parquet(ceiling_rows).query("strategy == @ceiling")])
     met = rows.pivot(index="scenario", columns="strategy", values="all_passed").astype(bool)
     cap = met[ceiling]
     draws = {0: met[strategy]}
@@ -86,11 +94,12 @@ def main() -> None:
     show.add_argument("folder", type=Path)
     show.add_argument("--strategy", default="allocated")
     show.add_argument("--ceiling", default="ideal")
+    show.add_argument("--ceiling-rows", help="another campaign's rows that hold the ceiling's runs")
     args = parser.parse_args()
     if args.command == "run":
         run(args.campaign, args.strategy, [int(x) for x in args.shifts.split(",")], args.out, args.workers)
     else:
-        report(args.grid, args.folder, args.strategy, args.ceiling)
+        report(args.grid, args.folder, args.strategy, args.ceiling, args.ceiling_rows)
 
 
 if __name__ == "__main__":

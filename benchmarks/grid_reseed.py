@@ -21,14 +21,10 @@ from pathlib import Path
 
 import pandas as pd
 
+from grid_attribution import passed  # this folder's: met all five, a column per strategy
 from spacecapture.campaign.execute import run_one
 from spacecapture.campaign.spec import load_campaign, run_specs
 from spacecapture.campaign.statistics import mcnemar_exact
-
-
-def _run(job: tuple) -> dict:
-    spec, base, duration = job
-    return run_one(spec, base, duration)
 
 
 def run(path: str, strategy: str, shifts: list[int], out: Path, workers: int) -> None:
@@ -44,7 +40,7 @@ def run(path: str, strategy: str, shifts: list[int], out: Path, workers: int) ->
             jobs.append((spec.model_copy(update={"values": spec.values | {"sensing.seed": float(seed)}}),
                          campaign.base, campaign.campaign.duration))  # fmt: skip
         with Pool(workers) as pool:
-            rows = pool.map(_run, jobs, chunksize=4)
+            rows = pool.starmap(run_one, jobs, chunksize=4)
         frame = pd.DataFrame(rows).assign(shift=shift)
         frame.to_parquet(out / f"{strategy}-shift{shift}.parquet")
         print(f"shift {shift}: {int(frame.all_passed.sum())} of {len(frame)} met all five")
@@ -54,7 +50,7 @@ def report(grid: str, folder: Path, strategy: str, ceiling: str, ceiling_rows: s
     rows = pd.read_parquet(grid)
     if ceiling_rows is not None:  # the ceiling run by another campaign on the same scenarios
         rows = pd.concat([rows, pd.read_parquet(ceiling_rows).query("strategy == @ceiling")])
-    met = rows.pivot(index="scenario", columns="strategy", values="all_passed").astype(bool)
+    met = passed(rows)
     cap = met[ceiling]
     draws = {0: met[strategy]}
     for path in sorted(folder.glob(f"{strategy}-shift*.parquet")):

@@ -16,6 +16,9 @@ from spacecapture.plant import MujocoPlant
 from spacecapture.scenario import scenario_from_dict
 
 ACTUATORS = {"base_force": "22 N", "base_torque": "1 N*m", "joint_torque": "100 N*m"}
+# requirement (d) at 1 kN: rule D's touch speed (about 1 m/s) does not bind, so that the cap a test is about
+# is the one that does (at the default 0.1 N rule D binds on a correlated base error: its own tests below)
+NO_TAP = {"contact_force": "1000 N"}
 
 
 def _scenario(**sections):
@@ -49,7 +52,7 @@ def test_the_hold_asks_the_whole_thrust_at_half_the_threshold():
 
 def test_the_navigation_error_caps_the_hold():
     # 2 cm of navigation error: a tenth of F / sqrt 2 at 2 cm is below the authority rule's gain
-    scenario = _scenario(sensing={"base_pose": {"markov": ["2 cm", "2 cm", 0.0]}})
+    scenario = _scenario(sensing={"base_pose": {"markov": ["2 cm", "2 cm", 0.0]}}, requirements=NO_TAP)
     got = design(scenario, _first(scenario)).settings
     w2 = 0.1 * (22.0 / math.sqrt(2)) / (_chaser_mass(scenario) * 0.02)
     authority = 2 * 22.0 / (_chaser_mass(scenario) * 0.05)
@@ -60,7 +63,8 @@ def test_the_navigation_error_caps_the_hold():
 
 def test_the_hold_is_slower_than_a_correlated_navigation_error():
     # 1 mm over 10 s: the noise cap does not bind; the slow pole kp / kd at half the error's rate does
-    scenario = _scenario(sensing={"base_pose": {"markov": ["1 mm", "1 mm", 0.0], "markov_time": "10 s"}})
+    scenario = _scenario(sensing={"base_pose": {"markov": ["1 mm", "1 mm", 0.0], "markov_time": "10 s"}},
+                         requirements=NO_TAP)  # fmt: skip
     got = design(scenario, _first(scenario)).settings
     kd = 2 * math.sqrt(2 * 22.0 / (_chaser_mass(scenario) * 0.05))
     assert got["base_kd"][0] == pytest.approx(kd, rel=1e-9)
@@ -77,7 +81,7 @@ def test_the_hold_is_slower_than_a_correlated_error_with_the_damping_the_scenari
     sensing = {"base_pose": {"markov": ["5 mm", "5 mm", 0.0], "markov_time": "10 s"}}
     kd = ["200 N*s/m", "200 N*s/m", "100 N*m*s/rad"]
     scenario = scenario_from_dict({"chaser": {"actuators": actuators}, "sensing": sensing,
-                                   "control": {"base_kd": kd}})  # fmt: skip
+                                   "control": {"base_kd": kd}, "requirements": NO_TAP})  # fmt: skip
     designed, made = designed_scenario(scenario, _first(scenario))
     assert made is not None and "base_kd" not in made.settings and "base_kp" in made.settings
     flown_kp, flown_kd = np.array(designed.control.base_kp), np.array(designed.control.base_kd)
@@ -342,12 +346,13 @@ def test_a_plan_the_arm_cannot_follow_is_shortened_or_said_impossible():
 SPATIAL_BOX = {"base_force": [20.0, 30.0, 40.0], "base_torque": [1.0, 2.0, 0.5], "joint_torque": 100.0}
 
 
-def _spatial(actuators=SPATIAL_BOX, sensing=None):
+def _spatial(actuators=SPATIAL_BOX, sensing=None, requirements=None):
     from spacecapture.scenario.files import spatial_scenario_from_dict
 
     link = {"mass": 10, "length": 0.5, "inertia": [0.01, 0.2, 0.2], "axis": [0, 1, 0]}
     chaser = {"dimension": "spatial", "actuators": actuators, "links": [link]}
-    return spatial_scenario_from_dict({"chaser": chaser, "sensing": sensing or {}})
+    data = {"chaser": chaser, "sensing": sensing or {}, "requirements": requirements or {}}
+    return spatial_scenario_from_dict(data)
 
 
 def _spatial_first(scenario):
@@ -363,12 +368,13 @@ H_DIAGONAL = np.array([400.0, 400.0, 400.0, 50.0, 40.0, 30.0])
 CUBE = np.array([0.05] * 3 + [math.radians(1.0)] * 3) / math.sqrt(3)
 
 
-def _hold_3d(sensing=None, actuators=None):
+def _hold_3d(sensing=None, actuators=None, requirements=NO_TAP):
     from spacecapture.control.design import spatial_hold
     from spacecapture.control.spatial import SpatialSettings
 
     H = np.diag([*H_DIAGONAL, 7.0])  # the joint's entry is not the base's
-    scenario = _spatial(actuators, sensing=sensing) if actuators is not None else _spatial(sensing=sensing)
+    box = SPATIAL_BOX if actuators is None else actuators
+    scenario = _spatial(box, sensing=sensing, requirements=requirements)
     paper = SpatialSettings.from_scenario(scenario)
     gains = spatial_hold(scenario, H, (paper.base_kp, paper.base_kd))
     assert gains is not None
@@ -455,16 +461,87 @@ def test_an_unlimited_hold_is_still_slower_than_a_correlated_navigation_error():
     from spacecapture.control.spatial import SPATIAL_STRATEGIES, SpatialSettings
 
     sensing = {"base_pose": {"markov": ["5 mm", "5 mm", 0.0], "markov_time": "10 s"}}
-    planar = scenario_from_dict({"sensing": sensing})
+    planar = scenario_from_dict({"sensing": sensing, "requirements": NO_TAP})
     got = design(planar, _first(planar)).settings
     paper_kp, paper_kd = planar.control.base_kp, planar.control.base_kd
     assert got["base_kd"] == pytest.approx(paper_kd, rel=1e-12)
     assert got["base_kp"][:2] == pytest.approx([paper_kd[0] / 20.0] * 2, rel=1e-12)
     assert got["base_kp"][2] == paper_kp[2] and got["base_kp"][0] < paper_kp[0] / 50
     correlated = {"markov": [0.005, 0.005, 0.005, 0, 0, 0], "markov_time": "10 s"}
-    spatial = _spatial({}, sensing={"base_pose": correlated})
+    spatial = _spatial({}, sensing={"base_pose": correlated}, requirements=NO_TAP)
     law = SPATIAL_STRATEGIES["allocated"]()
     law.reset(spatial, _spatial_first(spatial))
     paper = SpatialSettings.from_scenario(spatial)
     assert (law.base.kd == paper.base_kd).all() and (law.base.kp[3:] == paper.base_kp[3:]).all()
     assert law.base.kp[:3] == pytest.approx(paper.base_kd[:3] / 20.0, rel=1e-12)
+
+
+def _pole_by_hand(touch, markov=0.0, tau=1.0, white=0.0, walk=0.0):
+    """Rule D's pole worked by hand where one error model is alone: 9 p^2 s^2 / (1 + p tau) = v^2 (a
+    quadratic in p), 3 p s = v, 9 s_rw^2 p / 2 = v^2."""
+    if markov:
+        a, b, c = 9 * markov**2, -(touch**2) * tau, -(touch**2)
+        return (-b + math.sqrt(b * b - 4 * a * c)) / (2 * a)
+    return touch / (3 * white) if white else 2 * touch**2 / (9 * walk**2)
+
+
+def test_rule_d_touch_speed_is_the_taps_force_at_the_requirement():
+    from spacecapture.control.design import touch_speed
+
+    scenario = _scenario(requirements={"contact_force": "0.3 N"}, contact={"stiffness": 4e4, "damping": 200})
+    ee = scenario.chaser.end_effector
+    by_hand = 0.3 / (200 + math.sqrt(4e4 * (ee.plate.mass + ee.slider.mass)))
+    assert touch_speed(scenario) == pytest.approx(by_hand, rel=1e-12)
+
+
+@pytest.mark.parametrize("error", [{"markov": [0.005, 0, 0], "markov_time": "10 s"},
+                                   {"markov": [0.002, 0, 0], "markov_time": "2 s"},
+                                   {"white": [0.003, 0, 0]}, {"random_walk": [1e-4, 0, 0]}])  # fmt: skip
+def test_rule_d_pole_is_the_largest_whose_drift_stays_three_sigmas_under_the_touch(error):
+    from spacecapture.control.design import drift_pole
+
+    scenario = _scenario(sensing={"base_pose": error})
+    touch = 1e-4
+    got = drift_pole(scenario.sensing, 0, 3, touch)
+    markov, white, walk = (error.get(k, [0.0])[0] for k in ("markov", "white", "random_walk"))
+    tau = scenario.sensing.base_pose.markov_time
+    assert got == pytest.approx(_pole_by_hand(touch, markov, tau, white, walk), rel=1e-9)
+    assert drift_pole(scenario.sensing, 1, 3, touch) == math.inf  # no error on y: no cap
+
+
+def test_rule_d_drift_speed_is_the_filtered_errors_as_simulated():
+    """The variance rule D bounds, p^2 s^2 / (1 + p tau) for a Gauss-Markov error through the hold's slow
+    pole p / (s + p), against the first-order filter simulated on 400 sampled realizations of the error
+    (an independent check of the formula: its closed form shares nothing with the sampling)."""
+    from scipy.signal import lfilter
+
+    rng = np.random.default_rng(7)
+    sigma, tau, p, dt, steps = 0.005, 10.0, 0.05, 0.01, 40000
+    phi = math.exp(-dt / tau)
+    error = lfilter([math.sqrt(1 - phi * phi) * sigma], [1, -phi], rng.standard_normal((400, steps)), axis=1)
+    error += sigma * rng.standard_normal((400, 1)) * phi ** np.arange(1, steps + 1)  # stationary from t = 0
+    follow = lfilter([1 - math.exp(-p * dt)], [1, -math.exp(-p * dt)], error, axis=1)
+    speed = p * (error[:, steps // 2 :] - follow[:, steps // 2 :])
+    assert float(speed.std()) == pytest.approx(p * sigma / math.sqrt(1 + p * tau), rel=0.03)
+
+
+def test_rule_d_slows_the_hold_on_the_position_axes_only():
+    """The realistic base pose error (5 mm Gauss-Markov over 10 s on x and y, a star tracker's on the
+    angle): kp = kd p on x and y with p the pole worked by hand at the tap's speed; the angle keeps rule H's
+    authority gain (rule D is the plate's drift against the target, a translation)."""
+    from spacecapture.control.design import touch_speed
+
+    sensing = {"base_pose": {"markov": ["5 mm", "5 mm", "0.01 deg"], "markov_time": "10 s"}}
+    scenario = _scenario(sensing=sensing)
+    got = design(scenario, _first(scenario)).settings
+    free = design(_scenario(sensing=sensing, requirements=NO_TAP), _first(scenario)).settings
+    p = _pole_by_hand(touch_speed(scenario), 0.005, 10.0)
+    assert got["base_kd"] == free["base_kd"]
+    assert got["base_kp"][:2] == pytest.approx([got["base_kd"][0] * p] * 2, rel=1e-9)
+    assert got["base_kp"][0] < free["base_kp"][0] / 2 and got["base_kp"][2] == free["base_kp"][2]
+    kp, kd = _hold_3d({"base_pose": {"markov": [0.005] * 3 + [1e-4] * 3, "markov_time": "10 s"}},
+                      requirements=None)  # fmt: skip
+    plain_kp, _ = _hold_3d({"base_pose": {"markov": [0.005] * 3 + [1e-4] * 3, "markov_time": "10 s"}})
+    spatial_touch = touch_speed(_spatial())
+    assert kp[:3] == pytest.approx(kd[:3] * _pole_by_hand(spatial_touch, 0.005, 10.0), rel=1e-9)
+    assert (kp[3:] == plain_kp[3:]).all()

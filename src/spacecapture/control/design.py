@@ -21,7 +21,16 @@ H. **The base's hold** (Eq. 9). The allocation realizes the PD's acceleration th
      ``kp_i / kd_i`` at most half its rate, ``kp_i <= kd_i / (2 tau)`` (``kd_i`` the one flown: the
      scenario's where it sets ``control.base_kd``): a filter cannot remove an error
      correlated over seconds, and a hold that follows it moves the base, and the captured target with it
-     relative to the plate; slower than the error, the hold averages it (the rate, accurate, still damps).
+     relative to the plate; slower than the error, the hold averages it (the rate, accurate, still damps);
+   - the tap (D, 2026-12-22): on the position axes, the slow pole ``p = kp_i / kd_i`` at most the largest
+     whose following of the base position's error moves the base (and the plate against the resting
+     target) at three sigmas below the touch speed ``v_t = F_d / (c + sqrt(k m_p))``, the speed at which
+     the plate and slider (``m_p``, beyond the axial spring) tapping the target through the contact
+     (stiffness ``k``, damping ``c``) reach requirement (d)'s force ``F_d``; the speed's variance through
+     ``p / (s + p)`` is ``p^2 (s_m^2 / (1 + p tau) + s_w^2 + s_b^2) + s_rw^2 p / 2`` (:func:`drift_pole`).
+     At the realistic scenario's 5 mm over 10 s and the paper's contact, ``v_t`` = 0.10 mm/s and kp on x
+     and y falls from 0.145 to 0.021 1/s^2 (chosen on the fifth grid's seen cases, three draws of their
+     navigation; judged on the sixth grid, fixed before it was run).
    Without a bound on an axis the paper's gains stand for the authority and the navigation's tenth
    (nothing limits them: the ideal ceiling's), and the correlation's pole still slows them: a hold that
    follows a correlated error moves the base whatever its actuators (without it, allocated on unlimited
@@ -180,8 +189,48 @@ def _sigma(sensing: Any, name: str, models: tuple[str, ...] = ("white", "markov"
 Gains = tuple[tuple[float, ...], tuple[float, ...]]
 
 
+def touch_speed(scenario: Scenario | SpatialScenario) -> float:
+    """Rule D's touch speed [m/s]: the relative speed at which the plate, tapping the resting target, reaches
+    requirement (d)'s force through the contact: the plate and slider (the mass beyond the axial spring,
+    ``m_p``) on the contact's stiffness and damping, whose force peaks below ``v (c + sqrt(k m_p))``."""
+    ee, contact = scenario.chaser.end_effector, scenario.contact
+    mass = ee.plate.mass + ee.slider.mass
+    return scenario.requirements.contact_force / (contact.damping + math.sqrt(contact.stiffness * mass))
+
+
+def drift_pole(sensing: Any, axis: int, size: int, touch: float) -> float:
+    """Rule D: the largest slow pole ``p = kp / kd`` of the hold on position ``axis`` whose following of the
+    base position's error moves the base at three sigmas below ``touch`` [1/s] (inf: no cap). The slow pole
+    low-passes the error ``e`` (``x = p / (s + p) e``); the base's speed then has the variance
+    ``p^2 (s_m^2 / (1 + p tau) + s_w^2 + s_b^2) + s_rw^2 p / 2`` (a Gauss-Markov error of sigma ``s_m`` and
+    time ``tau``; white, bias: at most ``p`` times their sigma; a random walk of ``s_rw`` per sqrt s), which
+    grows with ``p``: solved by bisection."""
+    table = sensing.base_pose
+
+    def sigma(model: str) -> float:
+        return float(_sigma(sensing, "base_pose", (model,), size)[axis])
+
+    markov, tau = sigma("markov"), table.markov_time
+    level = sigma("white") ** 2 + sigma("bias") ** 2
+    walk = sigma("random_walk") ** 2
+    if not math.isfinite(touch) or (markov == 0 and level == 0 and walk == 0):
+        return math.inf
+
+    def speed(p: float) -> float:
+        return CLEARED_SIGMAS * math.sqrt(p * p * (markov**2 / (1 + p * tau) + level) + walk * p / 2)
+
+    lo, hi = 0.0, 1.0
+    while speed(hi) < touch and hi < 1e6:
+        hi *= 2
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if speed(mid) < touch else (lo, mid)
+    return lo
+
+
 def hold_gains(bound: np.ndarray, threshold: np.ndarray, mass: np.ndarray, sensing: Any, size: int,
-               paper: tuple[np.ndarray, np.ndarray], flown_kd: Any = None) -> Gains:  # fmt: skip
+               paper: tuple[np.ndarray, np.ndarray], flown_kd: Any = None,
+               touch: float = math.inf) -> Gains:  # fmt: skip
     """Rule H's arithmetic per axis (module docstring), the plane's and space's one home: the base's
     acceleration gains ``(kp, kd)`` of Eq. 9 from each axis's bound ``u_i`` (inf: unlimited), requirement
     (c)'s threshold ``e_i`` and ``M_i`` (arrays of ``size``), and ``sensing``'s ``base_pose`` and
@@ -202,6 +251,9 @@ def hold_gains(bound: np.ndarray, threshold: np.ndarray, mass: np.ndarray, sensi
         damping = kd if flown_kd is None else np.asarray(flown_kd, dtype=float)
         correlated = np.broadcast_to(np.asarray(sensing.base_pose.markov, dtype=float), (size,)) > 0
         kp = np.where(correlated, np.minimum(kp, damping / (2 * sensing.base_pose.markov_time)), kp)
+        moves = 2 if size == 3 else 3  # the position axes: x, y in the plane, x, y, z in 3-D
+        poles = np.array([drift_pole(sensing, i, size, touch) if i < moves else np.inf for i in range(size)])
+        kp = np.minimum(kp, damping * poles)  # rule D: the base's drift below the touch speed
     return tuple(float(x) for x in kp), tuple(float(x) for x in kd)
 
 
@@ -226,7 +278,8 @@ def _hold(scenario: Scenario, H: np.ndarray, flown_kd: Any = None) -> Gains | No
     bound = np.concatenate([force, _unlimited(act.base_torque, 1)])
     threshold = np.array([req.base_position / math.sqrt(2)] * 2 + [req.base_attitude])
     paper = (np.asarray(control.base_kp, float), np.asarray(control.base_kd, float))
-    gains = hold_gains(bound, threshold, np.diag(H)[:3], scenario.sensing, 3, paper, flown_kd)
+    gains = hold_gains(bound, threshold, np.diag(H)[:3], scenario.sensing, 3, paper, flown_kd,
+                       touch_speed(scenario))  # fmt: skip
     return _not_the_papers(gains, paper)
 
 
@@ -249,7 +302,9 @@ def spatial_hold(scenario: SpatialScenario, H: np.ndarray,
     act, req = scenario.chaser.actuators, scenario.requirements
     bound = np.concatenate([_unlimited(act.force_limits, 3), _unlimited(act.torque_limits, 3)])
     threshold = np.array([req.base_position / math.sqrt(3)] * 3 + [req.base_attitude / math.sqrt(3)] * 3)
-    return _not_the_papers(hold_gains(bound, threshold, np.diag(H)[:6], scenario.sensing, 6, paper), paper)
+    touch = touch_speed(scenario)
+    gains = hold_gains(bound, threshold, np.diag(H)[:6], scenario.sensing, 6, paper, touch=touch)
+    return _not_the_papers(gains, paper)
 
 
 def spatial_estimator(scenario: SpatialScenario, control: Control) -> dict[str, Any]:
@@ -380,7 +435,7 @@ def _no_profile(momentum: float, contact: float, torque: float, room: float) -> 
 #: The rule behind each derived key (module docstring).
 RULES = {
     "base_kp": "H: the whole bound at half of (c) (unlimited: the paper's), the navigation's error a tenth, "
-    "slower than its drift",
+    "slower than its drift; D: its drift under the tap's speed",
     "base_kd": "H: critically damped at the authority (unlimited: the paper's), the navigation's rate "
     "error a tenth",
     "joint_filter": "J: a fifth of the joint loop's bandwidth, where the encoders have errors",

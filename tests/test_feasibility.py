@@ -158,9 +158,11 @@ CAMPAIGNS = {"realistic": "realistic", "realistic-heldout": "realistic-heldout",
              "realism-costs": "realism-costs", "strategies": "strategies",
              "realistic-grid": "realistic-grid", "realistic-grid2": "realistic-grid2",
              "realistic-grid3": "realistic-grid3", "realistic-grid4": "realistic-grid4",
-             "realistic-grid5": "realistic-grid5", "spatial-campaign": "spatial-campaign",
+             "realistic-grid5": "realistic-grid5", "realistic-grid6": "realistic-grid6",
+             "spatial-campaign": "spatial-campaign",
              "realistic-grid5-attribution": "realistic-grid5-attribution",
-             "spatial-campaign-nav": "spatial-campaign-nav"}  # fmt: skip
+             "spatial-campaign-nav": "spatial-campaign-nav",
+             "spatial-campaign-nav-rule-d": "spatial-campaign-nav"}  # fmt: skip
 
 
 @pytest.mark.parametrize("folder", sorted(CAMPAIGNS))

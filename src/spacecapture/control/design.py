@@ -30,7 +30,8 @@ H. **The base's hold** (Eq. 9). The allocation realizes the PD's acceleration th
      ``p / (s + p)`` is ``p^2 (s_m^2 / (1 + p tau) + s_w^2 + s_b^2) + s_rw^2 p / 2`` (:func:`drift_pole`).
      At the realistic scenario's 5 mm over 10 s and the paper's contact, ``v_t`` = 0.10 mm/s and kp on x
      and y falls from 0.145 to 0.021 1/s^2 (chosen on the fifth grid's seen cases, three draws of their
-     navigation; judged on the sixth grid, fixed before it was run).
+     navigation; on the sixth grid, fixed before it was run, it neither helped nor hurt the captures and
+     held the base closer: docs/results.md).
    Without a bound on an axis the paper's gains stand for the authority and the navigation's tenth
    (nothing limits them: the ideal ceiling's), and the correlation's pole still slows them: a hold that
    follows a correlated error moves the base whatever its actuators (without it, allocated on unlimited

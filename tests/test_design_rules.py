@@ -135,14 +135,14 @@ def test_a_budget_of_zero_plans_no_profile(recwarn):
 
 
 def test_a_run_says_whether_its_profile_flew():
-    """The profile engages at the first spring-sensed force above control.contact_threshold (5 N); a light
-    target arriving slowly never presses that hard, and its plan is then not flown (on the fourth grid, 115
-    of 504 scenarios): the metadata says whether it was."""
+    """The profile engages at the first spring-sensed force above control.contact_threshold; a light target
+    arriving slowly (0.05 m/s: about 2.3 N on the axial spring) never presses a set 6 N, and its plan is
+    then not flown, where rule F's threshold (half its first impact) engages it: the metadata says which."""
     budget = {"momentum_budget": 0.65}  # set: flown although a 3 s run leaves no room for its plan
-    slow = _scenario(target={"mass": 40.0, "inertia": 2.0}, control=budget,
-                     initial={"target": {"speed": 0.05, "approach_angle": "8 deg"}})  # fmt: skip
-    fast = _scenario(initial={"target": {"speed": 0.15, "approach_angle": "8 deg"}}, control=budget)
-    for scenario, engaged in ((slow, False), (fast, True)):
+    approach = {"target": {"speed": 0.05, "approach_angle": "8 deg"}}
+    slow = {"target": {"mass": 40.0, "inertia": 2.0}, "initial": approach}
+    for threshold, engaged in (({"contact_threshold": "6 N"}, False), ({}, True)):
+        scenario = _scenario(control=budget | threshold, **slow)
         result = simulate(scenario, "allocated", duration=3.0, progress=False)
         assert result.metadata["design"]["plan"]["time"] > 0.5  # a profile planned
         flown = result.metadata["profile"]
@@ -212,19 +212,72 @@ def test_the_contact_floor_is_half_the_planned_push_above_the_spring_noise():
     made = design(scenario, first)
     v_n = -first.target_twist[0]  # the paper's arm points its tool along +x at the start
     push = 115.0 * v_n / made.plan.time
-    assert 0.05 < push / 2 < 0.5 and made.settings["contact_floor"] == pytest.approx(push / 2, rel=1e-9)
+    # P_d / 2, no higher than the tenth of rule F's threshold (half the first impact, 3.46 N here)
+    expected = min(push / 2, 0.1 * _impact(scenario) / 2)
+    assert 0.05 < push / 2 < 0.5 and made.settings["contact_floor"] == pytest.approx(expected, rel=1e-9)
     assert made.rules["contact_floor"].startswith("L:")
     # the spring sensors' noise: 3 * hypot(500 N/m * 0.3 mm, 5 N*s/m * 4 mm/s) = 0.454 N, above P_d / 2
     noisy = _scenario(initial={"target": {"approach_angle": "12 deg", "speed": "0.15 m/s"}},
                       sensing={"spring_offsets": {"white": ["0.3 mm", 0.0]},
                                "spring_rates": {"white": ["4 mm/s", 0.0]}})  # fmt: skip
     floor = design(noisy, _first(noisy)).settings["contact_floor"]
-    assert floor == pytest.approx(3 * math.hypot(500 * 3e-4, 5 * 4e-3), rel=1e-9) and floor > push / 2
-    # a short plan pushes more than a newton: the tenth of the threshold (0.5 N) bounds it
+    noise = math.hypot(500 * 3e-4, 5 * 4e-3)
+    # rule F's threshold for that approach, half its first impact, bounds it by its tenth (since rule F the
+    # tenth binds wherever the plan is shorter than m_t / (0.1 sqrt(s_as m_p)), 24 s for 115 kg)
+    assert floor == pytest.approx(min(max(3 * noise, push / 2), 0.1 * _impact(noisy) / 2), rel=1e-9)
+    # a short plan pushes more than a newton: the tenth of rule F's threshold bounds it
     short = _scenario(initial={"target": {"approach_angle": "3 deg", "speed": "0.2 m/s"}})
-    assert design(short, _first(short)).settings["contact_floor"] == pytest.approx(0.5)
+    assert design(short, _first(short)).settings["contact_floor"] == pytest.approx(0.1 * _impact(short) / 2)
+    # set, the threshold's tenth is the set one's; without a plan the tenth, of rule F's threshold
+    kept = _scenario(initial={"target": {"approach_angle": "3 deg", "speed": "0.2 m/s"}},
+                     control={"contact_threshold": "8 N"})  # fmt: skip
+    assert design(kept, _first(kept)).settings["contact_floor"] == pytest.approx(0.8)
     unlimited = scenario_from_dict({})
-    assert design(unlimited, _first(unlimited)).settings["contact_floor"] == pytest.approx(0.5)
+    assert design(unlimited, _first(unlimited)).settings["contact_floor"] == pytest.approx(
+        0.1 * _impact(unlimited) / 2, rel=1e-9
+    )
+
+
+def _impact(scenario) -> float:
+    """The first impact's force on the axial spring by hand, v_n sqrt(s_as m_p) (rule F): the paper's arm
+    points its tool along +x at the start, so v_n is the target's measured speed along -x."""
+    ee = scenario.chaser.end_effector
+    return -_first(scenario).target_twist[0] * math.sqrt(500.0 * (ee.plate.mass + ee.slider.mass))
+
+
+@pytest.mark.parametrize(("speed", "bound"), [(0.05, None), (0.08, None), (0.25, "paper")])
+def test_rule_f_first_contact_is_half_the_first_impact(speed, bound):
+    """Rule F by hand: half of v_n sqrt(s_as m_p) (about 2.3 N at 0.05 m/s: the paper's 5 N is never
+    reached there), at most the paper's 5 N; at least six sigmas of the springs' force error."""
+    scenario = _scenario(initial={"target": {"speed": speed}})
+    got = design(scenario, _first(scenario)).settings["contact_threshold"]
+    assert got == pytest.approx(5.0 if bound else _impact(scenario) / 2, rel=1e-9)
+    spring = {"spring_offsets": {"white": ["0.5 mm", 0.0]}}  # 6 sigma = 1.5 N, above 0.05 m/s's half impact
+    noisy = _scenario(initial={"target": {"speed": speed}}, sensing=spring)
+    assert design(noisy, _first(noisy)).settings["contact_threshold"] == pytest.approx(
+        min(5.0, max(_impact(noisy) / 2, 6 * 500 * 5e-4)), rel=1e-9
+    )
+    given = _scenario(initial={"target": {"speed": speed}}, control={"contact_threshold": "3 N"})
+    kept, made = designed_scenario(given, _first(scenario))
+    assert kept.control.contact_threshold == 3.0 and made is not None
+    assert "contact_threshold" not in made.settings
+
+
+def test_rule_f_first_impact_is_the_engines():
+    """The first impact's spring force that rule F reads, v_n sqrt(s_as m_p), against the engine: the peak
+    of the axial spring's force (from the slider's true offset and rate) in the 0.4 s after the first
+    contact, on the paper's chaser for a light and a heavy target at two speeds: within 20 % of it (the
+    sixth grid's runs gave 0.96 to 1.17 times)."""
+    for mass, speed in ((60.0, 0.06), (220.0, 0.06), (60.0, 0.2), (220.0, 0.2)):
+        target = {"mass": mass, "inertia": mass * 0.053}
+        scenario = _scenario(target=target, initial={"target": {"speed": speed}})
+        result = simulate(scenario, "allocated", duration=1.2, progress=False)
+        ee = scenario.chaser.end_effector
+        xs, rate = np.asarray(result.channels["q"])[:, -2], np.asarray(result.channels["qd"])[:, -2]
+        spring = -(ee.axial_spring.stiffness * xs + ee.axial_spring.damping * rate)
+        touch = int(np.argmax(np.asarray(result.channels["contact_force"]) > 1e-6))
+        peak = float(spring[touch : touch + 400].max())
+        assert peak == pytest.approx(_impact(scenario), rel=0.2), (mass, speed, peak, _impact(scenario))
 
 
 def test_eq25_threshold_clears_three_sigma_of_the_filtered_navigation_error():

@@ -89,6 +89,15 @@ L. **The contact's floor** (``contact_floor``): the profile's force law holds th
    force error (``sqrt((s_as s_x)^2 + (s_ad s_x')^2)``, the axial spring's stiffness and damping times
    the sensed offset's and rate's errors) and no higher than today's tenth of the threshold; a plan with
    no profile keeps the tenth.
+F. **The first contact** (``contact_threshold``, 2026-12-22): the profile is flown from the first
+   spring-sensed force above it. The plate and slider (``m_p``, beyond the axial spring) struck by a far
+   heavier target take its normal speed ``v_n`` and load the axial spring (``s_as``) to about
+   ``v_n sqrt(s_as m_p)`` at their axial mode (the sixth grid's runs: 0.96-1.17 times it from 0.056 to
+   0.227 m/s), under the paper's 5 N below 0.106 m/s, where the profile then never engaged and a target
+   sliding across the face kept its slide. The threshold is half that force (the first measurement's
+   ``v_n``), at most the paper's 5 N, at least six sigmas of the springs' force error; rule L's tenth is
+   taken of it. Found on the sixth grid's misses (seen, after its verdict; a fixed 2 N gained there and
+   not on the fifth grid), judged on the seventh grid, fixed before it was run.
 E. **Eq. 25's threshold above the navigation's error** (``eps``): the reference of Eq. 23 leads the
    end-effector by ``G`` along the target's measured relative velocity while its speed is at least
    ``eps`` (the paper's 1 cm/s). After the capture the true relative speed is nearly zero and the measured
@@ -445,6 +454,8 @@ RULES = {
     "contact_twist": "S: in contact, the target's twist from the springs, where the navigation's has errors",
     "momentum_budget": "P: the wheels' share left by the hold and the navigation, raised to fit the run",
     "contact_floor": "L: half the push the plan holds, above the spring sensors' 3 sigma, at most the tenth",
+    "contact_threshold": "F: half the first impact's force on the axial spring, v_n sqrt(s_as m_p), at most "
+    "the paper's 5 N, above the springs' 6 sigma",
     "eps": "E: Eq. 25's threshold at 3 sigma of the navigation's speed error after the filter, at least the "
     "paper's",
 }
@@ -501,19 +512,36 @@ def speed_threshold(
     return float(max(eps, CLEARED_SIGMAS * max(error)))
 
 
-def _floor(scenario: Scenario, first: Measurement, plan: Plan, dyn: ChainModel) -> float:
-    """Rule L: the spring-sensed force above which the plate still touches the held target [N]."""
-    ctrl, spring = scenario.control, scenario.chaser.end_effector.axial_spring
-    tenth = CONTACT_LEFT * ctrl.contact_threshold
+def _approach(first: Measurement, dyn: ChainModel) -> float:
+    """The target's measured normal speed toward the contact face at the first measurement [m/s]."""
+    ee = dyn.ee_pose(first.q)
+    return max(float(-(first.target_twist[:2] @ np.array([math.cos(ee[2]), math.sin(ee[2])]))), 0.0)
+
+
+def _spring_noise(scenario: Scenario) -> float:
+    """The spring sensors' 1-sigma error on the axial force [N]: stiffness and damping times the sensed
+    offset's and rate's errors."""
+    spring, sensing = scenario.chaser.end_effector.axial_spring, scenario.sensing
+    return math.hypot(spring.stiffness * _sigma(sensing, "spring_offsets")[0],
+                      spring.damping * _sigma(sensing, "spring_rates")[0])  # fmt: skip
+
+
+def first_contact(scenario: Scenario, first: Measurement, dyn: ChainModel) -> float:
+    """Rule F: the spring-sensed force that marks the first contact [N] (module docstring)."""
+    ee = scenario.chaser.end_effector
+    impact = _approach(first, dyn) * math.sqrt(ee.axial_spring.stiffness * (ee.plate.mass + ee.slider.mass))
+    paper = float(Control.model_fields["contact_threshold"].default)
+    return float(min(paper, max(impact / 2, 2 * CLEARED_SIGMAS * _spring_noise(scenario))))
+
+
+def _floor(scenario: Scenario, first: Measurement, plan: Plan, dyn: ChainModel, threshold: float) -> float:
+    """Rule L: the spring-sensed force above which the plate still touches the held target [N], at most a
+    tenth of the first contact's ``threshold``."""
+    tenth = CONTACT_LEFT * threshold
     if plan.time <= 0:
         return tenth
-    ee = dyn.ee_pose(first.q)
-    v_n = max(float(-(first.target_twist[:2] @ np.array([math.cos(ee[2]), math.sin(ee[2])]))), 0.0)
-    push = scenario.target.mass * v_n / plan.time  # P_d: the uniform deceleration over T
-    sensing = scenario.sensing
-    noise = math.hypot(spring.stiffness * _sigma(sensing, "spring_offsets")[0],
-                       spring.damping * _sigma(sensing, "spring_rates")[0])  # fmt: skip
-    return float(min(tenth, max(push / 2, 3 * noise)))
+    push = scenario.target.mass * _approach(first, dyn) / plan.time  # P_d: the uniform deceleration over T
+    return float(min(tenth, max(push / 2, CLEARED_SIGMAS * _spring_noise(scenario))))
 
 
 def design(scenario: Scenario, first: Measurement, dyn: ChainModel | None = None, *,
@@ -536,13 +564,17 @@ def design(scenario: Scenario, first: Measurement, dyn: ChainModel | None = None
         plan = replace(plan, flown=False, reason=f"{plan.reason}; not flown: the paper's reference instead")
     limited = scenario.chaser.actuators.base_torque is not None
     settings["momentum_budget"] = plan.budget if limited and plan.flown else 0.0
-    settings["contact_floor"] = _floor(scenario, first, plan, dyn)
+    given_threshold = scenario.control.contact_threshold
+    paper_threshold = Control.model_fields["contact_threshold"].default
+    settings["contact_threshold"] = first_contact(scenario, first, dyn)
+    threshold = settings["contact_threshold"] if given_threshold == paper_threshold else given_threshold
+    settings["contact_floor"] = _floor(scenario, first, plan, dyn, threshold)
     return Design(settings, plan, {key: RULES[key] for key in settings})
 
 
 def _unset(control: Control, key: str, paper: Control) -> bool:
     """Whether ``key`` was left to the rules: unset, or for the base gains (resolved on load) the paper's."""
-    if key in ("base_kp", "base_kd", "eps"):  # resolved on load, or a default that is a value (eps)
+    if key in ("base_kp", "base_kd", "eps", "contact_threshold"):  # resolved on load, or a default value
         return bool(getattr(control, key) == getattr(paper, key))
     return getattr(control, key) is None
 

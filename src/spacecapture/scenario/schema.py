@@ -728,7 +728,9 @@ class Control(_Section):
         0.5, description="time after the profile's end when the paper's reference takes over again"
     )
     contact_threshold: PosForce = Field(
-        5.0, description="spring-sensed force that marks the first contact, for the capture profile"
+        5.0,
+        description="spring-sensed force that marks the first contact, for the capture profile (its default "
+        "in allocated: design rule F, half the first impact's force on the axial spring, at most this 5 N)",
     )
     contact_floor: PosForce | None = Field(
         None,

@@ -97,7 +97,8 @@ F. **The first contact** (``contact_threshold``, 2026-12-22): the profile is flo
    sliding across the face kept its slide. The threshold is half that force (the first measurement's
    ``v_n``), at most the paper's 5 N, at least six sigmas of the springs' force error; rule L's tenth is
    taken of it. Found on the sixth grid's misses (seen, after its verdict; a fixed 2 N gained there and
-   not on the fifth grid), judged on the seventh grid, fixed before it was run.
+   not on the fifth grid); on the seventh grid, fixed before it was run, 227 of the ceiling's 430 against
+   219 without it (23 gained, 15 lost: within one draw's noise).
 E. **Eq. 25's threshold above the navigation's error** (``eps``): the reference of Eq. 23 leads the
    end-effector by ``G`` along the target's measured relative velocity while its speed is at least
    ``eps`` (the paper's 1 cm/s). After the capture the true relative speed is nearly zero and the measured

@@ -154,6 +154,9 @@ HOLD_SHARE, NOISE_SHARE = 0.25, 0.10
 CLEARED_SIGMAS = 3.0
 #: Rule P: the wheels' share the profile plans with, and the most it may take.
 PLAN_BUDGET, MOST_BUDGET = 1.0 - HOLD_SHARE - NOISE_SHARE, 1.0 - HOLD_SHARE
+#: The control keys' defaults, for the ones that do not depend on the chaser (rule F's 5 N bound, and
+#: whether a scenario left ``contact_threshold`` to the rules).
+DEFAULTS = Control()
 
 
 @dataclass(frozen=True)
@@ -200,13 +203,19 @@ def _sigma(sensing: Any, name: str, models: tuple[str, ...] = ("white", "markov"
 Gains = tuple[tuple[float, ...], tuple[float, ...]]
 
 
+def _beyond_spring(scenario: Scenario | SpatialScenario) -> float:
+    """The mass beyond the end-effector's axial spring, the plate's and the slider's [kg] (rules D and F)."""
+    ee = scenario.chaser.end_effector
+    return float(ee.plate.mass + ee.slider.mass)
+
+
 def touch_speed(scenario: Scenario | SpatialScenario) -> float:
     """Rule D's touch speed [m/s]: the relative speed at which the plate, tapping the resting target, reaches
     requirement (d)'s force through the contact: the plate and slider (the mass beyond the axial spring,
     ``m_p``) on the contact's stiffness and damping, whose force peaks below ``v (c + sqrt(k m_p))``."""
-    ee, contact = scenario.chaser.end_effector, scenario.contact
-    mass = ee.plate.mass + ee.slider.mass
-    return scenario.requirements.contact_force / (contact.damping + math.sqrt(contact.stiffness * mass))
+    contact = scenario.contact
+    root = math.sqrt(contact.stiffness * _beyond_spring(scenario))
+    return scenario.requirements.contact_force / (contact.damping + root)
 
 
 def drift_pole(sensing: Any, axis: int, size: int, touch: float) -> float:
@@ -529,10 +538,10 @@ def _spring_noise(scenario: Scenario) -> float:
 
 def first_contact(scenario: Scenario, first: Measurement, dyn: ChainModel) -> float:
     """Rule F: the spring-sensed force that marks the first contact [N] (module docstring)."""
-    ee = scenario.chaser.end_effector
-    impact = _approach(first, dyn) * math.sqrt(ee.axial_spring.stiffness * (ee.plate.mass + ee.slider.mass))
-    paper = float(Control.model_fields["contact_threshold"].default)
-    return float(min(paper, max(impact / 2, 2 * CLEARED_SIGMAS * _spring_noise(scenario))))
+    stiffness = scenario.chaser.end_effector.axial_spring.stiffness
+    impact = _approach(first, dyn) * math.sqrt(stiffness * _beyond_spring(scenario))
+    floor = 2 * CLEARED_SIGMAS * _spring_noise(scenario)  # six sigmas of the springs' force error
+    return float(min(DEFAULTS.contact_threshold, max(impact / 2, floor)))
 
 
 def _floor(scenario: Scenario, first: Measurement, plan: Plan, dyn: ChainModel, threshold: float) -> float:
@@ -565,10 +574,9 @@ def design(scenario: Scenario, first: Measurement, dyn: ChainModel | None = None
         plan = replace(plan, flown=False, reason=f"{plan.reason}; not flown: the paper's reference instead")
     limited = scenario.chaser.actuators.base_torque is not None
     settings["momentum_budget"] = plan.budget if limited and plan.flown else 0.0
-    given_threshold = scenario.control.contact_threshold
-    paper_threshold = Control.model_fields["contact_threshold"].default
     settings["contact_threshold"] = first_contact(scenario, first, dyn)
-    threshold = settings["contact_threshold"] if given_threshold == paper_threshold else given_threshold
+    kept = not _unset(scenario.control, "contact_threshold", DEFAULTS)  # a set threshold is the one flown
+    threshold = scenario.control.contact_threshold if kept else settings["contact_threshold"]
     settings["contact_floor"] = _floor(scenario, first, plan, dyn, threshold)
     return Design(settings, plan, {key: RULES[key] for key in settings})
 
